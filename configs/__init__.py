@@ -1,0 +1,1 @@
+"""Packaged YAML configs: configs/<group>/<option>.yaml."""

@@ -1,0 +1,2 @@
+name: l2
+distance_scalar: 10000.0

@@ -1,0 +1,19 @@
+# The paper scenario (SPEC §1): 4 agents leave the base; 4 tasks at radius 30000 on bearings
+# +67.5, +22.5, -22.5, -67.5 degrees, beyond the 20000 comm range, so only relay chains reach them.
+base: [0.0, 0.0]
+tasks:
+  - [11480.503, 27716.386]
+  - [27716.386, 11480.503]
+  - [27716.386, -11480.503]
+  - [11480.503, -27716.386]
+n_agents: 4
+comm_range: 20000.0
+speed: 1000.0
+task_radius: 1000.0
+horizon: 100
+obs_scale: 30000.0
+obs_task_flags: false
+obs_task_positions: false
+obs_time: false
+random_tasks: null
+current: null

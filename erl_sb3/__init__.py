@@ -1,0 +1,14 @@
+"""erl_sb3: Multiagent Evolutionary Reinforcement Learning (MERL) on Stable-Baselines3."""
+
+import gymnasium as gym
+
+from erl_sb3.envs import MOPBSEnv
+from erl_sb3.sim import MOPBSSimulator, MOPBSState, Scenario, make_scenario
+
+__version__ = "0.1.0"
+
+ENV_ID = "erl_sb3/MOPBS-v0"
+if ENV_ID not in gym.registry:
+    gym.register(ENV_ID, entry_point="erl_sb3.envs.mopbs_env:MOPBSEnv")
+
+__all__ = ["ENV_ID", "MOPBSEnv", "MOPBSSimulator", "MOPBSState", "Scenario", "make_scenario"]

@@ -1,0 +1,132 @@
+"""Gymnasium env over the batched simulator, with a batch of one."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from erl_sb3.rewards.registry import RewardSpec, make_reward
+from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
+from erl_sb3.sim.scenario import Scenario, make_scenario
+
+
+def observation_space(scenario: Scenario) -> spaces.Box:
+    """Box of the joint observation: positions within the farthest any agent can get in ``horizon``
+    steps (own moves plus the current), task positions within the farthest task; flags and the
+    remaining time in [0, 1]."""
+    reach, step = 0.0, scenario.speed
+    growth = 0.0
+    if scenario.current is not None:
+        step += float(np.linalg.norm(scenario.current.velocity))
+        growth = float(np.linalg.norm(scenario.current.gradient, 2)) / scenario.comm_range
+    for _ in range(scenario.horizon):
+        reach = reach * (1 + growth) + step
+    bound = min(1.01 * reach / scenario.obs_scale, float(np.finfo(np.float32).max))
+    low = np.full(scenario.obs_dim, -bound, dtype=np.float32)
+    high = np.full(scenario.obs_dim, bound, dtype=np.float32)
+    n, k = scenario.n_agents, scenario.n_tasks
+    low[2 : 3 * n : 3], high[2 : 3 * n : 3] = 0.0, 1.0
+    i = 3 * n
+    if scenario.obs_task_flags:
+        low[i : i + k], high[i : i + k] = 0.0, 1.0
+        i += k
+    if scenario.obs_task_positions:
+        rt = scenario.random_tasks
+        far = rt.radius[1] if rt is not None else max(np.hypot(*np.subtract(t, scenario.base)) for t in scenario.tasks)
+        low[i : i + 2 * k], high[i : i + 2 * k] = -far / scenario.obs_scale, far / scenario.obs_scale
+        i += 2 * k
+    if scenario.obs_time:
+        low[i], high[i] = 0.0, 1.0
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+class MOPBSEnv(gym.Env):
+    """MOP-BS as a Gymnasium env: joint observation, ``MultiDiscrete([8] * N)`` joint action.
+
+    The scalar reward is the sum of the per-agent rewards of ``reward`` (default: the sparse global
+    reward); ``info["agent_rewards"]`` holds the vector, ``info["alive"]`` and
+    ``info["prev_alive"]`` the alive flags after and before the step, and the last step adds
+    ``global_reward`` (G), ``tasks_completed`` and ``agents_alive``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scenario: str | Path | dict[str, Any] | Scenario = "paper",
+        reward: RewardSpec = None,
+        device: str | torch.device = "cpu",
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is not supported: use one of {self.metadata['render_modes']}")
+        self.scenario = make_scenario(scenario)
+        self.sim = MOPBSSimulator(self.scenario, device=device)
+        self.reward_fn = make_reward(reward)
+        self.render_mode = render_mode
+        self.observation_space = observation_space(self.scenario)
+        self.action_space = spaces.MultiDiscrete([N_ACTIONS] * self.scenario.n_agents)
+        self.state: MOPBSState | None = None
+        self._history: list[MOPBSState] = []
+        self._task_seed: torch.Generator = torch.Generator()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._task_seed.manual_seed(int(self.np_random.integers(2**63 - 1)))
+        self.state = self.sim.reset(1, generator=self._task_seed)
+        self._history = [self.state]
+        return self._obs(), {}
+
+    def step(self, action):
+        if self.state is None:
+            raise RuntimeError("call reset() before step()")
+        a = torch.as_tensor(np.asarray(action), device=self.sim.device).reshape(1, -1)
+        if a.shape[1] != self.scenario.n_agents or (a < 0).any() or (a >= N_ACTIONS).any():
+            raise ValueError(f"action {action!r} is invalid: expected {self.scenario.n_agents} ints in [0, {N_ACTIONS})")
+        prev = self.state
+        self.state = self.sim.step(prev, a)
+        self._history.append(self.state)
+        agent_rewards = self.reward_fn(self.sim, prev, a, self.state)[0].cpu().numpy().astype(np.float32)
+        terminated = bool(self.sim.terminated(self.state)[0])
+        truncated = self.sim.truncated(self.state) and not terminated
+        info: dict[str, Any] = {
+            "agent_rewards": agent_rewards,
+            "alive": self.state.alive[0].cpu().numpy(),
+            "prev_alive": prev.alive[0].cpu().numpy(),
+        }
+        if terminated or truncated:
+            info.update(self.episode_summary())
+        return self._obs(), float(agent_rewards.sum()), terminated, truncated, info
+
+    def episode_summary(self) -> dict[str, int]:
+        """G and its two parts for the current state."""
+        s = self.state
+        return {
+            "global_reward": int(self.sim.global_reward(s)[0]),
+            "tasks_completed": int(s.done_tasks[0].sum()),
+            "agents_alive": int(s.alive[0].sum()),
+        }
+
+    def trajectory(self) -> dict[str, np.ndarray]:
+        """The episode so far, as arrays for :func:`erl_sb3.sim.render.draw_trajectory`."""
+        return {
+            "positions": torch.stack([s.pos[0] for s in self._history]).cpu().numpy(),
+            "alive": torch.stack([s.alive[0] for s in self._history]).cpu().numpy(),
+            "tasks": self.state.tasks[0].cpu().numpy(),
+            "done_tasks": self.state.done_tasks[0].cpu().numpy(),
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.state is None:
+            return None
+        from erl_sb3.sim.render import draw_trajectory, figure_to_rgb
+
+        return figure_to_rgb(draw_trajectory(self.scenario, **self.trajectory()))
+
+    def _obs(self) -> np.ndarray:
+        return self.sim.observe(self.state)[0].cpu().numpy()

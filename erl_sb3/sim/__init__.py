@@ -1,0 +1,16 @@
+"""The batched MOP-BS simulator and its scenarios."""
+
+from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, reachable, sq_dist
+from erl_sb3.sim.scenario import Current, RandomTasks, Scenario, make_scenario
+
+__all__ = [
+    "N_ACTIONS",
+    "Current",
+    "MOPBSSimulator",
+    "MOPBSState",
+    "RandomTasks",
+    "Scenario",
+    "make_scenario",
+    "reachable",
+    "sq_dist",
+]

@@ -1,0 +1,155 @@
+"""The one implementation of the MOP-BS rules: a batched, device-agnostic torch simulator.
+
+Every consumer (the Gymnasium env, the PettingZoo env, the population evaluator, the rewards)
+runs this module, over a batch of B episodes that all advance in lock-step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch
+
+from erl_sb3.sim.scenario import Scenario
+
+N_ACTIONS = 8
+
+
+class MOPBSState(NamedTuple):
+    """The state of B episodes. Tensors are never modified in place, so old states stay valid."""
+
+    pos: torch.Tensor  # (B, N, 2) agent positions
+    alive: torch.Tensor  # (B, N) bool, connected to the base
+    done_tasks: torch.Tensor  # (B, K) bool, task completed at some step
+    tasks: torch.Tensor  # (B, K, 2) task positions (fixed or drawn per episode)
+    t: int  # steps taken so far, shared by the batch
+
+    @property
+    def batch_size(self) -> int:
+        return self.pos.shape[0]
+
+    def index(self, rows: torch.Tensor | slice) -> MOPBSState:
+        """The sub-batch of episodes ``rows``."""
+        return MOPBSState(self.pos[rows], self.alive[rows], self.done_tasks[rows], self.tasks[rows], self.t)
+
+
+def sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Squared distances (..., P, Q) between points a (..., P, 2) and b (..., Q, 2), computed
+    exactly per pair (no matmul trick), so range checks at the boundary are reliable."""
+    return (a.unsqueeze(-2) - b.unsqueeze(-3)).square().sum(-1)
+
+
+def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_range: float) -> torch.Tensor:
+    """Which alive agents are linked to the base, directly or over any number of hops.
+
+    ``pos`` (..., N, 2), ``alive`` (..., N) bool, ``base`` (2,); returns (..., N) bool. Flood fill
+    from the base over the link graph, N rounds of one batched matrix product (no early exit, so
+    the cost and the result never depend on the data).
+    """
+    n = pos.shape[-2]
+    r2 = comm_range * comm_range
+    d2 = sq_dist(pos, pos)  # (..., N, N)
+    links = (d2 <= r2) & alive.unsqueeze(-1) & alive.unsqueeze(-2)
+    reach = ((pos - base).square().sum(-1) <= r2) & alive
+    links_f = links.to(pos.dtype)
+    for _ in range(n - 1):
+        reach = reach | ((reach.to(pos.dtype).unsqueeze(-2) @ links_f).squeeze(-2) > 0)
+    return reach
+
+
+class MOPBSSimulator:
+    """Batched MOP-BS dynamics for one scenario on one device.
+
+    ``reset`` starts B episodes; ``step`` applies the SPEC rules in order (move, complete tasks,
+    connectivity, count time) and returns the next state; ``observe`` and ``global_reward`` read a
+    state.
+    """
+
+    def __init__(self, scenario: Scenario, device: str | torch.device = "cpu") -> None:
+        self.scenario = scenario
+        self.device = torch.device(device)
+        self.dtype = torch.float32
+        s = scenario
+        kw = {"device": self.device, "dtype": self.dtype}
+        self.base = torch.tensor(s.base, **kw)
+        angles = torch.arange(N_ACTIONS, dtype=torch.float64) * (math.pi / 4)
+        self.moves = (s.speed * torch.stack([angles.cos(), angles.sin()], -1)).to(**kw)  # (8, 2)
+        self.fixed_tasks = torch.tensor(s.tasks, **kw) if s.random_tasks is None else None
+        if s.current is not None:
+            self.drift = torch.tensor(s.current.velocity, **kw)
+            self.drift_gradient = torch.tensor(s.current.gradient, **kw) / s.comm_range
+        self.n_agents = s.n_agents
+        self.n_tasks = s.n_tasks
+        self.horizon = s.horizon
+
+    def reset(self, batch_size: int, seed: int | None = None, generator: torch.Generator | None = None) -> MOPBSState:
+        """Start ``batch_size`` episodes with every agent at the base.
+
+        Random task positions (when the scenario draws them) come from ``generator`` (a CPU
+        generator, so the draw is the same on every device) or a fresh one seeded with ``seed``.
+        """
+        s = self.scenario
+        if s.random_tasks is None:
+            tasks = self.fixed_tasks.expand(batch_size, -1, -1)
+        else:
+            if generator is None:
+                generator = torch.Generator()
+                generator.manual_seed(seed if seed is not None else torch.seed())
+            rt = s.random_tasks
+            u = torch.rand(batch_size, rt.n_tasks, 2, generator=generator, dtype=torch.float64)
+            radius = rt.radius[0] + (rt.radius[1] - rt.radius[0]) * u[..., 0]
+            bearing = torch.deg2rad(rt.bearing[0] + (rt.bearing[1] - rt.bearing[0]) * u[..., 1])
+            offsets = torch.stack([radius * bearing.cos(), radius * bearing.sin()], -1)
+            tasks = offsets.to(self.device, self.dtype) + self.base
+        pos = self.base.expand(batch_size, self.n_agents, 2).clone()
+        alive = torch.ones(batch_size, self.n_agents, dtype=torch.bool, device=self.device)
+        done = torch.zeros(batch_size, self.n_tasks, dtype=torch.bool, device=self.device)
+        return MOPBSState(pos, alive, done, tasks, 0)
+
+    def step(self, state: MOPBSState, actions: torch.Tensor) -> MOPBSState:
+        """Advance every episode by one step; ``actions`` is (B, N) integer in [0, 8)."""
+        s = self.scenario
+        # 1. Alive agents move (own action plus the ocean current); dead agents stay.
+        delta = self.moves[actions.long()]
+        if s.current is not None:
+            delta = delta + self.drift + (state.pos - self.base) @ self.drift_gradient.T
+        pos = torch.where(state.alive.unsqueeze(-1), state.pos + delta, state.pos)
+        # 2. An alive agent within task_radius completes a task, once and forever.
+        done = state.done_tasks | self.agents_at_tasks(pos, state.alive, state.tasks).any(-2)
+        # 3. Agents outside the base's connected component die, permanently.
+        alive = reachable(pos, state.alive, self.base, s.comm_range)
+        return MOPBSState(pos, alive, done, state.tasks, state.t + 1)
+
+    def agents_at_tasks(self, pos: torch.Tensor, alive: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
+        """(B, N, K) bool: alive agent n lies within task_radius of task k."""
+        r = self.scenario.task_radius
+        return (sq_dist(pos, tasks) <= r * r) & alive.unsqueeze(-1)
+
+    def terminated(self, state: MOPBSState) -> torch.Tensor:
+        """(B,) bool: every agent is dead."""
+        return ~state.alive.any(-1)
+
+    def truncated(self, state: MOPBSState) -> bool:
+        """The horizon is reached (the same for the whole batch)."""
+        return state.t >= self.horizon
+
+    def global_reward(self, state: MOPBSState) -> torch.Tensor:
+        """(B,) G = tasks completed + agents alive."""
+        return (state.done_tasks.sum(-1) + state.alive.sum(-1)).to(self.dtype)
+
+    def observe(self, state: MOPBSState) -> torch.Tensor:
+        """(B, obs_dim) observation: per agent (x, y) relative to the base / obs_scale and the alive
+        flag, agent after agent; then the optional task flags, task positions and remaining time."""
+        s = self.scenario
+        rel = (state.pos - self.base) / s.obs_scale
+        parts = [torch.cat([rel, state.alive.unsqueeze(-1).to(self.dtype)], -1).flatten(1)]
+        b = state.batch_size
+        if s.obs_task_flags:
+            parts.append(state.done_tasks.to(self.dtype))
+        if s.obs_task_positions:
+            parts.append(((state.tasks - self.base) / s.obs_scale).flatten(1))
+        if s.obs_time:
+            remaining = 1.0 - state.t / s.horizon
+            parts.append(torch.full((b, 1), remaining, device=self.device, dtype=self.dtype))
+        return torch.cat(parts, -1)

@@ -1,0 +1,84 @@
+"""Trajectory pictures in the style of the paper's Figs. 4-8."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
+
+from erl_sb3.sim.scenario import Scenario  # noqa: E402
+
+AGENT_COLOURS = ["tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+
+
+def draw_trajectory(
+    scenario: Scenario,
+    positions: np.ndarray,
+    alive: np.ndarray,
+    tasks: np.ndarray,
+    done_tasks: np.ndarray,
+    title: str | None = None,
+) -> plt.Figure:
+    """Draw one episode: ``positions`` (T+1, N, 2) and ``alive`` (T+1, N) from the reset state on,
+    ``tasks`` (K, 2) and the final ``done_tasks`` (K,). Returns the matplotlib figure."""
+    positions, alive = np.asarray(positions), np.asarray(alive, dtype=bool)
+    tasks, done_tasks = np.asarray(tasks), np.asarray(done_tasks, dtype=bool)
+    fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=100)
+    base = np.asarray(scenario.base)
+    ax.add_patch(plt.Circle(base, scenario.comm_range, color="tab:blue", fill=False, ls="--", lw=1, alpha=0.6))
+    steps = positions.shape[0]
+    for n in range(positions.shape[1]):
+        # Points while alive, plus the point where the agent died (it stays there afterwards).
+        last = int(alive[:, n].sum()) if not alive[:, n].all() else steps - 1
+        last = min(last, steps - 1)
+        path = positions[: last + 1, n]
+        shade = np.linspace(0.25, 1.0, len(path))[:, None]
+        colours = 1 - shade * (1 - np.array(to_rgb(AGENT_COLOURS[n % len(AGENT_COLOURS)])))
+        ax.plot(path[:, 0], path[:, 1], color=AGENT_COLOURS[n % len(AGENT_COLOURS)], lw=0.6, alpha=0.4)
+        ax.scatter(path[:, 0], path[:, 1], c=colours, s=10, label=f"agent {n}", zorder=3)
+        if not alive[-1, n]:
+            ax.scatter(*path[-1], marker="x", s=90, color="black", zorder=4)
+    for k, (x, y) in enumerate(tasks):
+        if done_tasks[k]:
+            ax.scatter(x, y, s=140, facecolor="none", edgecolor="red", lw=2, zorder=2)
+            ax.scatter(x, y, s=40, marker="*", color="red", zorder=5)
+        else:
+            ax.scatter(x, y, s=60, color="red", zorder=2)
+        ax.add_patch(plt.Circle((x, y), scenario.task_radius, color="red", alpha=0.15))
+    ax.scatter(*base, s=120, color="tab:blue", zorder=5, label="base")
+    g = int(done_tasks.sum() + alive[-1].sum())
+    ax.set_title(title or f"G = {g}  ({int(done_tasks.sum())} tasks, {int(alive[-1].sum())} agents connected)")
+    ax.set_aspect("equal")
+    span = max(np.abs(np.concatenate([tasks - base, positions.reshape(-1, 2) - base])).max(), scenario.comm_range)
+    ax.set_xlim(base[0] - 1.1 * span, base[0] + 1.1 * span)
+    ax.set_ylim(base[1] - 1.1 * span, base[1] + 1.1 * span)
+    ax.legend(loc="lower left", fontsize=7, markerscale=0.8)
+    ax.text(0.99, 0.01, "x = agent lost, ★ = task done", transform=ax.transAxes, ha="right", fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def figure_to_rgb(fig: plt.Figure) -> np.ndarray:
+    """The figure as an (H, W, 3) uint8 array; closes the figure."""
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return rgb
+
+
+def save_trajectory(path: str | Path, *args, **kwargs) -> Path:
+    """Draw with :func:`draw_trajectory` and write a PNG atomically (temp file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = draw_trajectory(*args, **kwargs)
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path

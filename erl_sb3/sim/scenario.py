@@ -1,0 +1,193 @@
+"""Scenario: the geometry and rules of one MOP-BS problem, loaded from YAML and validated."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from erl_sb3.utils.config_files import config_path, unknown_key_error
+
+
+@dataclasses.dataclass(frozen=True)
+class RandomTasks:
+    """Task positions drawn per episode: uniform radius and bearing (degrees) around the base."""
+
+    n_tasks: int = 4
+    radius: tuple[float, float] = (25000.0, 35000.0)
+    bearing: tuple[float, float] = (-90.0, 90.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Current:
+    """Ocean current: drift per step = velocity + gradient @ (position - base) / comm_range.
+
+    ``gradient`` (2x2) makes a simple linear spatial field (shear or vortex); all zeros is a
+    constant drift.
+    """
+
+    velocity: tuple[float, float] = (0.0, 0.0)
+    gradient: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """All parameters of a MOP-BS scenario (SPEC §1); defaults are the paper scenario."""
+
+    base: tuple[float, float] = (0.0, 0.0)
+    tasks: tuple[tuple[float, float], ...] | None = None
+    n_agents: int = 4
+    comm_range: float = 20000.0
+    speed: float = 1000.0
+    task_radius: float = 1000.0
+    horizon: int = 100
+    obs_scale: float = 30000.0
+    obs_task_flags: bool = False
+    obs_task_positions: bool = False
+    obs_time: bool = False
+    random_tasks: RandomTasks | None = None
+    current: Current | None = None
+
+    @property
+    def n_tasks(self) -> int:
+        return self.random_tasks.n_tasks if self.random_tasks is not None else len(self.tasks or ())
+
+    @property
+    def obs_dim(self) -> int:
+        k = self.n_tasks
+        return 3 * self.n_agents + k * self.obs_task_flags + 2 * k * self.obs_task_positions + self.obs_time
+
+    @property
+    def max_global_reward(self) -> int:
+        return self.n_tasks + self.n_agents
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-YAML form (lists, no tuples), which :func:`make_scenario` reads back."""
+        return _plain(dataclasses.asdict(self))
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _fail(key: str, value: Any, valid: str) -> None:
+    raise ValueError(f"scenario.{key}={value!r} is invalid: {valid}")
+
+
+def _point(key: str, value: Any) -> tuple[float, float]:
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    ):
+        _fail(key, value, "expected a 2-D point [x, y] of finite numbers")
+    return (float(value[0]), float(value[1]))
+
+
+def _range(key: str, value: Any) -> tuple[float, float]:
+    lo, hi = _point(key, value)
+    if lo > hi:
+        _fail(key, value, "expected [low, high] with low <= high")
+    return lo, hi
+
+
+def _validate(s: Scenario) -> None:
+    for key in ("comm_range", "speed", "task_radius", "obs_scale"):
+        value = getattr(s, key)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+            _fail(key, value, "must be a number > 0")
+    for key in ("n_agents", "horizon"):
+        value = getattr(s, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            _fail(key, value, "must be an integer >= 1")
+    if s.random_tasks is None:
+        if s.tasks is None:
+            _fail("tasks", None, "give a list of [x, y] task positions, or random_tasks")
+        if s.n_tasks < 1:
+            _fail("tasks", list(s.tasks), "need at least one task")
+        far = [t for t in s.tasks if math.dist(t, s.base) > s.comm_range]
+        if not far:
+            warnings.warn(
+                f"every task lies within comm_range={s.comm_range} of the base: "
+                "no relay is needed, so the scenario does not test connectivity",
+                stacklevel=4,
+            )
+    else:
+        rt = s.random_tasks
+        if isinstance(rt.n_tasks, bool) or not isinstance(rt.n_tasks, int) or rt.n_tasks < 1:
+            _fail("random_tasks.n_tasks", rt.n_tasks, "must be an integer >= 1")
+        if rt.radius[0] < 0:
+            _fail("random_tasks.radius", list(rt.radius), "radii must be >= 0")
+
+
+def _build_sub(cls: type, key: str, value: Any) -> Any:
+    if value is None or isinstance(value, cls):
+        return value
+    if not isinstance(value, Mapping):
+        _fail(key, value, f"expected a mapping with keys {[f.name for f in dataclasses.fields(cls)]}")
+    names = [f.name for f in dataclasses.fields(cls)]
+    for k in value:
+        if k not in names:
+            raise unknown_key_error(f"scenario.{key}", k, names)
+    out = dict(value)
+    if cls is RandomTasks:
+        for k in ("radius", "bearing"):
+            if k in out:
+                out[k] = _range(f"{key}.{k}", out[k])
+    else:
+        if "velocity" in out:
+            out["velocity"] = _point(f"{key}.velocity", out["velocity"])
+        if "gradient" in out:
+            g = out["gradient"]
+            if not isinstance(g, list | tuple) or len(g) != 2:
+                _fail(f"{key}.gradient", g, "expected a 2x2 matrix [[a, b], [c, d]]")
+            out["gradient"] = tuple(_point(f"{key}.gradient", row) for row in g)
+    return cls(**out)
+
+
+def make_scenario(spec: str | Path | Mapping[str, Any] | Scenario | None = None, **overrides: Any) -> Scenario:
+    """Build a Scenario from a name in ``configs/scenario/``, a YAML path, a mapping or a Scenario.
+
+    Keyword overrides replace single keys, e.g. ``make_scenario("paper", horizon=50)``.
+    """
+    if isinstance(spec, Scenario):
+        data = spec.to_dict()
+    elif spec is None:
+        data = {}
+    elif isinstance(spec, Mapping):
+        data = dict(spec)
+    else:
+        path = Path(spec)
+        if not (path.suffix in (".yaml", ".yml") and path.exists()):
+            path = config_path("scenario", str(spec))
+        with open(path) as f:
+            data = yaml.safe_load(f) or {}
+        if not isinstance(data, Mapping):
+            raise ValueError(f"scenario file {path} must hold a mapping, got {type(data).__name__}")
+    data.update(overrides)
+    names = [f.name for f in dataclasses.fields(Scenario)]
+    for key in data:
+        if key not in names:
+            raise unknown_key_error("scenario", key, names)
+    if "base" in data:
+        data["base"] = _point("base", data["base"])
+    if data.get("tasks") is not None:
+        tasks = data["tasks"]
+        if not isinstance(tasks, list | tuple):
+            _fail("tasks", tasks, "expected a list of 2-D points [[x, y], ...]")
+        data["tasks"] = tuple(_point(f"tasks[{i}]", t) for i, t in enumerate(tasks))
+    data["random_tasks"] = _build_sub(RandomTasks, "random_tasks", data.get("random_tasks"))
+    data["current"] = _build_sub(Current, "current", data.get("current"))
+    return Scenario(**data)

@@ -1,0 +1,44 @@
+"""Where the packaged YAML configs live, and the one error for an unknown key."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from importlib import resources
+from pathlib import Path
+
+
+def config_dir() -> Path:
+    """The ``configs/`` folder, shipped inside the package as ``erl_sb3.configs``."""
+    return Path(str(resources.files("erl_sb3.configs")))
+
+
+def config_options(group: str) -> list[str]:
+    """Names of the options of a config group, e.g. ``['paper', 'random', ...]`` for scenario."""
+    return sorted(p.stem for p in (config_dir() / group).glob("*.yaml"))
+
+
+def config_path(group: str, option: str) -> Path:
+    """Path of ``configs/<group>/<option>.yaml``; a clear error lists the valid options."""
+    path = config_dir() / group / f"{option}.yaml"
+    if not path.exists():
+        options = config_options(group)
+        close = difflib.get_close_matches(option, options, n=3)
+        hint = f" Did you mean {close}?" if close else ""
+        raise ValueError(f"unknown {group} {option!r}: valid options are {options}.{hint}")
+    return path
+
+
+class ConfigKeyError(KeyError):
+    """An unknown config or scenario key; prints its message without KeyError's quoting."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def unknown_key_error(where: str, key: str, valid: Iterable[str]) -> ConfigKeyError:
+    """An error naming the bad key, its nearest valid keys and all valid keys."""
+    valid = sorted(valid)
+    close = difflib.get_close_matches(str(key), valid, n=3, cutoff=0.5)
+    hint = f" Did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+    return ConfigKeyError(f"unknown key {key!r} in {where}.{hint} Valid keys: {valid}")

@@ -1,0 +1,129 @@
+"""The reward plugin interface: declared, typed, tunable parameters and checked per-agent output."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import torch
+
+from erl_sb3.utils.config_files import unknown_key_error
+
+if TYPE_CHECKING:
+    from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
+
+
+class RewardError(RuntimeError):
+    """A reward plugin returned something that cannot go into a replay buffer."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """One declared parameter: default, valid bounds (inclusive) and the range Optuna searches."""
+
+    default: float | int
+    low: float | None = None
+    high: float | None = None
+    tune: tuple[float, float] | None = None
+    log: bool = False
+    type: type = float
+    doc: str = ""
+
+    def validate(self, name: str, owner: str, value: Any) -> float | int:
+        """Return ``value`` cast to the declared type, or raise naming the parameter and its range."""
+        valid = f"a {self.type.__name__} in [{self.low}, {self.high}]"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise TypeError(f"reward {owner!r} parameter {name}={value!r} has the wrong type: expected {valid}")
+        if self.type is int and not float(value).is_integer():
+            raise TypeError(f"reward {owner!r} parameter {name}={value!r} must be {valid}")
+        value = self.type(value)
+        if (
+            not math.isfinite(value)
+            or (self.low is not None and value < self.low)
+            or (self.high is not None and value > self.high)
+        ):
+            raise ValueError(f"reward {owner!r} parameter {name}={value!r} is out of bounds: expected {valid}")
+        return value
+
+
+class RewardFunction:
+    """Base class of every reward plugin.
+
+    Subclasses set ``name``, declare ``params`` and implement :meth:`compute`, which returns the
+    per-agent rewards (B, N) for the state after a step. Calling the instance runs ``compute``,
+    checks its output (on the first ``check_calls`` calls, and on every call when ``debug`` is set
+    or the environment variable ``ERL_SB3_DEBUG_REWARDS=1``) and sets dead agents' rewards to 0.
+    """
+
+    name: ClassVar[str] = ""
+    params: ClassVar[dict[str, Param]] = {}
+    #: False for a reward with no dense signal: the trainer then runs EA-only.
+    dense: ClassVar[bool] = True
+    check_calls: ClassVar[int] = 3
+
+    def __init__(self, debug: bool = False, **kwargs: Any) -> None:
+        for key in kwargs:
+            if key not in self.params:
+                raise unknown_key_error(f"reward {self.plugin_name!r}", key, self.params)
+        self.config = {k: p.validate(k, self.plugin_name, kwargs.get(k, p.default)) for k, p in self.params.items()}
+        for key, value in self.config.items():
+            setattr(self, key, value)
+        self.debug = debug or os.environ.get("ERL_SB3_DEBUG_REWARDS") == "1"
+        self._calls = 0
+
+    @property
+    def plugin_name(self) -> str:
+        return self.name or type(self).__name__
+
+    def compute(
+        self, sim: MOPBSSimulator, prev: MOPBSState, actions: torch.Tensor, state: MOPBSState
+    ) -> torch.Tensor:
+        """Per-agent rewards (B, N) for the transition ``prev --actions--> state``."""
+        raise NotImplementedError
+
+    def __call__(
+        self, sim: MOPBSSimulator, prev: MOPBSState, actions: torch.Tensor, state: MOPBSState
+    ) -> torch.Tensor:
+        out = self.compute(sim, prev, actions, state)
+        if self.debug or self._calls < self.check_calls:
+            self.check(out, state)
+        self._calls += 1
+        return torch.where(state.alive, out, torch.zeros((), dtype=out.dtype, device=out.device))
+
+    def check(self, out: Any, state: MOPBSState, where: str | None = None) -> None:
+        """Raise :class:`RewardError` unless ``out`` is a finite floating tensor shaped like ``alive``."""
+        where = where or f"at step {state.t}"
+        shape = tuple(state.alive.shape)
+        if not isinstance(out, torch.Tensor):
+            raise RewardError(f"reward {self.plugin_name!r} {where} returned {type(out).__name__}, expected a tensor")
+        if not out.is_floating_point():
+            raise RewardError(f"reward {self.plugin_name!r} {where} returned dtype {out.dtype}, expected floating")
+        if tuple(out.shape) != shape:
+            raise RewardError(
+                f"reward {self.plugin_name!r} {where} returned shape {tuple(out.shape)}, expected (B, N) = {shape}"
+            )
+        bad = ~torch.isfinite(out)
+        if bad.any():
+            idx = bad.nonzero()[:5].tolist()
+            raise RewardError(
+                f"reward {self.plugin_name!r} {where} returned non-finite values "
+                f"{out[bad][:5].tolist()} at (episode, agent) {idx}"
+            )
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.config.items())
+        return f"{type(self).__name__}({args})"
+
+
+class FunctionReward(RewardFunction):
+    """Wraps a plain callable ``fn(sim, prev, actions, state) -> (B, N)`` with the same checks."""
+
+    def __init__(self, fn: Any, debug: bool = False) -> None:
+        super().__init__(debug=debug)
+        self.fn = fn
+        self.name = getattr(fn, "__name__", type(fn).__name__)
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102 - see RewardFunction.compute
+        return self.fn(sim, prev, actions, state)

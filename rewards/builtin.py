@@ -1,0 +1,93 @@
+"""The built-in rewards (SPEC §1). They register through the ``erl_sb3.rewards`` entry points."""
+
+from __future__ import annotations
+
+import torch
+
+from erl_sb3.rewards.base import Param, RewardFunction
+from erl_sb3.sim.core import reachable, sq_dist
+
+
+class NoReward(RewardFunction):
+    """No dense reward: the trainer takes no gradient step, so MERL runs as the EA-only baseline."""
+
+    name = "none"
+    dense = False
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        return torch.zeros(state.alive.shape, dtype=sim.dtype, device=sim.device)
+
+
+class L1Reward(RewardFunction):
+    """L1, keep an optimal spacing: exp(-(d_min - dist_opt)^2 / (2 scale^2)).
+
+    d_min is the distance to the nearest other alive agent, or to the base when no other agent is
+    alive.
+    """
+
+    name = "l1"
+    params = {
+        "dist_opt": Param(15000.0, low=0.0, tune=(2000.0, 20000.0), doc="preferred spacing"),
+        "scale": Param(3000.0, low=1e-6, tune=(500.0, 10000.0), log=True, doc="width of the Gaussian"),
+    }
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        n = state.alive.shape[-1]
+        d = sq_dist(state.pos, state.pos).sqrt()  # (B, N, N)
+        other = state.alive.unsqueeze(-2) & ~torch.eye(n, dtype=torch.bool, device=d.device)
+        d_agent = torch.where(other, d, torch.full_like(d, torch.inf)).amin(-1)
+        d_base = (state.pos - sim.base).norm(dim=-1)
+        d_min = torch.where(other.any(-1), d_agent, d_base)
+        return torch.exp(-((d_min - self.dist_opt) ** 2) / (2 * self.scale**2))
+
+
+class L2Reward(RewardFunction):
+    """L2, go to tasks: exp(-d_task / distance_scalar), d_task = distance to the nearest incomplete
+    task; 0 once every task is complete."""
+
+    name = "l2"
+    params = {
+        "distance_scalar": Param(10000.0, low=1e-6, tune=(1000.0, 50000.0), log=True, doc="decay length"),
+    }
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        d = sq_dist(state.pos, state.tasks).sqrt()  # (B, N, K)
+        open_ = ~state.done_tasks.unsqueeze(-2)
+        d_task = torch.where(open_, d, torch.full_like(d, torch.inf)).amin(-1)
+        return torch.exp(-d_task / self.distance_scalar)  # exp(-inf) = 0 when all are done
+
+
+class GlobalReward(RewardFunction):
+    """The sparse global reward: G given to every (alive) agent on the last step, 0 before."""
+
+    name = "global"
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        last = sim.terminated(state) | sim.truncated(state)
+        g = torch.where(last, sim.global_reward(state), torch.zeros((), device=sim.device))
+        return g.unsqueeze(-1).expand_as(state.pos[..., 0]).contiguous()
+
+
+class DifferenceReward(RewardFunction):
+    """Difference reward D_i = G(z) - G(z without agent i), per step.
+
+    "Without agent i" is formed on this step's transition: agent i is taken out of the alive set
+    before this step's task completions and connectivity check, so it completes no task this step,
+    relays no one and is not counted alive; tasks done before this step stay done. D_i is therefore
+    1 for staying alive, plus the agents that survive only through i's relay, plus the tasks that
+    only i completed this step. All N counterfactuals run as one batch.
+    """
+
+    name = "difference"
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        n = state.alive.shape[-1]
+        without = prev.alive.unsqueeze(-2) & ~torch.eye(n, dtype=torch.bool, device=sim.device)  # (B, i, N)
+        at_task = sim.agents_at_tasks(state.pos, prev.alive, state.tasks)  # (B, N, K)
+        # Tasks done with agent i removed: done before, or reached this step by another agent.
+        done_wo = prev.done_tasks.unsqueeze(-2) | (at_task.unsqueeze(-3) & without.unsqueeze(-1)).any(-2)
+        pos = state.pos.unsqueeze(-3).expand(-1, n, -1, -1)
+        alive_wo = reachable(pos, without, sim.base, sim.scenario.comm_range)  # (B, i, N)
+        g = sim.global_reward(state).unsqueeze(-1)
+        g_wo = (done_wo.sum(-1) + alive_wo.sum(-1)).to(sim.dtype)
+        return g - g_wo

@@ -1,0 +1,1 @@
+"""Packaged Optuna search spaces: tuning/<name>.yaml."""
