@@ -35,7 +35,9 @@ class Param:
         """Return ``value`` cast to the declared type, or raise naming the parameter and its range."""
         valid = f"a {self.type.__name__} in [{self.low}, {self.high}]"
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise TypeError(f"reward {owner!r} parameter {name}={value!r} has the wrong type: expected {valid}")
+            raise TypeError(
+                f"reward {owner!r} parameter {name}={value!r} has the wrong type: expected {valid}"
+            )
         if self.type is int and not float(value).is_integer():
             raise TypeError(f"reward {owner!r} parameter {name}={value!r} must be {valid}")
         value = self.type(value)
@@ -44,7 +46,9 @@ class Param:
             or (self.low is not None and value < self.low)
             or (self.high is not None and value > self.high)
         ):
-            raise ValueError(f"reward {owner!r} parameter {name}={value!r} is out of bounds: expected {valid}")
+            raise ValueError(
+                f"reward {owner!r} parameter {name}={value!r} is out of bounds: expected {valid}"
+            )
         return value
 
 
@@ -67,7 +71,9 @@ class RewardFunction:
         for key in kwargs:
             if key not in self.params:
                 raise unknown_key_error(f"reward {self.plugin_name!r}", key, self.params)
-        self.config = {k: p.validate(k, self.plugin_name, kwargs.get(k, p.default)) for k, p in self.params.items()}
+        self.config = {
+            k: p.validate(k, self.plugin_name, kwargs.get(k, p.default)) for k, p in self.params.items()
+        }
         for key, value in self.config.items():
             setattr(self, key, value)
         self.debug = debug or os.environ.get("ERL_SB3_DEBUG_REWARDS") == "1"
@@ -97,9 +103,13 @@ class RewardFunction:
         where = where or f"at step {state.t}"
         shape = tuple(state.alive.shape)
         if not isinstance(out, torch.Tensor):
-            raise RewardError(f"reward {self.plugin_name!r} {where} returned {type(out).__name__}, expected a tensor")
+            raise RewardError(
+                f"reward {self.plugin_name!r} {where} returned {type(out).__name__}, expected a tensor"
+            )
         if not out.is_floating_point():
-            raise RewardError(f"reward {self.plugin_name!r} {where} returned dtype {out.dtype}, expected floating")
+            raise RewardError(
+                f"reward {self.plugin_name!r} {where} returned dtype {out.dtype}, expected floating"
+            )
         if tuple(out.shape) != shape:
             raise RewardError(
                 f"reward {self.plugin_name!r} {where} returned shape {tuple(out.shape)}, expected (B, N) = {shape}"

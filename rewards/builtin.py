@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import torch
-
 from erl_sb3.rewards.base import Param, RewardFunction
+
 from erl_sb3.sim.core import reachable, sq_dist
 
 

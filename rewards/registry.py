@@ -71,7 +71,9 @@ def load_reward_class(name: str) -> type[RewardFunction]:
 
 def _check_class(name: str, cls: Any) -> type[RewardFunction]:
     if not (isinstance(cls, type) and issubclass(cls, RewardFunction)):
-        raise RewardPluginError(f"reward {name!r} resolved to {cls!r}, which is not a RewardFunction subclass")
+        raise RewardPluginError(
+            f"reward {name!r} resolved to {cls!r}, which is not a RewardFunction subclass"
+        )
     return cls
 
 
@@ -90,7 +92,9 @@ def make_reward(spec: RewardSpec, default: str = "global") -> RewardFunction:
         params = dict(spec)
         name = params.pop("name", None)
         if not isinstance(name, str):
-            raise ValueError(f"a reward mapping needs a 'name' (one of {available_rewards()}), got {dict(spec)}")
+            raise ValueError(
+                f"a reward mapping needs a 'name' (one of {available_rewards()}), got {dict(spec)}"
+            )
         return load_reward_class(name)(**params)
     if callable(spec):
         return FunctionReward(spec)

@@ -37,7 +37,11 @@ def observation_space(scenario: Scenario) -> spaces.Box:
         i += k
     if scenario.obs_task_positions:
         rt = scenario.random_tasks
-        far = rt.radius[1] if rt is not None else max(np.hypot(*np.subtract(t, scenario.base)) for t in scenario.tasks)
+        far = (
+            rt.radius[1]
+            if rt is not None
+            else max(np.hypot(*np.subtract(t, scenario.base)) for t in scenario.tasks)
+        )
         low[i : i + 2 * k], high[i : i + 2 * k] = -far / scenario.obs_scale, far / scenario.obs_scale
         i += 2 * k
     if scenario.obs_time:
@@ -64,7 +68,9 @@ class MOPBSEnv(gym.Env):
         render_mode: str | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r} is not supported: use one of {self.metadata['render_modes']}")
+            raise ValueError(
+                f"render_mode={render_mode!r} is not supported: use one of {self.metadata['render_modes']}"
+            )
         self.scenario = make_scenario(scenario)
         self.sim = MOPBSSimulator(self.scenario, device=device)
         self.reward_fn = make_reward(reward)
@@ -87,7 +93,9 @@ class MOPBSEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         a = torch.as_tensor(np.asarray(action), device=self.sim.device).reshape(1, -1)
         if a.shape[1] != self.scenario.n_agents or (a < 0).any() or (a >= N_ACTIONS).any():
-            raise ValueError(f"action {action!r} is invalid: expected {self.scenario.n_agents} ints in [0, {N_ACTIONS})")
+            raise ValueError(
+                f"action {action!r} is invalid: expected {self.scenario.n_agents} ints in [0, {N_ACTIONS})"
+            )
         prev = self.state
         self.state = self.sim.step(prev, a)
         self._history.append(self.state)

@@ -83,7 +83,9 @@ class MOPBSSimulator:
         self.n_tasks = s.n_tasks
         self.horizon = s.horizon
 
-    def reset(self, batch_size: int, seed: int | None = None, generator: torch.Generator | None = None) -> MOPBSState:
+    def reset(
+        self, batch_size: int, seed: int | None = None, generator: torch.Generator | None = None
+    ) -> MOPBSState:
         """Start ``batch_size`` episodes with every agent at the base.
 
         Random task positions (when the scenario draws them) come from ``generator`` (a CPU

@@ -14,7 +14,16 @@ from matplotlib.colors import to_rgb  # noqa: E402
 
 from erl_sb3.sim.scenario import Scenario  # noqa: E402
 
-AGENT_COLOURS = ["tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+AGENT_COLOURS = [
+    "tab:green",
+    "tab:orange",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:olive",
+    "tab:cyan",
+    "tab:gray",
+]
 
 
 def draw_trajectory(
@@ -31,7 +40,9 @@ def draw_trajectory(
     tasks, done_tasks = np.asarray(tasks), np.asarray(done_tasks, dtype=bool)
     fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=100)
     base = np.asarray(scenario.base)
-    ax.add_patch(plt.Circle(base, scenario.comm_range, color="tab:blue", fill=False, ls="--", lw=1, alpha=0.6))
+    ax.add_patch(
+        plt.Circle(base, scenario.comm_range, color="tab:blue", fill=False, ls="--", lw=1, alpha=0.6)
+    )
     steps = positions.shape[0]
     for n in range(positions.shape[1]):
         # Points while alive, plus the point where the agent died (it stays there afterwards).
@@ -41,7 +52,8 @@ def draw_trajectory(
         shade = np.linspace(0.25, 1.0, len(path))[:, None]
         colours = 1 - shade * (1 - np.array(to_rgb(AGENT_COLOURS[n % len(AGENT_COLOURS)])))
         ax.plot(path[:, 0], path[:, 1], color=AGENT_COLOURS[n % len(AGENT_COLOURS)], lw=0.6, alpha=0.4)
-        ax.scatter(path[:, 0], path[:, 1], c=colours, s=10, label=f"agent {n}", zorder=3)
+        ax.scatter(path[:, 0], path[:, 1], c=colours, s=10, zorder=3)
+        ax.scatter([], [], color=AGENT_COLOURS[n % len(AGENT_COLOURS)], s=10, label=f"agent {n}")
         if not alive[-1, n]:
             ax.scatter(*path[-1], marker="x", s=90, color="black", zorder=4)
     for k, (x, y) in enumerate(tasks):
@@ -53,9 +65,13 @@ def draw_trajectory(
         ax.add_patch(plt.Circle((x, y), scenario.task_radius, color="red", alpha=0.15))
     ax.scatter(*base, s=120, color="tab:blue", zorder=5, label="base")
     g = int(done_tasks.sum() + alive[-1].sum())
-    ax.set_title(title or f"G = {g}  ({int(done_tasks.sum())} tasks, {int(alive[-1].sum())} agents connected)")
+    ax.set_title(
+        title or f"G = {g}  ({int(done_tasks.sum())} tasks, {int(alive[-1].sum())} agents connected)"
+    )
     ax.set_aspect("equal")
-    span = max(np.abs(np.concatenate([tasks - base, positions.reshape(-1, 2) - base])).max(), scenario.comm_range)
+    span = max(
+        np.abs(np.concatenate([tasks - base, positions.reshape(-1, 2) - base])).max(), scenario.comm_range
+    )
     ax.set_xlim(base[0] - 1.1 * span, base[0] + 1.1 * span)
     ax.set_ylim(base[1] - 1.1 * span, base[1] + 1.1 * span)
     ax.legend(loc="lower left", fontsize=7, markerscale=0.8)

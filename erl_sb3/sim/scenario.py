@@ -157,7 +157,9 @@ def _build_sub(cls: type, key: str, value: Any) -> Any:
     return cls(**out)
 
 
-def make_scenario(spec: str | Path | Mapping[str, Any] | Scenario | None = None, **overrides: Any) -> Scenario:
+def make_scenario(
+    spec: str | Path | Mapping[str, Any] | Scenario | None = None, **overrides: Any
+) -> Scenario:
     """Build a Scenario from a name in ``configs/scenario/``, a YAML path, a mapping or a Scenario.
 
     Keyword overrides replace single keys, e.g. ``make_scenario("paper", horizon=50)``.

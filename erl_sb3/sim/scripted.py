@@ -1,0 +1,80 @@
+"""Hand-written reference policies: the scripted relay-chain plan and a uniform random policy.
+
+They set the scale of the results (SPEC §1): random scores G ~ 4 on the paper scenario, the
+relay chains score the full 8.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
+
+
+def greedy_actions(sim: MOPBSSimulator, pos: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """(B, N) the action whose move brings each agent closest to its target (B, N, 2)."""
+    after = pos.unsqueeze(-2) + sim.moves  # (B, N, 8, 2)
+    return (after - targets.unsqueeze(-2)).square().sum(-1).argmin(-1)
+
+
+class RelayChainPolicy:
+    """Pairs of agents form two-hop chains: a relay holds a point between two neighbouring tasks
+    at ``relay_radius`` from the base, the tip visits its pair's tasks in turn.
+
+    Works for an even number of agents with the tasks sorted by bearing and split evenly between
+    the pairs (the paper scenario: two pairs, two tasks each).
+    """
+
+    def __init__(self, sim: MOPBSSimulator, relay_radius: float = 15000.0) -> None:
+        if sim.n_agents % 2 or sim.n_tasks % (sim.n_agents // 2):
+            raise ValueError(
+                f"RelayChainPolicy needs an even n_agents dividing the tasks into pairs' shares, "
+                f"got n_agents={sim.n_agents}, n_tasks={sim.n_tasks}"
+            )
+        self.sim = sim
+        self.relay_radius = relay_radius
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        sim, b = self.sim, state.batch_size
+        pairs = sim.n_agents // 2
+        rel = state.tasks - sim.base
+        order = torch.atan2(rel[..., 1], rel[..., 0]).argsort(-1, descending=True)  # (B, K)
+        share = order.view(b, pairs, -1)  # task indices of each pair, by bearing
+        share_pos = torch.gather(state.tasks, 1, share.flatten(1).unsqueeze(-1).expand(-1, -1, 2)).view(
+            b, pairs, -1, 2
+        )
+        share_done = torch.gather(state.done_tasks, 1, share.flatten(1)).view(b, pairs, -1)
+        # Tip target: the first open task of its share (the last one once all are done).
+        first_open = torch.where(share_done.all(-1), share_done.shape[-1] - 1, (~share_done).int().argmax(-1))
+        tip_target = torch.gather(share_pos, 2, first_open[..., None, None].expand(-1, -1, 1, 2)).squeeze(2)
+        mid = share_pos.mean(2) - sim.base
+        relay_target = sim.base + self.relay_radius * mid / mid.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        targets = torch.stack([tip_target, relay_target], 2).view(b, sim.n_agents, 2)
+        return greedy_actions(sim, state.pos, targets)
+
+
+class RandomPolicy:
+    """Uniform random joint actions from a seeded generator."""
+
+    def __init__(self, sim: MOPBSSimulator, seed: int = 0) -> None:
+        self.sim = sim
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        a = torch.randint(N_ACTIONS, (state.batch_size, self.sim.n_agents), generator=self.generator)
+        return a.to(self.sim.device)
+
+
+def run_policy(
+    sim: MOPBSSimulator, policy, batch_size: int, seed: int = 0
+) -> tuple[MOPBSState, list[MOPBSState]]:
+    """Roll ``policy(state) -> actions`` for a whole episode; returns the final state and history."""
+    state = sim.reset(batch_size, seed=seed)
+    history = [state]
+    while not sim.truncated(state) and not bool(sim.terminated(state).all()):
+        state = sim.step(state, policy(state))
+        history.append(state)
+    return state, history
+
+
+__all__ = ["RandomPolicy", "RelayChainPolicy", "greedy_actions", "run_policy"]

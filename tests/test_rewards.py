@@ -1,0 +1,278 @@
+"""Reward formulas against hand computations, plugin discovery through real metadata, every error."""
+
+import math
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from erl_sb3.rewards import (
+    L1Reward,
+    RewardError,
+    RewardFunction,
+    RewardPluginError,
+    available_rewards,
+    load_reward_class,
+    make_reward,
+)
+
+import erl_sb3
+from erl_sb3.sim import MOPBSSimulator, MOPBSState, make_scenario
+from erl_sb3.utils.config_files import config_dir
+
+pytestmark = pytest.mark.filterwarnings("ignore:every task lies within comm_range")
+
+
+def sim_and_state(pos, alive, tasks=((30000.0, 0.0),), done=None, comm_range=20000.0, t=1, horizon=100):
+    sim = MOPBSSimulator(
+        make_scenario(
+            "paper", tasks=[list(x) for x in tasks], n_agents=len(pos), comm_range=comm_range, horizon=horizon
+        )
+    )
+    done = done if done is not None else [False] * len(tasks)
+    state = MOPBSState(
+        torch.tensor([pos], dtype=torch.float32),
+        torch.tensor([alive]),
+        torch.tensor([done]),
+        torch.tensor([tasks], dtype=torch.float32),
+        t,
+    )
+    return sim, state
+
+
+def call(reward, sim, state, prev=None):
+    prev = prev if prev is not None else state
+    return reward(sim, prev, torch.zeros_like(state.alive, dtype=torch.long), state)[0].tolist()
+
+
+def test_l1_nearest_other_alive_agent_and_base_when_alone():
+    sim, s = sim_and_state(
+        [[0.0, 0.0], [15000.0, 0.0], [15000.0, 6000.0], [100.0, 100.0]], [True, True, True, False]
+    )
+    r = call(L1Reward(), sim, s)
+    g = lambda d: math.exp(-((d - 15000.0) ** 2) / (2 * 3000.0**2))  # noqa: E731
+    # Agent 0: nearest alive other is agent 1 at 15000 (dead agent 3 at 141 does not count).
+    assert r[0] == pytest.approx(g(15000.0))
+    assert r[1] == pytest.approx(g(6000.0)) and r[2] == pytest.approx(g(6000.0))
+    assert r[3] == 0.0  # dead
+    sim, s = sim_and_state([[9000.0, 12000.0], [0.0, 0.0]], [True, False])
+    assert call(L1Reward(dist_opt=12000.0, scale=1000.0), sim, s)[0] == pytest.approx(
+        math.exp(-((15000.0 - 12000.0) ** 2) / (2 * 1000.0**2))
+    )
+
+
+def test_l2_nearest_incomplete_task_and_zero_when_all_done():
+    tasks = ((10000.0, 0.0), (0.0, 3000.0))
+    sim, s = sim_and_state([[0.0, 0.0], [10000.0, 1000.0]], [True, True], tasks=tasks, done=[False, True])
+    r = call(make_reward("l2"), sim, s)
+    assert r[0] == pytest.approx(math.exp(-10000.0 / 10000.0))  # the done task at 3000 is ignored
+    assert r[1] == pytest.approx(math.exp(-1000.0 / 10000.0))
+    sim, s = sim_and_state([[0.0, 0.0]], [True], tasks=tasks, done=[True, True])
+    assert call(make_reward("l2"), sim, s) == [0.0]
+
+
+def test_global_reward_only_on_the_last_step():
+    sim, s = sim_and_state([[0.0, 0.0], [1.0, 0.0]], [True, False], done=[True], t=50)
+    assert call(make_reward("global"), sim, s) == [0.0, 0.0]
+    s = s._replace(t=100)
+    assert call(make_reward("global"), sim, s) == [2.0, 0.0]  # G = 1 task + 1 alive; the dead get 0
+
+
+def test_difference_reward_on_a_relay_chain():
+    # base -- relay (agent 0, 15000) -- tip (agent 1, at the task 30000); agent 2 idles at the base.
+    tasks = ((30000.0, 0.0),)
+    pos = [[15000.0, 0.0], [30000.0, 0.0], [0.0, 0.0]]
+    sim, s = sim_and_state(pos, [True, True, True], tasks=tasks, done=[True])
+    prev = s._replace(done_tasks=torch.tensor([[False]]), t=0)
+    r = call(make_reward("difference"), sim, s, prev)
+    # Removing the relay kills the tip: D_relay = 1 (itself) + 1 (the tip).
+    # Removing the tip loses the task it alone completed this step: D_tip = 1 + 1.
+    # Removing the idle agent loses only itself.
+    assert r == [2.0, 2.0, 1.0]
+    # A task done in an earlier step is not credited again.
+    r = call(make_reward("difference"), sim, s, s._replace(t=0))
+    assert r == [2.0, 1.0, 1.0]
+
+
+def test_dead_agents_get_zero_whatever_the_plugin_returns():
+    class Ones(RewardFunction):
+        def compute(self, sim, prev, actions, state):
+            return torch.ones(state.alive.shape)
+
+    sim, s = sim_and_state([[0.0, 0.0], [1.0, 0.0]], [True, False])
+    assert call(Ones(), sim, s) == [1.0, 0.0]
+
+
+def test_plugin_configs_equal_plugin_defaults():
+    for path in sorted((config_dir() / "reward").glob("*.yaml")):
+        data = yaml.safe_load(path.read_text())
+        name = data.pop("name")
+        assert name == path.stem
+        cls = load_reward_class(name)
+        assert data == {k: p.default for k, p in cls.params.items()}, path
+
+
+def test_make_reward_accepts_names_mappings_classes_instances_and_paths():
+    assert isinstance(make_reward("l1"), L1Reward)
+    r = make_reward({"name": "l1", "dist_opt": 12000})
+    assert r.dist_opt == 12000.0 and r.scale == 3000.0
+    assert make_reward("erl_sb3.rewards.builtin:L2Reward").distance_scalar == 10000.0
+    inst = L1Reward(scale=10.0)
+    assert make_reward(inst) is inst and isinstance(make_reward(L1Reward), L1Reward)
+    env = erl_sb3.MOPBSEnv(reward={"name": "l2", "distance_scalar": 5000.0})
+    assert env.reward_fn.distance_scalar == 5000.0
+
+
+def test_unknown_name_lists_the_available_ones():
+    with pytest.raises(
+        RewardPluginError, match=r"unknown reward 'l3'.*\['difference', 'global', 'l1', 'l2', 'none'"
+    ):
+        make_reward("l3")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        (
+            {"dist_opt": "far"},
+            TypeError,
+            r"dist_opt='far' has the wrong type: expected a float in \[0.0, None\]",
+        ),
+        ({"dist_opt": -1.0}, ValueError, r"dist_opt=-1.0 is out of bounds"),
+        ({"scale": 0.0}, ValueError, r"scale=0.0 is out of bounds: expected a float in \[1e-06, None\]"),
+        ({"dist_opt": float("nan")}, ValueError, r"out of bounds"),
+        ({"dist": 1.0}, KeyError, r"unknown key 'dist'.*Did you mean 'dist_opt'"),
+    ],
+)
+def test_bad_parameters(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        make_reward({"name": "l1", **kwargs})
+
+
+def write_distribution(root: Path, dist: str, module: str, source: str, entry_points: dict[str, str]) -> None:
+    """A real installed distribution: ``<dist>.dist-info`` with METADATA and entry_points.txt."""
+    (root / f"{module}.py").write_text(textwrap.dedent(source))
+    info = root / f"{dist.replace('-', '_')}-1.0.dist-info"  # the wheel spec's folder name
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
+    lines = "\n".join(f"{k} = {v}" for k, v in entry_points.items())
+    (info / "entry_points.txt").write_text(f"[erl_sb3.rewards]\n{lines}\n")
+
+
+@pytest.fixture
+def site(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield tmp_path
+    for name in [m for m in sys.modules if m.startswith("thirdparty_")]:
+        del sys.modules[name]
+
+
+PLUGIN = """
+import torch
+from erl_sb3.rewards import Param, RewardFunction
+
+class Stay(RewardFunction):
+    name = "stay"
+    params = {"weight": Param(2.0, low=0.0, tune=(0.1, 10.0), log=True)}
+
+    def compute(self, sim, prev, actions, state):
+        return self.weight * (state.pos - sim.base).norm(dim=-1) / sim.scenario.comm_range
+
+class NaN(RewardFunction):
+    def compute(self, sim, prev, actions, state):
+        return torch.full(state.alive.shape, float("nan"))
+
+class WrongShape(RewardFunction):
+    def compute(self, sim, prev, actions, state):
+        return torch.zeros(state.alive.shape[0])
+
+class Ints(RewardFunction):
+    def compute(self, sim, prev, actions, state):
+        return torch.zeros(state.alive.shape, dtype=torch.long)
+"""
+
+
+def test_third_party_plugin_discovered_through_entry_points(site):
+    write_distribution(site, "thirdparty-stay", "thirdparty_stay", PLUGIN, {"stay": "thirdparty_stay:Stay"})
+    assert "stay" in available_rewards()
+    env = erl_sb3.MOPBSEnv(reward={"name": "stay", "weight": 4.0})
+    env.reset(seed=0)
+    _, _, _, _, info = env.step([0, 0, 0, 0])
+    np.testing.assert_allclose(info["agent_rewards"], [4.0 * 1000 / 20000] * 4, rtol=1e-6)
+    with pytest.raises(ValueError, match=r"weight=-1.0 is out of bounds"):
+        make_reward({"name": "stay", "weight": -1})
+
+
+def test_broken_plugin_is_named_and_the_others_still_work(site):
+    write_distribution(
+        site,
+        "thirdparty-broken",
+        "thirdparty_broken",
+        "import not_a_module_xyz\n",
+        {"broken": "thirdparty_broken:X"},
+    )
+    with pytest.raises(
+        RewardPluginError, match=r"'broken'.*thirdparty-broken.*failed to import.*not_a_module_xyz"
+    ):
+        make_reward("broken")
+    assert isinstance(make_reward("l1"), L1Reward)
+
+
+def test_two_plugins_with_one_name_are_reported(site):
+    write_distribution(site, "thirdparty-a", "thirdparty_a", PLUGIN, {"twin": "thirdparty_a:Stay"})
+    write_distribution(site, "thirdparty-b", "thirdparty_b", PLUGIN, {"twin": "thirdparty_b:Stay"})
+    with pytest.raises(
+        RewardPluginError, match=r"'twin' is registered more than once.*thirdparty-a.*thirdparty-b"
+    ):
+        make_reward("twin")
+
+
+def test_entry_point_that_is_not_a_reward_class(site):
+    write_distribution(site, "thirdparty-odd", "thirdparty_odd", "X = 3\n", {"odd": "thirdparty_odd:X"})
+    with pytest.raises(RewardPluginError, match="not a RewardFunction subclass"):
+        make_reward("odd")
+
+
+@pytest.mark.parametrize(
+    ("cls", "match"),
+    [
+        ("NaN", r"reward 'NaN' at step 1 returned non-finite values \[nan"),
+        ("WrongShape", r"reward 'WrongShape' at step 1 returned shape \(1,\), expected \(B, N\) = \(1, 4\)"),
+        ("Ints", r"reward 'Ints' at step 1 returned dtype torch.int64, expected floating"),
+    ],
+)
+def test_bad_plugin_output_fails_naming_plugin_step_and_values(site, cls, match):
+    write_distribution(site, "thirdparty-bad", "thirdparty_bad", PLUGIN, {})
+    env = erl_sb3.MOPBSEnv(reward=f"thirdparty_bad:{cls}")
+    env.reset(seed=0)
+    with pytest.raises(RewardError, match=match):
+        env.step([0, 0, 0, 0])
+
+
+def test_output_checks_run_on_first_calls_and_always_in_debug_mode(site, monkeypatch):
+    class LateNaN(RewardFunction):
+        def compute(self, sim, prev, actions, state):
+            value = float("nan") if state.t > 5 else 0.0
+            return torch.full(state.alive.shape, value)
+
+    env = erl_sb3.MOPBSEnv(reward=LateNaN())
+    env.reset(seed=0)
+    for _ in range(8):  # unchecked after the first calls: the hot path stays cheap
+        env.step([0, 0, 0, 0])
+    env = erl_sb3.MOPBSEnv(reward=LateNaN(debug=True))
+    env.reset(seed=0)
+    with pytest.raises(RewardError, match="at step 6"):
+        for _ in range(8):
+            env.step([0, 0, 0, 0])
+    monkeypatch.setenv("ERL_SB3_DEBUG_REWARDS", "1")
+    assert LateNaN().debug
+
+
+def test_plain_callable_reward_is_checked():
+    env = erl_sb3.MOPBSEnv(reward=lambda sim, prev, actions, state: torch.ones(3))
+    env.reset(seed=0)
+    with pytest.raises(RewardError, match=r"'<lambda>'.*shape \(3,\)"):
+        env.step([0, 0, 0, 0])
