@@ -1,0 +1,158 @@
+"""Replay buffer with per-agent rewards, per-agent dones and alive masks."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.vec_env import VecNormalize
+
+
+class MultiAgentReplayBufferSamples(NamedTuple):
+    observations: th.Tensor  # (B, obs_dim)
+    actions: th.Tensor  # (B, N) long
+    next_observations: th.Tensor  # (B, obs_dim)
+    dones: th.Tensor  # (B, N) float: agent i's value stops at s' (it died, or the episode ended)
+    rewards: th.Tensor  # (B, N) float
+    alive: th.Tensor  # (B, N) float: agent i was alive at s (its head learns from this row)
+
+
+class MultiAgentReplayBuffer(ReplayBuffer):
+    """SB3 ``ReplayBuffer`` whose rewards and dones are per agent and which stores alive masks.
+
+    Transitions arrive through ``add`` (SB3's own rollout collection; the per-agent values come
+    from ``info["agent_rewards"]``, ``info["alive"]`` and ``info["prev_alive"]``) or through
+    :meth:`extend_batch` (the EA's rollouts: one slice write per array). Actions are stored as
+    uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 120 MiB.
+    Sampling draws from the buffer's own seeded generator, so it is part of the saved state.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.MultiDiscrete,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        seed: int | None = None,
+    ) -> None:
+        if optimize_memory_usage:
+            raise ValueError("MultiAgentReplayBuffer does not support optimize_memory_usage=True")
+        super().__init__(
+            buffer_size, observation_space, action_space, device, n_envs, False, handle_timeout_termination
+        )
+        n = len(action_space.nvec)
+        shape = (self.buffer_size, self.n_envs)
+        # Replace the parent's scalar-reward arrays (np.zeros pages were never touched).
+        self.observations = np.zeros((*shape, *self.obs_shape), dtype=np.float32)
+        self.next_observations = np.zeros((*shape, *self.obs_shape), dtype=np.float32)
+        self.actions = np.zeros((*shape, n), dtype=np.uint8 if action_space.nvec.max() <= 256 else np.int64)
+        self.rewards = np.zeros((*shape, n), dtype=np.float32)
+        self.dones = np.zeros((*shape, n), dtype=bool)
+        self.alive = np.zeros((*shape, n), dtype=bool)
+        # Time-outs are folded into the per-agent dones when a transition is written.
+        self.timeouts = np.zeros((0, self.n_envs), dtype=bool)
+        self.rng = np.random.default_rng(seed)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the stored arrays."""
+        arrays = (
+            self.observations,
+            self.next_observations,
+            self.actions,
+            self.rewards,
+            self.dones,
+            self.alive,
+        )
+        return sum(a.nbytes for a in arrays)
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """One transition per env, as SB3's ``collect_rollouts`` gives them."""
+        rewards = np.stack([info["agent_rewards"] for info in infos])
+        alive_next = np.stack([info["alive"] for info in infos])
+        prev_alive = np.stack([info["prev_alive"] for info in infos])
+        timeouts = np.array([info.get("TimeLimit.truncated", False) for info in infos])
+        ended = np.asarray(done, dtype=bool) & ~(timeouts & self.handle_timeout_termination)
+        # Agent i's value stops when it dies, or when the episode ends for a reason other than time.
+        dones = ~alive_next | ended[:, None]
+        self._write(
+            slice(self.pos, self.pos + 1), obs[None], next_obs[None], action.reshape(1, self.n_envs, -1),
+            rewards[None], dones[None], prev_alive[None],
+        )  # fmt: skip
+
+    def extend_batch(
+        self,
+        observations: np.ndarray | th.Tensor,
+        actions: np.ndarray | th.Tensor,
+        next_observations: np.ndarray | th.Tensor,
+        rewards: np.ndarray | th.Tensor,
+        dones: np.ndarray | th.Tensor,
+        alive: np.ndarray | th.Tensor,
+    ) -> None:
+        """Write T transitions at once (leading dim T, a multiple of ``n_envs``) with one slice write
+        per array (two where the ring wraps around); when T exceeds the capacity, the newest stay."""
+        arrays = [_numpy(x) for x in (observations, next_observations, actions, rewards, dones, alive)]
+        t = arrays[0].shape[0]
+        if t % self.n_envs:
+            raise ValueError(f"extend_batch needs a multiple of n_envs={self.n_envs} transitions, got {t}")
+        rows = t // self.n_envs
+        arrays = [a.reshape(rows, self.n_envs, *a.shape[1:]) for a in arrays]
+        if rows > self.buffer_size:
+            arrays = [a[-self.buffer_size :] for a in arrays]
+            self.pos = (self.pos + rows - self.buffer_size) % self.buffer_size
+            self.full = True
+            rows = self.buffer_size
+        first = min(rows, self.buffer_size - self.pos)
+        self._write(slice(self.pos, self.pos + first), *(a[:first] for a in arrays))
+        if first < rows:
+            self._write(slice(0, rows - first), *(a[first:] for a in arrays))
+
+    def _write(self, rows: slice, obs, next_obs, actions, rewards, dones, alive) -> None:
+        self.observations[rows] = obs
+        self.next_observations[rows] = next_obs
+        self.actions[rows] = actions
+        self.rewards[rows] = rewards
+        self.dones[rows] = dones
+        self.alive[rows] = alive
+        self.pos = rows.stop
+        if self.pos == self.buffer_size:
+            self.full = True
+            self.pos = 0
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
+        upper = self.buffer_size if self.full else self.pos
+        if upper == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        return self._get_samples(self.rng.integers(0, upper, size=batch_size), env=env)
+
+    def _get_samples(
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> MultiAgentReplayBufferSamples:
+        env_inds = self.rng.integers(0, self.n_envs, size=len(batch_inds))
+        data = (
+            self._normalize_obs(self.observations[batch_inds, env_inds], env),
+            self.actions[batch_inds, env_inds].astype(np.int64),
+            self._normalize_obs(self.next_observations[batch_inds, env_inds], env),
+            self.dones[batch_inds, env_inds].astype(np.float32),
+            self._normalize_reward(self.rewards[batch_inds, env_inds], env),
+            self.alive[batch_inds, env_inds].astype(np.float32),
+        )
+        return MultiAgentReplayBufferSamples(*(self.to_torch(d) for d in data))
+
+
+def _numpy(x: np.ndarray | th.Tensor) -> np.ndarray:
+    return x.detach().cpu().numpy() if isinstance(x, th.Tensor) else np.asarray(x)

@@ -1,0 +1,116 @@
+"""Shared-trunk, one-head-per-agent Q-network and its DQN policy (paper §III-B, Fig. 3)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_mlp
+from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
+from torch import nn
+
+
+def _check_action_space(action_space: spaces.Space) -> tuple[int, int]:
+    if not isinstance(action_space, spaces.MultiDiscrete) or len(set(action_space.nvec.tolist())) != 1:
+        raise ValueError(
+            f"MultiHeadQNetwork needs a MultiDiscrete action space with one action count per agent, got {action_space}"
+        )
+    return len(action_space.nvec), int(action_space.nvec[0])
+
+
+class MultiHeadQNetwork(QNetwork):
+    """Q-values (batch, n_agents, n_actions): a shared ``trunk`` MLP over the joint observation and
+    one head per agent in ``heads`` (a linear layer, or a small MLP when ``head_arch`` is given)."""
+
+    action_space: spaces.MultiDiscrete
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.MultiDiscrete,
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        net_arch: list[int] | None = None,
+        head_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+    ) -> None:
+        # QNetwork.__init__ builds one head over action_space.n, which MultiDiscrete lacks: skip it.
+        BasePolicy.__init__(
+            self,
+            observation_space,
+            action_space,
+            features_extractor=features_extractor,
+            normalize_images=normalize_images,
+        )
+        self.n_agents, self.n_actions = _check_action_space(action_space)
+        self.net_arch = net_arch if net_arch is not None else [64, 64]
+        self.head_arch = head_arch or []
+        self.activation_fn = activation_fn
+        self.features_dim = features_dim
+        # Every trunk layer, the last included, is followed by its activation.
+        self.trunk = nn.Sequential(*create_mlp(features_dim, -1, self.net_arch, activation_fn))
+        latent = self.net_arch[-1] if self.net_arch else features_dim
+        self.heads = nn.ModuleList(
+            nn.Sequential(*create_mlp(latent, self.n_actions, self.head_arch, activation_fn))
+            for _ in range(self.n_agents)
+        )
+
+    def latent(self, obs: th.Tensor) -> th.Tensor:
+        """The trunk's output (batch, latent)."""
+        return self.trunk(self.extract_features(obs, self.features_extractor))
+
+    def head_values(self, latent: th.Tensor) -> th.Tensor:
+        """(batch, n_agents, n_actions) from the trunk's output."""
+        return th.stack([head(latent) for head in self.heads], dim=-2)
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        return self.head_values(self.latent(obs))
+
+    def _predict(self, observation: th.Tensor, deterministic: bool = True) -> th.Tensor:
+        return self(observation).argmax(dim=-1)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(head_arch=self.head_arch)
+        return data
+
+
+class MultiHeadDQNPolicy(DQNPolicy):
+    """DQN policy over :class:`MultiHeadQNetwork`. With ``train_trunk=False`` (the paper) the
+    optimizer holds only the heads' parameters, so RL never changes the evolved trunk."""
+
+    q_net: MultiHeadQNetwork
+    q_net_target: MultiHeadQNetwork
+
+    def __init__(
+        self,
+        *args: Any,
+        head_arch: list[int] | None = None,
+        train_trunk: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        self.head_arch = head_arch
+        self.train_trunk = train_trunk
+        super().__init__(*args, **kwargs)
+
+    def make_q_net(self) -> MultiHeadQNetwork:
+        net_args = self._update_features_extractor(self.net_args, features_extractor=None)
+        return MultiHeadQNetwork(head_arch=self.head_arch, **net_args).to(self.device)
+
+    def _build(self, lr_schedule) -> None:
+        super()._build(lr_schedule)
+        if not self.train_trunk:
+            self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
+                self.q_net.heads.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+            )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(head_arch=self.head_arch, train_trunk=self.train_trunk)
+        return data
+
+
+MlpPolicy = MultiHeadDQNPolicy

@@ -1,0 +1,214 @@
+"""MultiHeadDQN: shapes, heads-only training, per-head TD targets, the buffer, vectors, save/load."""
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.logger import configure
+
+from erl_sb3 import MOPBSEnv, MultiHeadDQN
+from erl_sb3.dqn import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples, MultiHeadQNetwork
+
+
+def make_model(**kw):
+    args = dict(
+        learning_starts=0, buffer_size=5000, seed=0, batch_size=32, policy_kwargs=dict(net_arch=[32, 32])
+    )
+    args.update(kw)
+    return MultiHeadDQN("MlpPolicy", MOPBSEnv(reward="l2"), **args)
+
+
+def fill_random(model, n=500, seed=0):
+    rng = np.random.default_rng(seed)
+    obs = rng.normal(size=(n, 12)).astype(np.float32)
+    model.replay_buffer.extend_batch(
+        obs,
+        rng.integers(0, 8, size=(n, 4)),
+        obs + 0.01,
+        rng.random((n, 4)).astype(np.float32),
+        rng.random((n, 4)) < 0.1,
+        rng.random((n, 4)) < 0.9,
+    )
+
+
+def test_shapes_and_mlppolicy_alias():
+    model = make_model()
+    assert isinstance(model.q_net, MultiHeadQNetwork)
+    assert len(model.q_net.heads) == 4
+    obs = th.randn(7, 12)
+    assert model.q_net(obs).shape == (7, 4, 8)
+    actions, _ = model.predict(obs.numpy(), deterministic=True)
+    assert actions.shape == (7, 4)
+    single, _ = model.predict(obs[0].numpy(), deterministic=True)
+    assert single.shape == (4,)
+    np.testing.assert_array_equal(actions, model.q_net(obs).argmax(-1).numpy())
+
+
+def test_head_mlp_option():
+    model = make_model(policy_kwargs=dict(net_arch=[16], head_arch=[8]))
+    assert [type(m).__name__ for m in model.q_net.heads[0]] == ["Linear", "ReLU", "Linear"]
+    assert model.q_net(th.randn(2, 12)).shape == (2, 4, 8)
+
+
+@pytest.mark.parametrize("train_trunk", [False, True])
+def test_train_trunk_switch(train_trunk):
+    model = make_model(train_trunk=train_trunk, learning_rate=1e-2)
+    fill_random(model)
+    trunk = [p.detach().clone() for p in model.q_net.trunk.parameters()]
+    heads = [p.detach().clone() for p in model.q_net.heads.parameters()]
+    model.train(gradient_steps=5, batch_size=64)
+    trunk_same = all(th.equal(a, b) for a, b in zip(trunk, model.q_net.trunk.parameters(), strict=True))
+    heads_same = all(th.equal(a, b) for a, b in zip(heads, model.q_net.heads.parameters(), strict=True))
+    assert not heads_same
+    assert trunk_same is not train_trunk
+    n_opt = sum(p.numel() for g in model.policy.optimizer.param_groups for p in g["params"])
+    expected = model.q_net if train_trunk else model.q_net.heads
+    assert n_opt == sum(p.numel() for p in expected.parameters())
+
+
+def hand_batch():
+    obs = th.tensor([[0.1] * 12, [0.2] * 12, [0.3] * 12])
+    nxt = th.tensor([[0.4] * 12, [0.5] * 12, [0.6] * 12])
+    actions = th.tensor([[0, 1, 2, 3], [4, 5, 6, 7], [7, 7, 7, 7]])
+    rewards = th.tensor([[1.0, 0.0, 0.5, 2.0], [0.0, 1.0, 1.0, 1.0], [3.0, 3.0, 3.0, 3.0]])
+    dones = th.tensor([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0]])
+    alive = th.tensor([[1.0, 1.0, 1.0, 0.0], [1.0, 0.0, 1.0, 0.0], [1.0, 1.0, 1.0, 0.0]])
+    return MultiAgentReplayBufferSamples(obs, actions, nxt, dones, rewards, alive)
+
+
+def test_td_targets_and_head_losses_equal_a_direct_computation():
+    model = make_model(gamma=0.9)
+    with th.no_grad():
+        model.q_net_target.heads[1][0].bias.add_(1.0)  # target differs from the online net
+    data = hand_batch()
+    target = model.td_targets(data)
+    losses = model.head_losses(data)
+    for i in range(4):
+        rows, total = 0, 0.0
+        for b in range(3):
+            q_next = model.q_net_target(data.next_observations[b : b + 1])[0, i].max()
+            y = data.rewards[b, i] + 0.9 * (1 - data.dones[b, i]) * q_next
+            assert target[b, i].item() == pytest.approx(y.item(), abs=1e-6)
+            if data.alive[b, i]:
+                q = model.q_net(data.observations[b : b + 1])[0, i, data.actions[b, i]]
+                total += (q - y).item() ** 2
+                rows += 1
+        assert losses[i].item() == pytest.approx(total / max(rows, 1), abs=1e-5)
+
+
+def test_dead_agent_transitions_contribute_nothing_to_its_head():
+    model = make_model()
+    data = hand_batch()
+    changed = data._replace(rewards=data.rewards.clone())
+    changed.rewards[:, 3] = 1000.0  # agent 3 is dead in every row
+    changed.rewards[1, 1] = -50.0  # agent 1 is dead in row 1
+    assert th.allclose(model.head_losses(data), model.head_losses(changed))
+    model.policy.optimizer.zero_grad()
+    model.head_losses(changed).sum().backward()
+    assert all(p.grad is None or not p.grad.any() for p in model.q_net.heads[3].parameters())
+    assert any(p.grad.abs().sum() > 0 for p in model.q_net.heads[0].parameters())
+
+
+def test_buffer_wrap_around_keeps_the_newest():
+    env = MOPBSEnv()
+    buf = MultiAgentReplayBuffer(10, env.observation_space, env.action_space, device="cpu", seed=0)
+
+    def batch(start, n):
+        idx = np.arange(start, start + n, dtype=np.float32)
+        obs = np.repeat(idx[:, None], 12, 1)
+        return (
+            obs,
+            np.zeros((n, 4), int),
+            obs + 0.5,
+            np.repeat(idx[:, None], 4, 1),
+            np.zeros((n, 4), bool),
+            np.ones((n, 4), bool),
+        )
+
+    buf.extend_batch(*batch(0, 7))
+    assert buf.pos == 7 and not buf.full
+    buf.extend_batch(*batch(7, 6))  # 13 written: wraps by 3
+    assert buf.pos == 3 and buf.full
+    assert sorted(buf.observations[:, 0, 0].tolist()) == list(range(3, 13))
+    buf.extend_batch(*batch(13, 25))  # more than the capacity: only the newest 10 stay
+    assert sorted(buf.observations[:, 0, 0].tolist()) == list(range(28, 38))
+    assert buf.observations[(buf.pos - 1) % 10, 0, 0] == 37  # the newest sits just before pos
+    sample = buf.sample(64)
+    assert set(sample.observations[:, 0].tolist()) <= set(range(28, 38))
+    np.testing.assert_array_equal(sample.rewards[:, 0].numpy(), sample.observations[:, 0].numpy())
+
+
+def test_buffer_add_from_sb3_rollouts_uses_per_agent_info():
+    env = MOPBSEnv()
+    buf = MultiAgentReplayBuffer(10, env.observation_space, env.action_space, device="cpu")
+    info = {"agent_rewards": np.array([1, 2, 3, 4], np.float32), "alive": np.array([1, 1, 0, 1], bool),
+            "prev_alive": np.array([1, 0, 1, 1], bool), "TimeLimit.truncated": True}  # fmt: skip
+    obs = np.ones((1, 12), np.float32)
+    buf.add(obs, obs, np.array([[1, 2, 3, 4]]), np.array([4.0]), np.array([True]), [info])
+    np.testing.assert_array_equal(buf.rewards[0, 0], [1, 2, 3, 4])
+    np.testing.assert_array_equal(buf.alive[0, 0], [1, 0, 1, 1])
+    # The time-out is not a done, but agent 2's death is.
+    np.testing.assert_array_equal(buf.dones[0, 0], [0, 0, 1, 0])
+
+
+def test_parameter_vector_round_trip_resyncs_target_and_resets_optimizer():
+    model = make_model()
+    fill_random(model)
+    model.train(3, 32)
+    assert len(model.policy.optimizer.state) > 0
+    vec = model.parameters_to_vector()
+    assert vec.shape == (sum(p.numel() for p in model.q_net.parameters()),)
+    new = th.randn_like(vec)
+    model.vector_to_parameters(new)
+    assert th.equal(model.parameters_to_vector(), new)
+    target = th.nn.utils.parameters_to_vector(model.q_net_target.parameters())
+    assert th.equal(target, new)
+    assert len(model.policy.optimizer.state) == 0
+    with pytest.raises(ValueError, match="expected"):
+        model.vector_to_parameters(new[:-1])
+
+
+def test_target_update_counts_gradient_steps():
+    model = make_model(target_update_interval=4, learning_rate=1e-2)
+    fill_random(model)
+    before = th.nn.utils.parameters_to_vector(model.q_net_target.parameters()).clone()
+    model.train(3, 32)
+    assert th.equal(th.nn.utils.parameters_to_vector(model.q_net_target.parameters()), before)
+    model.train(1, 32)
+    assert th.equal(
+        th.nn.utils.parameters_to_vector(model.q_net_target.parameters()), model.parameters_to_vector()
+    )
+
+
+def test_learn_on_the_env_runs_and_logs(tmp_path):
+    model = make_model(learning_starts=200, train_freq=4, target_update_interval=100)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(2500, log_interval=1)
+    assert model.num_timesteps == 2500 and model._n_updates > 500
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0]
+    assert "train/loss" in header and "rollout/ep_rew_mean" in header
+
+
+def test_rejects_a_discrete_action_space():
+    import gymnasium as gym
+
+    with pytest.raises((AssertionError, ValueError), match="MultiDiscrete"):
+        MultiHeadDQN("MlpPolicy", gym.make("CartPole-v1"))
+
+
+def test_save_load_keeps_predictions_and_goes_on_training(tmp_path):
+    model = make_model(loss="huber")
+    model.learn(600)
+    model.save(tmp_path / "m.zip")
+    model.save_replay_buffer(tmp_path / "rb.pkl")
+    obs = np.random.default_rng(0).normal(size=(16, 12)).astype(np.float32)
+    loaded = MultiHeadDQN.load(tmp_path / "m.zip")  # no env needed
+    np.testing.assert_array_equal(
+        loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
+    )
+    assert loaded.loss == "huber" and not loaded.train_trunk
+    resumed = MultiHeadDQN.load(tmp_path / "m.zip", env=MOPBSEnv(reward="l2"))
+    resumed.load_replay_buffer(tmp_path / "rb.pkl")
+    assert resumed.replay_buffer.pos == model.replay_buffer.pos
+    np.testing.assert_array_equal(resumed.replay_buffer.rewards, model.replay_buffer.rewards)
+    resumed.learn(200, reset_num_timesteps=False)
+    assert resumed.num_timesteps == 800
