@@ -94,14 +94,12 @@ class RewardFunction:
     ) -> torch.Tensor:
         out = self.compute(sim, prev, actions, state)
         if self.debug or self._calls < self.check_calls:
-            self.check(out, state)
+            self.check(out, tuple(state.alive.shape), f"at step {state.t}")
         self._calls += 1
         return torch.where(state.alive, out, torch.zeros((), dtype=out.dtype, device=out.device))
 
-    def check(self, out: Any, state: MOPBSState, where: str | None = None) -> None:
-        """Raise :class:`RewardError` unless ``out`` is a finite floating tensor shaped like ``alive``."""
-        where = where or f"at step {state.t}"
-        shape = tuple(state.alive.shape)
+    def check(self, out: Any, shape: tuple[int, ...], where: str) -> None:
+        """Raise :class:`RewardError` unless ``out`` is a finite floating tensor of ``shape``."""
         if not isinstance(out, torch.Tensor):
             raise RewardError(
                 f"reward {self.plugin_name!r} {where} returned {type(out).__name__}, expected a tensor"

@@ -59,6 +59,26 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         self.timeouts = np.zeros((0, self.n_envs), dtype=bool)
         self.rng = np.random.default_rng(seed)
 
+    _ROWS = ("observations", "next_observations", "actions", "rewards", "dones", "alive")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle only the filled rows, so saving a fresh 1e6 buffer does not write 120 MiB of zeros."""
+        state = self.__dict__.copy()
+        if not self.full:
+            for key in self._ROWS:
+                state[key] = state[key][: self.pos]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        size = state["buffer_size"]
+        for key in self._ROWS:
+            rows = state[key]
+            if len(rows) < size:
+                full = np.zeros((size, *rows.shape[1:]), dtype=rows.dtype)
+                full[: len(rows)] = rows
+                state[key] = full
+        self.__dict__.update(state)
+
     @property
     def nbytes(self) -> int:
         """Bytes held by the stored arrays."""

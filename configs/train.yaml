@@ -1,0 +1,41 @@
+# MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>.
+reward: l1
+scenario: paper
+seed: 0
+generations: 100
+name: null            # run directory name under runs_dir; default: <reward>-<scenario>-seed<seed>-<timestamp>
+runs_dir: runs
+resume: null          # a run directory to continue (to `generations`)
+device: cpu           # cpu, cuda, cuda:1, or auto
+checkpoint_every: 10  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM)
+progress: true        # progress bar
+print_config: false   # print the resolved config and exit
+ea:
+  population_size: 10
+  episodes: 1               # episodes per fitness evaluation (greedy policies: 1 suffices on a fixed scenario)
+  elites: 1
+  tournament_size: 3
+  crossover_prob: 1.0
+  mutation_prob: 0.9
+  mutation_frac: 0.1
+  mutation_strength: 0.1
+  super_mutation_prob: 0.05
+  super_mutation_strength: 10.0
+  reset_prob: 0.05
+  weight_limit: 1000000.0
+  rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
+  rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
+  epsilon: 0.0              # per-agent random-action probability in EA rollouts
+dqn:
+  net_arch: [64, 64]
+  head_arch: []
+  learning_rate: 0.001
+  gamma: 0.99
+  batch_size: 256
+  gradient_steps: 100
+  buffer_size: 1000000
+  target_update_interval: 100
+  tau: 1.0
+  loss: mse
+  max_grad_norm: 10.0
+  train_trunk: false

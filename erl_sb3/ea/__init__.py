@@ -1,0 +1,27 @@
+"""The evolutionary half of MERL: SSNE operators and batched population evaluation."""
+
+from erl_sb3.ea.evaluation import Evaluation, PopulationEvaluator, Transitions
+from erl_sb3.ea.operators import (
+    EAConfig,
+    breed,
+    crossover,
+    elite_indices,
+    mutate,
+    next_generation,
+    row_ids,
+    tournament_select,
+)
+
+__all__ = [
+    "EAConfig",
+    "Evaluation",
+    "PopulationEvaluator",
+    "Transitions",
+    "breed",
+    "crossover",
+    "elite_indices",
+    "mutate",
+    "next_generation",
+    "row_ids",
+    "tournament_select",
+]

@@ -1,0 +1,173 @@
+"""SSNE-style evolutionary operators over a population of flat parameter vectors (k, D).
+
+After the SSNE operators of the original ERL/MERL code, vectorized over the whole population:
+row-wise crossover (each row of a weight matrix, and each bias entry, comes from one parent) and
+per-weight Gaussian mutation scaled by |w|, with rare super-mutations and resets. Every draw comes
+from the ``generator`` passed in, so a run is reproducible and resumable.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import nn
+
+
+@dataclasses.dataclass(frozen=True)
+class EAConfig:
+    """Settings of the EA (config group ``ea``)."""
+
+    population_size: int = 10
+    episodes: int = 1
+    elites: int = 1
+    tournament_size: int = 3
+    crossover_prob: float = 1.0
+    mutation_prob: float = 0.9
+    mutation_frac: float = 0.1
+    mutation_strength: float = 0.1
+    super_mutation_prob: float = 0.05
+    super_mutation_strength: float = 10.0
+    reset_prob: float = 0.05
+    weight_limit: float = 1e6
+    rl_every: int = 1
+    rl_slot: str = "child"
+    epsilon: float = 0.0
+
+    def __post_init__(self) -> None:
+        def bad(key: str, valid: str) -> None:
+            raise ValueError(f"ea.{key}={getattr(self, key)!r} is invalid: {valid}")
+
+        if self.population_size < 2:
+            bad("population_size", "must be >= 2")
+        if self.episodes < 1:
+            bad("episodes", "must be >= 1")
+        if not 0 <= self.elites < self.population_size:
+            bad("elites", f"must be in [0, population_size={self.population_size})")
+        if self.tournament_size < 1:
+            bad("tournament_size", "must be >= 1")
+        if self.rl_every < 0:
+            bad("rl_every", "must be >= 0 (0 never migrates)")
+        if self.rl_slot not in ("child", "worst"):
+            bad(
+                "rl_slot",
+                "must be 'child' (the RL copy takes a child's slot) or 'worst' (it replaces the worst)",
+            )
+        for key in (
+            "crossover_prob",
+            "mutation_prob",
+            "mutation_frac",
+            "super_mutation_prob",
+            "reset_prob",
+            "epsilon",
+        ):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                bad(key, "must be a probability in [0, 1]")
+        if self.super_mutation_prob + self.reset_prob > 1.0:
+            bad("reset_prob", "super_mutation_prob + reset_prob must be <= 1")
+
+
+def row_ids(module: nn.Module) -> torch.Tensor:
+    """(D,) for every entry of the flat parameter vector, the id of the crossover row it belongs to:
+    a row of a matrix (dim >= 2, rows along dim 0) or a single entry of a vector (bias)."""
+    ids, offset = [], 0
+    for p in module.parameters():
+        if p.dim() >= 2:
+            rows = p.shape[0]
+            ids.append(torch.arange(rows).repeat_interleave(p[0].numel()) + offset)
+        else:
+            rows = p.numel()
+            ids.append(torch.arange(rows) + offset)
+        offset += rows
+    return torch.cat(ids)
+
+
+def tournament_select(fitness: torch.Tensor, n: int, size: int, generator: torch.Generator) -> torch.Tensor:
+    """(n,) indices: each the fittest of ``size`` members drawn uniformly with replacement (ties go
+    to the first drawn)."""
+    contenders = torch.randint(len(fitness), (n, size), generator=generator)
+    return contenders.gather(1, fitness[contenders].argmax(1, keepdim=True)).squeeze(1)
+
+
+def crossover(
+    a: torch.Tensor, b: torch.Tensor, rows: torch.Tensor, generator: torch.Generator
+) -> torch.Tensor:
+    """Children (n, D): each crossover row from parent ``a`` or ``b`` with probability 1/2."""
+    n_rows = int(rows.max()) + 1
+    from_b = torch.rand(a.shape[0], n_rows, generator=generator) < 0.5
+    return torch.where(from_b[:, rows.to(from_b.device)].to(a.device), b, a)
+
+
+def mutate(pop: torch.Tensor, cfg: EAConfig, generator: torch.Generator) -> torch.Tensor:
+    """Mutated copy of ``pop`` (n, D). A member is mutated with ``mutation_prob``; then each weight
+    with ``mutation_frac``: w += N(0, (strength |w|)^2), a super-mutation with strength
+    ``super_mutation_strength`` (probability ``super_mutation_prob``) or a reset to N(0, 1)
+    (``reset_prob``); finally weights are clipped to +-``weight_limit``."""
+    cpu = pop.detach().cpu()
+    shape = cpu.shape
+    member = torch.rand(shape[0], 1, generator=generator) < cfg.mutation_prob
+    touched = (torch.rand(shape, generator=generator) < cfg.mutation_frac) & member
+    kind = torch.rand(shape, generator=generator)
+    noise = torch.randn(shape, generator=generator)
+    super_ = kind < cfg.super_mutation_prob
+    reset = (kind >= cfg.super_mutation_prob) & (kind < cfg.super_mutation_prob + cfg.reset_prob)
+    strength = torch.where(super_, cfg.super_mutation_strength, cfg.mutation_strength)
+    mutated = torch.where(reset, noise, cpu + noise * strength * cpu.abs())
+    out = torch.where(touched, mutated, cpu).clamp(-cfg.weight_limit, cfg.weight_limit)
+    return out.to(pop.device)
+
+
+def breed(
+    pop: torch.Tensor,
+    fitness: torch.Tensor,
+    n: int,
+    cfg: EAConfig,
+    rows: torch.Tensor,
+    generator: torch.Generator,
+) -> torch.Tensor:
+    """(n, D) children: two tournament-selected parents, row-wise crossover (with
+    ``crossover_prob``, else a copy of the first parent), then mutation."""
+    if n == 0:
+        return pop[:0].clone()
+    first = tournament_select(fitness, n, cfg.tournament_size, generator)
+    second = tournament_select(fitness, n, cfg.tournament_size, generator)
+    a, b = pop[first.to(pop.device)], pop[second.to(pop.device)]
+    crossed = torch.rand(n, 1, generator=generator) < cfg.crossover_prob
+    children = torch.where(crossed.to(pop.device), crossover(a, b, rows, generator), a)
+    return mutate(children, cfg, generator)
+
+
+def elite_indices(fitness: torch.Tensor, n: int) -> torch.Tensor:
+    """The ``n`` fittest, best first; ties keep the lower index (stable sort)."""
+    return torch.sort(fitness, descending=True, stable=True).indices[:n]
+
+
+def next_generation(
+    pop: torch.Tensor,
+    scores: torch.Tensor,
+    rl_vector: torch.Tensor | None,
+    rl_scores: torch.Tensor | None,
+    cfg: EAConfig,
+    rows: torch.Tensor,
+    generator: torch.Generator,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The next population and its known scores (NaN rows for the unevaluated children).
+
+    ``scores`` (k, S) holds each evaluated member's scores, fitness first. The RL copy (if any)
+    either takes a child's slot (``rl_slot="child"``: elites + RL copy + children) or first
+    replaces the worst member, so it competes for elite and parent places (``"worst"``).
+    """
+    k = pop.shape[0]
+    if rl_vector is not None and cfg.rl_slot == "worst":
+        worst = int(scores[:, 0].argmin())
+        pop, scores = pop.clone(), scores.clone()
+        pop[worst], scores[worst] = rl_vector, rl_scores
+        rl_vector = None
+    elites = elite_indices(scores[:, 0], cfg.elites)
+    migrants = [] if rl_vector is None else [rl_vector.reshape(1, -1)]
+    n_children = k - cfg.elites - len(migrants)
+    children = breed(pop, scores[:, 0], n_children, cfg, rows, generator)
+    new_pop = torch.cat([pop[elites.to(pop.device)], *migrants, children])
+    unknown = torch.full((n_children, scores.shape[1]), float("nan"))
+    new_scores = torch.cat([scores[elites], *([rl_scores.reshape(1, -1)] if migrants else []), unknown])
+    return new_pop, new_scores

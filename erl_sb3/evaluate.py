@@ -1,0 +1,88 @@
+"""Evaluate a saved policy: ``python -m erl_sb3.evaluate <run dir or zip> [scenario=random] [episodes=100]``.
+
+Prints G statistics over the episodes (one batched simulation) and writes a trajectory picture.
+The scenario defaults to the one the policy was trained on (saved in its zip).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from erl_sb3.config import ConfigError, compose, to_yaml
+from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.ea import PopulationEvaluator
+from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.train import draw_policy, resolve_device
+
+
+def policy_path(target: str | Path) -> Path:
+    path = Path(target)
+    if path.is_dir():
+        path = path / "best_policy.zip"
+    if not path.exists():
+        raise FileNotFoundError(f"{target}: no policy zip there (expected a run directory or a .zip)")
+    return path
+
+
+def evaluate_policy(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
+    """G statistics of the policy at ``target`` over ``cfg['episodes']`` episodes."""
+    device = resolve_device(cfg["device"])
+    path = policy_path(target)
+    model = MultiHeadDQN.load(path, device=device)
+    scenario_spec = (
+        cfg["scenario"] if cfg["scenario"] is not None else getattr(model, "mopbs_scenario", "paper")
+    )
+    scenario = make_scenario(scenario_spec)
+    obs_dim = model.observation_space.shape[0]
+    if scenario.obs_dim != obs_dim or scenario.n_agents != len(model.action_space.nvec):
+        raise ValueError(
+            f"the policy at {path} takes {obs_dim} observations for {len(model.action_space.nvec)} agents; "
+            f"the scenario gives {scenario.obs_dim} for {scenario.n_agents}: pick a scenario with the same "
+            "agents and observation switches"
+        )
+    sim = MOPBSSimulator(scenario, device=device)
+    evaluator = PopulationEvaluator(sim, model.q_net)
+    vector = model.parameters_to_vector()[None]
+    ev = evaluator.evaluate(vector, cfg["episodes"], torch.Generator().manual_seed(cfg["seed"]))
+    g = ev.episode_fitness[0]
+    stats = {
+        "episodes": cfg["episodes"],
+        "G_mean": float(g.mean()),
+        "G_std": float(g.std()) if len(g) > 1 else 0.0,
+        "G_min": float(g.min()),
+        "G_max": float(g.max()),
+        "tasks_mean": float(ev.tasks[0]),
+        "alive_mean": float(ev.agents_alive[0]),
+        "max_G": float(scenario.max_global_reward),
+    }
+    out = Path(cfg["output"]) if cfg["output"] else path.with_name(f"{path.stem}_eval.png")
+    draw_policy(evaluator, vector[0], out, cfg["seed"])
+    stats["picture"] = str(out)
+    return stats
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or "=" in argv[0]:
+        print(
+            "usage: python -m erl_sb3.evaluate <run dir or zip> [scenario=NAME] [episodes=N] [seed=S]",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        cfg = compose(argv[1:], entry="evaluate")
+        stats = evaluate_policy(argv[0], cfg)
+    except (ConfigError, KeyError, ValueError, TypeError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(to_yaml(stats).rstrip("\n"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,329 @@
+"""MERL training (paper Algorithm 1): ``python -m erl_sb3.train reward=l1 seed=3``.
+
+Each generation: evaluate the unevaluated members of the population in one batched simulation
+(their transitions go into the replay buffer) -> pick the champion -> load it into MultiHeadDQN,
+take ``dqn.gradient_steps`` head updates -> evaluate that RL copy -> next population = elites +
+RL copy + children (tournament selection, crossover, mutation). ``reward=none`` runs EA-only.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import pickle
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+from stable_baselines3.common.utils import set_random_seed
+from tqdm import tqdm
+
+from erl_sb3.config import ConfigError, check_keys, compose, to_yaml
+from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.ea import EAConfig, PopulationEvaluator, elite_indices, next_generation, row_ids
+from erl_sb3.envs import MOPBSEnv
+from erl_sb3.rewards import RewardFunction, make_reward
+from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.sim.render import save_trajectory
+from erl_sb3.utils.io import MetricsCSV, atomic_torch_save, atomic_write_bytes
+
+METRICS = [
+    "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "champion_tasks",
+    "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
+]  # fmt: skip
+DQN_KEYS = [
+    "net_arch", "head_arch", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
+    "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk",
+]  # fmt: skip
+RESUME_KEYS = {"resume", "generations", "progress", "checkpoint_every", "device", "print_config"}
+CHECKPOINT = "checkpoint.pt"
+
+
+def resolve_device(device: str) -> str:
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    return device
+
+
+def make_model(cfg: dict[str, Any], scenario: Scenario, reward: RewardFunction, device: str) -> MultiHeadDQN:
+    """The MultiHeadDQN learner for ``cfg['dqn']`` on the scenario's spaces."""
+    d = cfg["dqn"]
+    check_keys("dqn", d, DQN_KEYS)
+    model = MultiHeadDQN(
+        "MlpPolicy",
+        MOPBSEnv(scenario=scenario, reward=reward),
+        learning_rate=d["learning_rate"],
+        buffer_size=d["buffer_size"],
+        batch_size=d["batch_size"],
+        gamma=d["gamma"],
+        tau=d["tau"],
+        target_update_interval=d["target_update_interval"],
+        max_grad_norm=d["max_grad_norm"],
+        loss=d["loss"],
+        train_trunk=d["train_trunk"],
+        learning_starts=0,
+        exploration_initial_eps=0.0,
+        exploration_final_eps=0.0,
+        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"])},
+        seed=cfg["seed"],
+        device=device,
+    )
+    model.mopbs_scenario = scenario.to_dict()  # saved in every zip, so a policy knows its scenario
+    return model
+
+
+def initial_population(model: MultiHeadDQN, k: int) -> torch.Tensor:
+    """(k, D) freshly initialized networks (PyTorch's default layer init, global seeded RNG)."""
+    vectors = []
+    for _ in range(k):
+        for layer in model.q_net.modules():
+            if hasattr(layer, "reset_parameters"):
+                layer.reset_parameters()
+        vectors.append(model.parameters_to_vector())
+    return torch.stack(vectors)
+
+
+def save_policy(model: MultiHeadDQN, vector: torch.Tensor, path: Path) -> None:
+    """``vector`` as an SB3 zip that ``MultiHeadDQN.load`` opens (written atomically)."""
+    model.vector_to_parameters(vector)
+    buffer = io.BytesIO()
+    model.save(buffer, exclude=["replay_buffer"])
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def draw_policy(evaluator: PopulationEvaluator, vector: torch.Tensor, path: Path, seed: int) -> float:
+    """Trajectory PNG of one greedy episode of ``vector``; returns its G."""
+    ev = evaluator.evaluate(vector[None], 1, torch.Generator().manual_seed(seed), keep_history=True)
+    h = ev.history
+    save_trajectory(
+        path,
+        evaluator.sim.scenario,
+        positions=torch.stack([s.pos[0] for s in h]).cpu().numpy(),
+        alive=torch.stack([s.alive[0] for s in h]).cpu().numpy(),
+        tasks=ev.final.tasks[0].cpu().numpy(),
+        done_tasks=ev.final.done_tasks[0].cpu().numpy(),
+    )
+    return float(ev.fitness[0])
+
+
+class StopRequest:
+    """SIGINT/SIGTERM set a flag; the loop checkpoints after the current generation and exits."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signal is not None:  # a second signal: stop now (files are written atomically)
+            raise KeyboardInterrupt
+        self.signal = signum
+
+    def restore(self) -> None:
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+
+
+def run_directory(cfg: dict[str, Any]) -> Path:
+    if cfg.get("resume"):
+        return Path(cfg["resume"])
+    name = cfg["name"] or f"{cfg['reward']['name']}-seed{cfg['seed']}-{datetime.now():%Y%m%d-%H%M%S-%f}"
+    run_dir = Path(cfg["runs_dir"]) / name
+    if (run_dir / CHECKPOINT).exists():
+        raise FileExistsError(
+            f"{run_dir} already holds a run: continue it with resume={run_dir}, or pick another name"
+        )
+    return run_dir
+
+
+def train(cfg: dict[str, Any]) -> Path:
+    """Run MERL for ``cfg`` (a composed train config); returns the run directory."""
+    run_dir = run_directory(cfg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
+    device = resolve_device(cfg["device"])
+    ea = EAConfig(**_checked("ea", cfg["ea"], EAConfig))
+    scenario = make_scenario(cfg["scenario"])
+    reward = make_reward(cfg["reward"])
+    sim = MOPBSSimulator(scenario, device=device)
+
+    set_random_seed(cfg["seed"])
+    model = make_model(cfg, scenario, reward, device)
+    evaluator = PopulationEvaluator(sim, model.q_net, reward)
+    rows = row_ids(model.q_net)
+    generator = torch.Generator().manual_seed(cfg["seed"])
+    k = ea.population_size
+
+    start, env_steps, wall_offset = 0, 0, 0.0
+    population = initial_population(model, k).to(device)
+    scores = torch.full((k, 3), math.nan)  # per member: mean G, tasks completed, agents alive
+    best_vector, best_fitness = population[0].clone(), -math.inf
+    if (run_dir / CHECKPOINT).exists():
+        ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False, map_location=device)
+        model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=model.get_env(), device=device)
+        model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
+        evaluator = PopulationEvaluator(sim, model.q_net, reward)
+        population, scores = ckpt["population"].to(device), ckpt["scores"]
+        best_vector, best_fitness = ckpt["best_vector"].to(device), ckpt["best_fitness"]
+        start, env_steps, wall_offset = ckpt["generation"], ckpt["env_steps"], ckpt["wall_time"]
+        generator.set_state(ckpt["generator"])
+        torch.set_rng_state(ckpt["torch_rng"])
+        np.random.set_state(ckpt["numpy_rng"])  # noqa: NPY002 - SB3 draws from the global generator
+    model.set_logger(Logger(str(run_dir), [TensorBoardOutputFormat(str(run_dir / "tb"))]))
+    metrics = MetricsCSV(run_dir / "metrics.csv", METRICS, keep_before=start)
+    stop = StopRequest()
+    t0 = time.perf_counter() - wall_offset
+
+    def checkpoint(next_generation: int) -> None:
+        model_zip = io.BytesIO()
+        model.save(model_zip, exclude=["replay_buffer"])
+        state = {
+            "generation": next_generation, "population": population.cpu(), "scores": scores,
+            "best_vector": best_vector.cpu(), "best_fitness": best_fitness, "env_steps": env_steps,
+            "wall_time": time.perf_counter() - t0, "generator": generator.get_state(),
+            "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
+            "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(model.replay_buffer),
+        }  # fmt: skip
+        atomic_torch_save(state, run_dir / CHECKPOINT)
+
+    bar = tqdm(range(start, cfg["generations"]), initial=start, total=cfg["generations"],
+               desc="MERL", unit="gen", disable=not cfg["progress"], file=sys.stderr)  # fmt: skip
+    try:
+        for gen in bar:
+            t_gen = time.perf_counter()
+            # 1. Evaluate every unevaluated member in one batch; keep its transitions.
+            todo = scores[:, 0].isnan().nonzero().squeeze(1)
+            ev = evaluator.evaluate(
+                population[todo.to(device)], ea.episodes, generator, ea.epsilon, collect=reward.dense
+            )
+            scores[todo] = torch.stack([ev.fitness, ev.tasks, ev.agents_alive], 1)
+            fitness = scores[:, 0]
+            env_steps += ev.env_steps
+            if ev.transitions is not None:
+                model.replay_buffer.extend_batch(*ev.transitions)
+            # 2. The champion.
+            champ = int(elite_indices(fitness, 1)[0])
+            champ_scores = scores[champ].clone()
+            if fitness[champ] > best_fitness:
+                best_vector, best_fitness = population[champ].clone(), float(fitness[champ])
+            stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
+                     "median_fitness": float(fitness.median())}  # fmt: skip
+            # 3. RL: the champion's heads learn from the buffer; the trained copy is evaluated.
+            rl_vector, rl_scores, loss = None, torch.full((1, 3), math.nan), math.nan
+            buffered = model.replay_buffer.size() * model.replay_buffer.n_envs
+            migrate = reward.dense and ea.rl_every > 0 and gen % ea.rl_every == 0 and buffered > 0
+            if migrate:
+                model.vector_to_parameters(population[champ])
+                model.train(cfg["dqn"]["gradient_steps"], cfg["dqn"]["batch_size"])
+                loss = model.last_loss
+                rl_vector = model.parameters_to_vector().to(device)
+                ev_rl = evaluator.evaluate(rl_vector[None], ea.episodes, generator, ea.epsilon, collect=True)
+                rl_scores = torch.stack([ev_rl.fitness, ev_rl.tasks, ev_rl.agents_alive], 1)
+                env_steps += ev_rl.env_steps
+                model.replay_buffer.extend_batch(*ev_rl.transitions)
+                if rl_scores[0, 0] > best_fitness:
+                    best_vector, best_fitness = rl_vector.clone(), float(rl_scores[0, 0])
+            # 4. The next generation: elites, the RL copy, children.
+            population, scores = next_generation(
+                population, scores, rl_vector, rl_scores[0], ea, rows, generator
+            )
+
+            row = {
+                "generation": gen, **stats, "rl_fitness": float(rl_scores[0, 0]),
+                "champion_tasks": float(champ_scores[1]), "champion_alive": float(champ_scores[2]),
+                "dqn_loss": loss, "buffer_size": model.replay_buffer.size() * model.replay_buffer.n_envs,
+                "env_steps": env_steps, "generation_seconds": time.perf_counter() - t_gen,
+                "wall_time": time.perf_counter() - t0,
+            }  # fmt: skip
+            metrics.write(row)
+            for key, value in row.items():
+                if key != "generation":
+                    model.logger.record(f"merl/{key}", value)
+            model.logger.dump(step=gen)
+            bar.set_postfix(best=f"{best_fitness:.2f}", rl=f"{float(rl_scores[0, 0]):.2f}")
+            last = gen + 1 == cfg["generations"]
+            if last or stop.signal is not None or (gen + 1) % cfg["checkpoint_every"] == 0:
+                checkpoint(gen + 1)
+            if stop.signal is not None and not last:
+                tqdm.write(
+                    f"stopped by signal {stop.signal} after generation {gen}; continue with resume={run_dir}"
+                )
+                break
+        save_policy(model, best_vector, run_dir / "best_policy.zip")
+        g = draw_policy(evaluator, best_vector, run_dir / "trajectory.png", cfg["seed"])
+        tqdm.write(f"best G {best_fitness:.2f} (drawn episode: G {g:.0f}); run directory: {run_dir}")
+    finally:
+        bar.close()
+        metrics.close()
+        model.logger.close()
+        stop.restore()
+    return run_dir
+
+
+def _checked(section: str, values: dict[str, Any], cls: type) -> dict[str, Any]:
+    import dataclasses
+
+    check_keys(section, values, [f.name for f in dataclasses.fields(cls)])
+    return values
+
+
+def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
+    """The resolved config for the command line; on resume, the run's saved config with only the
+    resumable keys (``generations``, ``progress``, ``checkpoint_every``, ``device``) changed."""
+    cfg = compose(argv)
+    if cfg.get("resume"):
+        saved = Path(cfg["resume"]) / "config.yaml"
+        if not saved.exists():
+            raise ConfigError(f"resume={cfg['resume']!r}: no config.yaml there, so it is not a run directory")
+        given = {item.split("=", 1)[0].lstrip("+") for item in argv}
+        extra = given - RESUME_KEYS
+        if extra:
+            raise ConfigError(f"on resume only {sorted(RESUME_KEYS)} can change; got {sorted(extra)}")
+        resumed = yaml.safe_load(saved.read_text())
+        for key in given:
+            resumed[key] = cfg[key]
+        cfg = resumed
+    return cfg
+
+
+def validate(cfg: dict[str, Any]) -> None:
+    """Build every configured piece once, so a bad value fails before any file is written."""
+    check_keys("config", cfg, compose([]).keys())
+    EAConfig(**_checked("ea", cfg["ea"], EAConfig))
+    check_keys("dqn", cfg["dqn"], DQN_KEYS)
+    make_scenario(cfg["scenario"])
+    make_reward(cfg["reward"])
+    resolve_device(cfg["device"])
+    for key in ("generations", "checkpoint_every", "seed"):
+        if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < (key != "seed"):
+            raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {int(key != 'seed')}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        cfg = parse_cli(argv)
+        validate(cfg)
+    except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if cfg["print_config"]:
+        print(to_yaml(cfg), end="")
+        return 0
+    try:
+        train(cfg)
+    except FileExistsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

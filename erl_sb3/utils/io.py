@@ -1,0 +1,69 @@
+"""Writes that never leave a half-written file: temp file in the same folder, fsync, rename."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically: readers see the old file or the new one, never a part."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_torch_save(obj: Any, path: str | Path) -> Path:
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+class MetricsCSV:
+    """Per-generation metrics, one row per generation, flushed as written.
+
+    On resume the rows of generations at or after ``keep_before`` (work that the checkpoint does not
+    hold) are dropped first, so the file matches an uninterrupted run.
+    """
+
+    def __init__(self, path: str | Path, fields: list[str], keep_before: int | None = None) -> None:
+        self.path = Path(path)
+        self.fields = fields
+        rows: list[dict[str, str]] = []
+        if keep_before is not None and self.path.exists():
+            with open(self.path, newline="") as f:
+                rows = [r for r in csv.DictReader(f) if int(r["generation"]) < keep_before]
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+        atomic_write_bytes(self.path, text.getvalue().encode())
+        self.file = open(self.path, "a", newline="")  # noqa: SIM115 - held open for the run
+        self.writer = csv.DictWriter(self.file, fieldnames=fields)
+
+    def write(self, row: Mapping[str, Any]) -> None:
+        self.writer.writerow(row)
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
