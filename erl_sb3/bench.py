@@ -1,0 +1,141 @@
+"""Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation]`` (all by default).
+
+* buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
+  the process's resident-memory growth while filling it).
+* eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
+  100 steps by default), with and without collecting transitions.
+* naive: the same policies run one by one through the Gymnasium env with ``model.predict``; checks
+  that every G is identical and reports the speed-up.
+* generation: seconds per MERL generation of the default train config.
+"""
+
+from __future__ import annotations
+
+import resource
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from erl_sb3.dqn import MultiAgentReplayBuffer, MultiHeadDQN
+from erl_sb3.ea import PopulationEvaluator
+from erl_sb3.envs import MOPBSEnv
+from erl_sb3.rewards import make_reward
+from erl_sb3.sim import MOPBSSimulator, make_scenario
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+
+
+def bench_buffer(n: int = 1_000_000) -> dict[str, float]:
+    env = MOPBSEnv()
+    before = _rss_mib()
+    buf = MultiAgentReplayBuffer(n, env.observation_space, env.action_space, device="cpu")
+    chunk = 100_000
+    rng = np.random.default_rng(0)
+    for _ in range(n // chunk):
+        obs = rng.random((chunk, 12), dtype=np.float32)
+        buf.extend_batch(obs, rng.integers(0, 8, (chunk, 4)), obs, rng.random((chunk, 4), dtype=np.float32),
+                         rng.random((chunk, 4)) < 0.1, rng.random((chunk, 4)) < 0.9)  # fmt: skip
+    del obs
+    return {"transitions": n, "array_MiB": buf.nbytes / 2**20, "rss_growth_MiB": _rss_mib() - before}
+
+
+def _population(k: int, scenario: str, seed: int = 0) -> tuple[MultiHeadDQN, torch.Tensor]:
+    from erl_sb3.train import initial_population
+
+    torch.manual_seed(seed)
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=1000)
+    pop = initial_population(model, k) * torch.linspace(0.05, 1.0, k)[:, None]  # a spread of behaviours
+    return model, pop
+
+
+def bench_eval(
+    k: int = 50, episodes: int = 10, repeats: int = 5, scenario: str = "paper"
+) -> dict[str, float]:
+    model, pop = _population(k, scenario)
+    sim = MOPBSSimulator(make_scenario(scenario, horizon=100))
+    evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
+    out = {}
+    for collect in (False, True):
+        gen = torch.Generator().manual_seed(0)
+        evaluator.evaluate(pop, episodes, gen, collect=collect)  # warm-up
+        t = time.perf_counter()
+        for _ in range(repeats):
+            evaluator.evaluate(pop, episodes, gen, collect=collect)
+        dt = (time.perf_counter() - t) / repeats
+        # Nominal env-steps: every policy x episode x step of the horizon.
+        out["collect" if collect else "no_collect"] = {
+            "seconds": dt,
+            "env_steps_per_s": k * episodes * 100 / dt,
+        }
+    return out
+
+
+def bench_naive(k: int = 10, scenario: str = "paper") -> dict[str, float]:
+    model, pop = _population(k, scenario)
+    sim = MOPBSSimulator(make_scenario(scenario))
+    evaluator = PopulationEvaluator(sim, model.q_net)
+    t = time.perf_counter()
+    batched = evaluator.evaluate(pop, 1, torch.Generator().manual_seed(0)).fitness
+    t_batched = time.perf_counter() - t
+    env = MOPBSEnv(scenario=scenario)
+    naive, t, steps = [], time.perf_counter(), 0
+    for vector in pop:
+        model.vector_to_parameters(vector)
+        obs, _ = env.reset(seed=0)
+        while True:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, term, trunc, info = env.step(action)
+            steps += 1
+            if term or trunc:
+                break
+        naive.append(float(info["global_reward"]))
+    t_naive = time.perf_counter() - t
+    if naive != batched.tolist():
+        raise AssertionError(f"batched G {batched.tolist()} != naive G {naive}")
+    return {
+        "policies": k,
+        "naive_seconds": t_naive,
+        "batched_seconds": t_batched,
+        "speedup": t_naive / t_batched,
+    }
+
+
+def bench_generation(generations: int = 5) -> dict[str, float]:
+    import tempfile
+
+    from erl_sb3.train import parse_cli, train
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = train(
+            parse_cli([f"runs_dir={tmp}", "name=bench", f"generations={generations}", "progress=false"])
+        )
+        import csv
+
+        with open(run_dir / "metrics.csv") as f:
+            secs = [float(r["generation_seconds"]) for r in csv.DictReader(f)]
+    return {"generations": generations, "seconds_per_generation": float(np.median(secs))}
+
+
+BENCHES = {"buffer": bench_buffer, "eval": bench_eval, "naive": bench_naive, "generation": bench_generation}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    names = list(sys.argv[1:] if argv is None else argv) or list(BENCHES)
+    for name in names:
+        if name not in BENCHES:
+            print(f"error: unknown benchmark {name!r}: choose from {list(BENCHES)}", file=sys.stderr)
+            return 2
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+    for name in names:
+        print(name, BENCHES[name]())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,150 @@
+"""EA operators and batched population evaluation."""
+
+import math
+
+import pytest
+import torch
+from erl_sb3.rewards import make_reward
+
+from erl_sb3 import MOPBSEnv, MultiHeadDQN
+from erl_sb3.ea import (
+    EAConfig,
+    PopulationEvaluator,
+    crossover,
+    mutate,
+    next_generation,
+    row_ids,
+    tournament_select,
+)
+from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.train import initial_population
+
+
+def gen(seed=0):
+    return torch.Generator().manual_seed(seed)
+
+
+@pytest.mark.parametrize(("size", "k"), [(1, 4), (2, 4), (3, 5)])
+def test_tournament_prefers_the_fitter_with_the_expected_probability(size, k):
+    fitness = torch.arange(k, dtype=torch.float32)  # member r has rank r + 1 from the worst
+    n = 40000
+    winners = tournament_select(fitness, n, size, gen())
+    freq = torch.bincount(winners, minlength=k).float() / n
+    expected = torch.tensor([((r + 1) ** size - r**size) / k**size for r in range(k)])
+    assert torch.allclose(freq, expected, atol=0.01)
+
+
+def small_net():
+    return MultiHeadDQN("MlpPolicy", MOPBSEnv(), buffer_size=100, policy_kwargs={"net_arch": [8]}).q_net
+
+
+def test_row_ids_cover_matrix_rows_and_bias_entries():
+    net = small_net()
+    ids = row_ids(net)
+    assert ids.shape == (sum(p.numel() for p in net.parameters()),)
+    # trunk: 8 rows of 12 weights, 8 bias entries; 4 heads: 8 rows of 8 weights and 8 bias entries each
+    assert int(ids.max()) + 1 == 8 + 8 + 4 * (8 + 8)
+    assert torch.bincount(ids)[:8].tolist() == [12] * 8
+
+
+def test_crossover_children_take_each_row_from_one_parent():
+    net = small_net()
+    ids = row_ids(net)
+    d = ids.numel()
+    a, b = torch.zeros(50, d), torch.ones(50, d)
+    child = crossover(a, b, ids, gen())
+    for r in range(int(ids.max()) + 1):
+        values = child[:, ids == r]
+        assert ((values == 0).all(1) | (values == 1).all(1)).all()
+    share = child.mean().item()
+    assert 0.4 < share < 0.6  # rows come from either parent with probability 1/2
+
+
+def test_mutation_touches_about_the_configured_fraction():
+    pop = torch.randn(40, 2000)
+    for frac in (0.05, 0.2):
+        cfg = EAConfig(mutation_prob=1.0, mutation_frac=frac)
+        changed = (mutate(pop, cfg, gen()) != pop).float().mean().item()
+        assert changed == pytest.approx(frac, abs=0.01)
+    cfg = EAConfig(mutation_prob=0.5, mutation_frac=0.1)
+    per_member = (mutate(pop, cfg, gen(1)) != pop).any(1).float().mean().item()
+    assert per_member == pytest.approx(0.5, abs=0.2)
+    # Gaussian mutation is scaled by |w|: a zero weight only changes by reset.
+    zeros = torch.zeros(10, 1000)
+    out = mutate(zeros, EAConfig(mutation_prob=1.0, mutation_frac=1.0, reset_prob=0.0), gen())
+    assert (out == 0).all()
+
+
+def test_elites_survive_unchanged_and_children_fill_the_rest():
+    cfg = EAConfig(population_size=6, elites=2)
+    pop = torch.randn(6, 30)
+    scores = torch.tensor([[1.0], [5.0], [3.0], [0.0], [5.0], [2.0]])
+    ids = torch.arange(30)
+    rl = torch.full((30,), 7.0)
+    new, new_scores = next_generation(pop, scores, rl, torch.tensor([4.0]), cfg, ids, gen())
+    assert new.shape == (6, 30)
+    assert torch.equal(new[0], pop[1]) and torch.equal(new[1], pop[4])  # ties: lower index first
+    assert torch.equal(new[2], rl) and new_scores[2].item() == 4.0
+    assert new_scores[:2, 0].tolist() == [5.0, 5.0] and new_scores[3:].isnan().all()
+    worst = EAConfig(population_size=6, elites=2, rl_slot="worst")
+    new, new_scores = next_generation(pop, scores, rl, torch.tensor([9.0]), worst, ids, gen())
+    assert torch.equal(new[0], rl)  # it replaced member 3 and is now the best elite
+    assert new_scores[2:].isnan().all()
+
+
+def test_ea_config_errors_name_the_value():
+    with pytest.raises(ValueError, match=r"ea.elites=10 is invalid: must be in \[0, population_size=10\)"):
+        EAConfig(elites=10)
+    with pytest.raises(ValueError, match="ea.rl_slot='best'"):
+        EAConfig(rl_slot="best")
+
+
+def rollout_alone(model, vector, scenario, reward):
+    env = MOPBSEnv(scenario=scenario, reward=reward)
+    model.vector_to_parameters(vector)
+    obs, _ = env.reset(seed=0)
+    steps = 0
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        steps += 1
+        if term or trunc:
+            return info["global_reward"], steps
+
+
+@pytest.mark.parametrize("scenario", ["paper", "current"])
+def test_batched_evaluation_gives_every_policy_its_gym_env_score(scenario):
+    torch.manual_seed(0)
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100)
+    pop = initial_population(model, 12) * torch.linspace(0.05, 1.5, 12)[:, None]
+    sim = MOPBSSimulator(make_scenario(scenario))
+    reward = make_reward("l1")
+    ev = PopulationEvaluator(sim, model.q_net, reward).evaluate(pop, 2, gen(), collect=True)
+    alone = [rollout_alone(model, v, scenario, "l1") for v in pop]
+    assert ev.fitness.tolist() == [float(g) for g, _ in alone]
+    assert len(set(ev.fitness.tolist())) > 1  # the check is not vacuous
+    assert ev.env_steps == 2 * sum(s for _, s in alone)
+    t = ev.transitions
+    assert t.observations.shape[0] == ev.env_steps
+    assert t.rewards.shape == t.alive.shape == t.dones.shape == (ev.env_steps, 4)
+    assert torch.all(t.rewards[~t.alive] == 0)
+
+
+def test_random_scenario_policies_meet_the_same_episodes():
+    scenario = make_scenario("random")
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100)
+    pop = initial_population(model, 3)
+    sim = MOPBSSimulator(scenario)
+    ev = PopulationEvaluator(sim, model.q_net).evaluate(pop, 4, gen(), keep_history=True)
+    tasks = ev.final.tasks.view(3, 4, -1, 2)
+    assert torch.equal(tasks[0], tasks[1]) and torch.equal(tasks[0], tasks[2])
+    assert not torch.equal(tasks[0, 0], tasks[0, 1])
+    assert ev.episode_fitness.shape == (3, 4)
+    assert math.isclose(ev.fitness[0].item(), ev.episode_fitness[0].mean().item(), rel_tol=1e-6)
+
+
+def test_population_shape_error():
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(), buffer_size=100)
+    sim = MOPBSSimulator(make_scenario("paper"))
+    with pytest.raises(ValueError, match=r"population has shape \(2, 5\), expected \(k, "):
+        PopulationEvaluator(sim, model.q_net).evaluate(torch.zeros(2, 5), 1, gen())

@@ -1,0 +1,155 @@
+"""The MERL trainer end to end: outputs, determinism, exact resume, EA-only, errors, signals."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from erl_sb3 import MultiHeadDQN
+from erl_sb3.train import main, parse_cli, train
+
+TINY = [
+    "ea.population_size=5", "dqn.buffer_size=20000", "dqn.gradient_steps=10", "dqn.batch_size=32",
+    "dqn.net_arch=[16]", "scenario.horizon=30", "progress=false", "checkpoint_every=2",
+]  # fmt: skip
+WALL = {"generation_seconds", "wall_time"}
+
+
+def run(tmp_path, name, *extra):
+    return train(parse_cli([*TINY, f"runs_dir={tmp_path}", f"name={name}", *extra]))
+
+
+def metrics(run_dir):
+    with open(Path(run_dir) / "metrics.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k not in WALL} for row in csv.DictReader(f)]
+
+
+def test_three_generation_run_writes_every_output(tmp_path):
+    run_dir = run(tmp_path, "r", "generations=3", "reward=l2")
+    for name in ("config.yaml", "metrics.csv", "checkpoint.pt", "best_policy.zip", "trajectory.png"):
+        assert (run_dir / name).exists(), name
+    assert list((run_dir / "tb").glob("events.out.tfevents.*"))
+    rows = metrics(run_dir)
+    assert [r["generation"] for r in rows] == ["0", "1", "2"]
+    assert all(not np.isnan(float(r["dqn_loss"])) for r in rows)
+    assert all(not np.isnan(float(r["rl_fitness"])) for r in rows)
+    assert int(rows[-1]["buffer_size"]) > int(rows[0]["buffer_size"]) > 0
+    model = MultiHeadDQN.load(run_dir / "best_policy.zip")
+    actions, _ = model.predict(np.zeros((2, 12), np.float32), deterministic=True)
+    assert actions.shape == (2, 4)
+    assert model.mopbs_scenario["horizon"] == 30
+    best = max(float(r["best_fitness"]) for r in rows)
+    assert max(best, max(float(r["rl_fitness"]) for r in rows)) >= best
+
+
+def test_same_seed_same_metrics(tmp_path):
+    a = metrics(run(tmp_path, "a", "generations=3", "seed=5"))
+    b = metrics(run(tmp_path, "b", "generations=3", "seed=5"))
+    c = metrics(run(tmp_path, "c", "generations=3", "seed=6"))
+    assert a == b
+    assert a != c
+
+
+def test_resume_gives_the_uninterrupted_metrics(tmp_path):
+    straight = metrics(run(tmp_path, "straight", "generations=4"))
+    half = run(tmp_path, "half", "generations=2")
+    assert len(metrics(half)) == 2
+    assert main([f"resume={half}", "generations=4"]) == 0
+    assert metrics(half) == straight
+
+
+def test_resume_drops_rows_past_the_checkpoint(tmp_path):
+    run_dir = run(tmp_path, "r", "generations=3", "checkpoint_every=100")
+    rows = metrics(run_dir)
+    # Simulate a crash after a row was written but before its checkpoint: roll the checkpoint back.
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert ckpt["generation"] == 3
+    with open(run_dir / "metrics.csv", "a") as f:
+        f.write("3,9,9,9,9,9,9,9,9,9,9,9\n")
+    assert main([f"resume={run_dir}", "generations=3"]) == 0
+    assert metrics(run_dir) == rows
+
+
+def test_reward_none_takes_no_gradient_step(tmp_path):
+    run_dir = run(tmp_path, "ea", "generations=3", "reward=none")
+    rows = metrics(run_dir)
+    assert all(np.isnan(float(r["dqn_loss"])) and np.isnan(float(r["rl_fitness"])) for r in rows)
+    assert all(r["buffer_size"] == "0" for r in rows)
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    import io
+
+    assert MultiHeadDQN.load(io.BytesIO(ckpt["model"]))._n_updates == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["ea.populaton_size=3"],
+            "unknown key 'ea.populaton_size' in config. Did you mean 'ea.population_size'",
+        ),
+        (["seed=abc"], "seed='abc' has the wrong type: expected int"),
+        (["dqn.learning_rate=fast"], "dqn.learning_rate='fast' has the wrong type: expected float"),
+        (["scenario=nowhere"], "unknown scenario 'nowhere': valid options are"),
+        (["reward=l7"], "unknown reward 'l7'"),
+        (["reward.dist_opt=-3"], "dist_opt=-3.0 is out of bounds"),
+        (["ea.elites=99"], "ea.elites=99 is invalid"),
+        (["scenario.speed=0"], "scenario.speed=0 is invalid"),
+        (["generations=0"], "generations=0 is invalid"),
+        (["seed"], "is not key=value"),
+    ],
+)
+def test_bad_config_fails_with_a_clear_message(args, message, capsys, tmp_path):
+    assert main([f"runs_dir={tmp_path}", *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_print_config(capsys):
+    assert main(["print_config=true", "reward=l2"]) == 0
+    out = capsys.readouterr().out
+    assert "name: l2" in out and "distance_scalar: 10000.0" in out
+    # A reward given as module:Class has no config file: + adds its parameters.
+    assert main(["print_config=true", "reward=erl_sb3.rewards.builtin:L1Reward", "+reward.scale=500.0"]) == 0
+    assert "scale: 500.0" in capsys.readouterr().out
+    assert main(["print_config=true", "+reward.scale=500.0"]) == 2  # l1's file already has it
+    assert "already exists" in capsys.readouterr().err
+
+
+def test_existing_run_is_not_overwritten(tmp_path, capsys):
+    run(tmp_path, "r", "generations=1")
+    assert main([*TINY, f"runs_dir={tmp_path}", "name=r", "generations=1"]) == 2
+    assert "resume=" in capsys.readouterr().err
+
+
+def test_resume_refuses_to_change_the_method(tmp_path, capsys):
+    run_dir = run(tmp_path, "r", "generations=1")
+    assert main([f"resume={run_dir}", "generations=2", "reward=l2"]) == 2
+    assert "on resume only" in capsys.readouterr().err
+
+
+def test_sigterm_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
+    args = [*TINY, f"runs_dir={tmp_path}", "name=sig", "generations=100000", "checkpoint_every=100000"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "erl_sb3.train", *args]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    csv_path = tmp_path / "sig" / "metrics.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not csv_path.exists() or len(csv_path.read_text().splitlines()) < 3):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    err, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert "stopped by signal" in err
+    ckpt = torch.load(tmp_path / "sig" / "checkpoint.pt", weights_only=False)
+    done = ckpt["generation"]
+    assert done == len(metrics(tmp_path / "sig")) >= 2
+    assert main([f"resume={tmp_path / 'sig'}", f"generations={done + 1}"]) == 0
+    assert len(metrics(tmp_path / "sig")) == done + 1
