@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from erl_sb3.rewards.base import Param, RewardFunction
 
-from erl_sb3.sim.core import reachable, sq_dist
+from erl_sb3.sim.core import distances, reachable
 
 
 class NoReward(RewardFunction):
@@ -33,7 +33,7 @@ class L1Reward(RewardFunction):
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
         n = state.alive.shape[-1]
-        d = sq_dist(state.pos, state.pos).sqrt()  # (B, N, N)
+        d = distances(state.pos, state.pos)  # (B, N, N)
         other = state.alive.unsqueeze(-2) & ~torch.eye(n, dtype=torch.bool, device=d.device)
         d_agent = torch.where(other, d, torch.full_like(d, torch.inf)).amin(-1)
         d_base = (state.pos - sim.base).norm(dim=-1)
@@ -51,7 +51,7 @@ class L2Reward(RewardFunction):
     }
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
-        d = sq_dist(state.pos, state.tasks).sqrt()  # (B, N, K)
+        d = distances(state.pos, state.tasks)  # (B, N, K)
         open_ = ~state.done_tasks.unsqueeze(-2)
         d_task = torch.where(open_, d, torch.full_like(d, torch.inf)).amin(-1)
         return torch.exp(-d_task / self.distance_scalar)  # exp(-inf) = 0 when all are done

@@ -6,7 +6,6 @@ from typing import NamedTuple
 
 import torch
 from torch import nn
-from torch.func import functional_call, vmap
 
 from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
@@ -29,6 +28,7 @@ class Evaluation(NamedTuple):
     tasks: torch.Tensor  # (k,) mean tasks completed
     agents_alive: torch.Tensor  # (k,) mean agents connected at the end
     env_steps: int  # episode-steps simulated while at least one agent was alive
+    batch_steps: int  # steps the whole batch advanced (each one simulates every episode)
     transitions: Transitions | None
     final: MOPBSState  # last state of the whole batch (policy-major: row = policy * E + episode)
     history: list[MOPBSState] | None
@@ -36,7 +36,12 @@ class Evaluation(NamedTuple):
 
 class PopulationEvaluator:
     """Runs a population of flat parameter vectors of ``q_net`` (a :class:`MultiHeadQNetwork`)
-    greedily on ``sim``: every policy meets the same E episodes (common random task draws)."""
+    greedily on ``sim``: every policy meets the same E episodes (common random task draws).
+
+    The forward pass runs the network's own layers with stacked parameters: each ``nn.Linear``
+    becomes one batched ``baddbmm`` over the population, activations apply as they are, and linear
+    heads are fused into a single product, so one step costs a handful of ops for any k.
+    """
 
     def __init__(self, sim: MOPBSSimulator, q_net: nn.Module, reward: RewardFunction | None = None) -> None:
         self.sim = sim
@@ -46,10 +51,10 @@ class PopulationEvaluator:
         self.shapes = [p.shape for p in q_net.parameters()]
         self.sizes = [p.numel() for p in q_net.parameters()]
         self.dim = sum(self.sizes)
-        self._forward = vmap(self._single, in_dims=(0, 0))
-
-    def _single(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
-        return functional_call(self.net, params, (obs,))
+        self.fused_heads = all(len(h) == 1 and isinstance(h[0], nn.Linear) for h in q_net.heads)
+        for module in [*q_net.trunk, *(m for h in q_net.heads for m in h)]:
+            if list(module.children()) or (list(module.parameters()) and not isinstance(module, nn.Linear)):
+                raise TypeError(f"batched evaluation supports Linear layers and activations, not {module}")
 
     def unflatten(self, pop: torch.Tensor) -> dict[str, torch.Tensor]:
         """Stacked parameters {name: (k, *shape)} from the (k, D) population."""
@@ -58,9 +63,40 @@ class PopulationEvaluator:
         chunks = torch.split(pop, self.sizes, dim=1)
         return {n: c.reshape(len(pop), *s) for n, c, s in zip(self.names, chunks, self.shapes, strict=True)}
 
-    def q_values(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
+    def stacked_layers(self, pop: torch.Tensor) -> tuple[list, list]:
+        """Per-layer stacked (k, in, out) weights and (k, 1, out) biases, ready for ``baddbmm``."""
+        params = self.unflatten(pop)
+
+        def layers(prefix: str, modules: nn.Sequential) -> list:
+            out = []
+            for i, m in enumerate(modules):
+                if isinstance(m, nn.Linear):
+                    w, b = params[f"{prefix}.{i}.weight"], params[f"{prefix}.{i}.bias"]
+                    out.append((w.transpose(1, 2).contiguous(), b.unsqueeze(1)))
+                else:
+                    out.append(m)
+            return out
+
+        trunk = layers("trunk", self.net.trunk)
+        heads = [layers(f"heads.{j}", h) for j, h in enumerate(self.net.heads)]
+        if self.fused_heads:  # N linear heads -> one (k, hidden, N * A) product
+            heads = [[(torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))]]
+        return trunk, heads
+
+    @staticmethod
+    def _apply(layers: list, x: torch.Tensor) -> torch.Tensor:
+        for layer in layers:
+            x = torch.baddbmm(layer[1], x, layer[0]) if isinstance(layer, tuple) else layer(x)
+        return x
+
+    def q_values(self, layers: tuple[list, list], obs: torch.Tensor) -> torch.Tensor:
         """(k, E, N, A) Q-values of every policy on its own episodes' observations (k, E, obs_dim)."""
-        return self._forward(params, obs)
+        trunk, heads = layers
+        latent = self._apply(trunk, obs)
+        k, e = obs.shape[:2]
+        if self.fused_heads:
+            return self._apply(heads[0], latent).view(k, e, len(self.net.heads), -1)
+        return torch.stack([self._apply(h, latent) for h in heads], dim=2)
 
     @torch.no_grad()
     def evaluate(
@@ -74,36 +110,40 @@ class PopulationEvaluator:
     ) -> Evaluation:
         """Roll every policy of ``pop`` (k, D) for ``episodes`` episodes in one batch."""
         sim, k = self.sim, pop.shape[0]
-        params = self.unflatten(pop.to(sim.device, torch.float32))
+        if collect and self.reward is None:
+            raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
+        layers = self.stacked_layers(pop.to(sim.device, torch.float32))
         first = sim.reset(episodes, generator=generator)
         tasks = first.tasks.repeat(k, 1, 1)  # the same E task draws for every policy
         state = sim.reset(k * episodes)._replace(tasks=tasks)
-        history = [state] if keep_history else None
-        steps, rows = 0, []
-        obs = sim.observe(state)
-        while not sim.truncated(state):
-            live = state.alive.any(-1)
-            if not bool(live.any()):
-                break
-            q = self.q_values(params, obs.view(k, episodes, -1))
-            actions = q.argmax(-1).view(k * episodes, -1)
+        history = [state]
+        obs = [sim.observe(state)]
+        actions_t, rewards_t = [], []
+        while not sim.truncated(state) and bool(state.alive.any()):
+            q = self.q_values(layers, obs[-1].view(k, episodes, -1))
+            actions = q.max(-1).indices.view(k * episodes, -1)  # max() is faster than argmax() here
             if epsilon > 0:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
                 random = torch.randint(N_ACTIONS, actions.shape, generator=generator)
                 actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
             nxt = sim.step(state, actions)
-            next_obs = sim.observe(nxt)
-            steps += int(live.sum())
+            obs.append(sim.observe(nxt))
             if collect:
-                r = self.reward(sim, state, actions, nxt)
-                rows.append(
-                    (obs[live], actions[live], next_obs[live], r[live], ~nxt.alive[live], state.alive[live])
-                )
-            state, obs = nxt, next_obs
-            if keep_history:
-                history.append(state)
-        transitions = Transitions(*(torch.cat(parts) for parts in zip(*rows, strict=True))) if rows else None
-        if transitions is not None and self.reward is not None:
+                actions_t.append(actions)
+                rewards_t.append(self.reward(sim, state, actions, nxt))
+            state = nxt
+            history.append(state)
+        # (T + 1, B, N) alive flags; a transition counts while at least one agent of its episode lives.
+        alive_t = torch.stack([h.alive for h in history])
+        live = alive_t[:-1].any(-1)  # (T, B)
+        steps = int(live.sum())
+        transitions = None
+        if collect and actions_t:
+            o = torch.stack(obs)
+            transitions = Transitions(
+                o[:-1][live], torch.stack(actions_t)[live], o[1:][live], torch.stack(rewards_t)[live],
+                ~alive_t[1:][live], alive_t[:-1][live],
+            )  # fmt: skip
             # Checked once per batch, however cheap the plugin's own checks were kept.
             self.reward.check(transitions.rewards, tuple(transitions.alive.shape), "in a population rollout")
         g = sim.global_reward(state).view(k, episodes)
@@ -115,7 +155,8 @@ class PopulationEvaluator:
             tasks_done.mean(1).cpu(),
             alive.mean(1).cpu(),
             steps,
+            len(history) - 1,
             transitions,
             state,
-            history,
+            history if keep_history else None,
         )

@@ -1,6 +1,6 @@
 """The batched MOP-BS simulator and its scenarios."""
 
-from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, reachable, sq_dist
+from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances, reachable
 from erl_sb3.sim.scenario import Current, RandomTasks, Scenario, make_scenario
 
 __all__ = [
@@ -12,5 +12,5 @@ __all__ = [
     "Scenario",
     "make_scenario",
     "reachable",
-    "sq_dist",
+    "distances",
 ]

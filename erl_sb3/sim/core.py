@@ -34,28 +34,27 @@ class MOPBSState(NamedTuple):
         return MOPBSState(self.pos[rows], self.alive[rows], self.done_tasks[rows], self.tasks[rows], self.t)
 
 
-def sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Squared distances (..., P, Q) between points a (..., P, 2) and b (..., Q, 2), computed
-    exactly per pair (no matmul trick), so range checks at the boundary are reliable."""
-    return (a.unsqueeze(-2) - b.unsqueeze(-3)).square().sum(-1)
+def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Euclidean distances (..., P, Q) between points a (..., P, 2) and b (..., Q, 2), computed per
+    pair (not by the matmul expansion), so range checks at the boundary are exact."""
+    return torch.cdist(a, b, compute_mode="donot_use_mm_for_euclid_dist")
 
 
 def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_range: float) -> torch.Tensor:
     """Which alive agents are linked to the base, directly or over any number of hops.
 
-    ``pos`` (..., N, 2), ``alive`` (..., N) bool, ``base`` (2,); returns (..., N) bool. Flood fill
-    from the base over the link graph, N rounds of one batched matrix product (no early exit, so
-    the cost and the result never depend on the data).
+    ``pos`` (..., N, 2), ``alive`` (..., N) bool, ``base`` (2,); returns (..., N) bool. A flood fill
+    from the base over the link graph: N - 1 rounds of one batched vector-matrix product, with no
+    early exit, so the cost never depends on the data.
     """
     n = pos.shape[-2]
-    r2 = comm_range * comm_range
-    d2 = sq_dist(pos, pos)  # (..., N, N)
-    links = (d2 <= r2) & alive.unsqueeze(-1) & alive.unsqueeze(-2)
-    reach = ((pos - base).square().sum(-1) <= r2) & alive
-    links_f = links.to(pos.dtype)
+    alive_f = alive.to(pos.dtype)
+    links = (distances(pos, pos) <= comm_range).to(pos.dtype) * alive_f.unsqueeze(-1)  # from alive agents
+    reach = ((pos - base).norm(dim=-1) <= comm_range).to(pos.dtype) * alive_f  # (..., N)
+    # links[i, i] = 1 for an alive agent (distance 0), so each round keeps what was reached.
     for _ in range(n - 1):
-        reach = reach | ((reach.to(pos.dtype).unsqueeze(-2) @ links_f).squeeze(-2) > 0)
-    return reach
+        reach = (reach.unsqueeze(-2) @ links).squeeze(-2).clamp_max_(1.0)
+    return (reach * alive_f) > 0
 
 
 class MOPBSSimulator:
@@ -93,7 +92,7 @@ class MOPBSSimulator:
         """
         s = self.scenario
         if s.random_tasks is None:
-            tasks = self.fixed_tasks.expand(batch_size, -1, -1)
+            tasks = self.fixed_tasks.expand(batch_size, -1, -1).contiguous()
         else:
             if generator is None:
                 generator = torch.Generator()
@@ -116,7 +115,7 @@ class MOPBSSimulator:
         delta = self.moves[actions.long()]
         if s.current is not None:
             delta = delta + self.drift + (state.pos - self.base) @ self.drift_gradient.T
-        pos = torch.where(state.alive.unsqueeze(-1), state.pos + delta, state.pos)
+        pos = state.pos + delta * state.alive.unsqueeze(-1)
         # 2. An alive agent within task_radius completes a task, once and forever.
         done = state.done_tasks | self.agents_at_tasks(pos, state.alive, state.tasks).any(-2)
         # 3. Agents outside the base's connected component die, permanently.
@@ -125,8 +124,7 @@ class MOPBSSimulator:
 
     def agents_at_tasks(self, pos: torch.Tensor, alive: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
         """(B, N, K) bool: alive agent n lies within task_radius of task k."""
-        r = self.scenario.task_radius
-        return (sq_dist(pos, tasks) <= r * r) & alive.unsqueeze(-1)
+        return (distances(pos, tasks) <= self.scenario.task_radius) & alive.unsqueeze(-1)
 
     def terminated(self, state: MOPBSState) -> torch.Tensor:
         """(B,) bool: every agent is dead."""
