@@ -64,14 +64,14 @@ def bench_eval(
     for collect in (False, True):
         gen = torch.Generator().manual_seed(0)
         evaluator.evaluate(pop, episodes, gen, collect=collect)  # warm-up
-        t = time.perf_counter()
+        t, simulated = time.perf_counter(), 0
         for _ in range(repeats):
-            evaluator.evaluate(pop, episodes, gen, collect=collect)
-        dt = (time.perf_counter() - t) / repeats
-        # Nominal env-steps: every policy x episode x step of the horizon.
+            # Every batch step simulates all k x E episodes (the batch runs in lock-step).
+            simulated += k * episodes * evaluator.evaluate(pop, episodes, gen, collect=collect).batch_steps
+        dt = time.perf_counter() - t
         out["collect" if collect else "no_collect"] = {
-            "seconds": dt,
-            "env_steps_per_s": k * episodes * 100 / dt,
+            "seconds": dt / repeats,
+            "env_steps_per_s": simulated / dt,
         }
     return out
 
