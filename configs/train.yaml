@@ -7,6 +7,7 @@ name: null            # run directory name under runs_dir; default: <reward>-<sc
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)
 device: cpu           # cpu, cuda, cuda:1, or auto
+threads: null         # torch CPU threads (null: torch's default); use 1 per run when running runs in parallel
 checkpoint_every: 10  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM)
 progress: true        # progress bar
 print_config: false   # print the resolved config and exit

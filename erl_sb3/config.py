@@ -41,7 +41,7 @@ def _load(path: Path) -> dict[str, Any]:
 
 def load_group(group: str, option: Any) -> dict[str, Any]:
     """The mapping that a ``group=option`` selects; a reward given as ``module:Class`` or a
-    registered plugin name without a config file becomes ``{name: ...}``."""
+    registered plugin name without a config file becomes ``{name: ..., <its parameters' defaults>}``."""
     if isinstance(option, Mapping):
         return dict(option)
     if not isinstance(option, str):
@@ -49,11 +49,12 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
     if option.endswith((".yaml", ".yml")):
         return _load(Path(option))
     if group == "reward":
-        from erl_sb3.rewards import available_rewards
+        from erl_sb3.rewards import available_rewards, load_reward_class
 
         path = config_dir() / "reward" / f"{option}.yaml"
         if not path.exists() and (":" in option or option in available_rewards()):
-            return {"name": option}
+            # A plugin without a config file: its declared defaults, so each is settable and shown.
+            return {"name": option, **{k: p.default for k, p in load_reward_class(option).params.items()}}
     return _load(config_path(group, option))
 
 
@@ -107,7 +108,14 @@ def set_key(cfg: dict[str, Any], dotted: str, value: Any, add: bool = False) -> 
 
 def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
     """The resolved config: ``configs/<entry>.yaml`` with groups loaded and overrides applied."""
-    cfg = _load(config_dir() / f"{entry}.yaml")
+    overrides = list(overrides)
+    base = config_dir() / f"{entry}.yaml"
+    if overrides and overrides[0].startswith("config="):
+        # A whole resolved config (e.g. a tuning study's best.yaml) replaces the packaged base.
+        base = Path(overrides.pop(0).split("=", 1)[1])
+        if not base.exists():
+            raise ConfigError(f"config={base}: no such file")
+    cfg = _load(base)
     pending: list[tuple[str, Any, bool]] = []
     for item in overrides:
         if "=" not in item:

@@ -14,7 +14,7 @@ import pickle
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -143,12 +143,18 @@ def run_directory(cfg: dict[str, Any]) -> Path:
     return run_dir
 
 
-def train(cfg: dict[str, Any]) -> Path:
-    """Run MERL for ``cfg`` (a composed train config); returns the run directory."""
+def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None] | None = None) -> Path:
+    """Run MERL for ``cfg`` (a composed train config); returns the run directory.
+
+    ``callback(generation, metrics_row)`` runs after each generation's row is written (Optuna's
+    pruning hook raises from it; the run then ends as if stopped, its checkpoint intact).
+    """
     run_dir = run_directory(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
     device = resolve_device(cfg["device"])
+    if cfg["threads"]:
+        torch.set_num_threads(cfg["threads"])
     ea = EAConfig(**_checked("ea", cfg["ea"], EAConfig))
     scenario = make_scenario(cfg["scenario"])
     reward = make_reward(cfg["reward"])
@@ -243,6 +249,8 @@ def train(cfg: dict[str, Any]) -> Path:
                 "wall_time": time.perf_counter() - t0,
             }  # fmt: skip
             metrics.write(row)
+            if callback is not None:
+                callback(gen, row)
             for key, value in row.items():
                 if key != "generation":
                     model.logger.record(f"merl/{key}", value)

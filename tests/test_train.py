@@ -116,11 +116,14 @@ def test_print_config(capsys):
     assert main(["print_config=true", "reward=l2"]) == 0
     out = capsys.readouterr().out
     assert "name: l2" in out and "distance_scalar: 10000.0" in out
-    # A reward given as module:Class has no config file: + adds its parameters.
-    assert main(["print_config=true", "reward=erl_sb3.rewards.builtin:L1Reward", "+reward.scale=500.0"]) == 0
-    assert "scale: 500.0" in capsys.readouterr().out
-    assert main(["print_config=true", "+reward.scale=500.0"]) == 2  # l1's file already has it
+    # A reward given as module:Class has no config file: its declared defaults stand in for one.
+    assert main(["print_config=true", "reward=erl_sb3.rewards.builtin:L1Reward", "reward.scale=500.0"]) == 0
+    out = capsys.readouterr().out
+    assert "scale: 500.0" in out and "dist_opt: 15000.0" in out
+    assert main(["print_config=true", "+reward.scale=500.0"]) == 2  # + only adds new keys
     assert "already exists" in capsys.readouterr().err
+    assert main(["print_config=true", "+seed_note=first"]) == 2  # an added key the trainer lacks
+    assert "unknown key 'seed_note' in config" in capsys.readouterr().err
 
 
 def test_existing_run_is_not_overwritten(tmp_path, capsys):

@@ -13,6 +13,11 @@ def config_dir() -> Path:
     return Path(str(resources.files("erl_sb3.configs")))
 
 
+def tuning_dir() -> Path:
+    """The ``tuning/`` folder of search spaces, shipped as ``erl_sb3.tuning``."""
+    return Path(str(resources.files("erl_sb3.tuning")))
+
+
 def config_options(group: str) -> list[str]:
     """Names of the options of a config group, e.g. ``['paper', 'random', ...]`` for scenario."""
     return sorted(p.stem for p in (config_dir() / group).glob("*.yaml"))

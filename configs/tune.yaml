@@ -1,0 +1,13 @@
+# Optuna study settings (python -m erl_sb3.tune); every other key=value is a train override.
+study: null               # required: the study's name (a rerun with the same name resumes it)
+n_trials: 40              # global cap of COMPLETE trials, shared by every worker of the study
+seeds: [0, 1]             # each trial trains once per seed; objective = mean final best G
+space: null               # tuning/<space>.yaml or a YAML path; null: the reward plugin's declared ranges
+storage: null             # null: sqlite file <runs_dir>/<study>/study.db; "journal"; or an RDB URL
+pruner: median            # median, halving or none
+sampler_seed: 0           # TPE sampler seed
+heartbeat_interval: 10    # seconds between a running trial's heartbeats (RDB storages)
+grace_period: 30          # a running trial without a heartbeat for this long is failed and retried
+max_retry: 3              # retries of a failed trial (its worker died)
+max_failures: 10          # this worker gives up after so many failed trials (exceptions, NaN)
+progress: true            # progress bar over trials

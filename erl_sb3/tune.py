@@ -1,0 +1,308 @@
+"""Optuna studies over reward (and EA/DQN) parameters: ``python -m erl_sb3.tune reward=l1 study=NAME``.
+
+Keys of ``configs/tune.yaml`` (study, n_trials, seeds, space, storage, pruner, ...) set the study;
+every other ``key=value`` is a train override. The objective is the best G at the final generation,
+averaged over ``seeds``; intermediate values (step = seed index x generations + generation) feed the
+pruner. Storage: an embedded SQLite file ``<runs_dir>/<study>/study.db`` by default (heartbeats, so
+a killed worker's trial is retried), ``storage=journal`` for Optuna's journal file, or any RDB URL
+(``postgresql://user:pw@host/db``) for many workers on many machines.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import optuna
+import yaml
+from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
+from optuna.storages.journal import JournalFileBackend, JournalStorage
+from optuna.trial import TrialState
+
+from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
+from erl_sb3.rewards import load_reward_class
+from erl_sb3.train import train, validate
+from erl_sb3.utils.config_files import config_dir, tuning_dir
+from erl_sb3.utils.io import atomic_write_bytes
+
+SPEC_KEYS = {"low", "high", "log", "type", "choices", "step"}
+
+
+def tune_defaults() -> dict[str, Any]:
+    return yaml.safe_load((config_dir() / "tune.yaml").read_text())
+
+
+def split_overrides(argv: Sequence[str]) -> tuple[dict[str, Any], list[str]]:
+    """(tune config, train overrides): ``key=value`` items whose key is a tune key go to the study."""
+    tune = tune_defaults()
+    train_args = []
+    for item in argv:
+        key = item.split("=", 1)[0]
+        if key in tune and "=" in item:
+            set_key(tune, key, yaml.safe_load(item.split("=", 1)[1]))
+        else:
+            train_args.append(item)
+    return tune, train_args
+
+
+def load_space(space: str | None, train_cfg: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The search space {dotted train key: spec}. ``space`` names ``tuning/<space>.yaml`` or a YAML
+    path; with none, the reward plugin's declared tuning ranges (so any plugin is tunable)."""
+    if space is None:
+        cls = load_reward_class(train_cfg["reward"]["name"])
+        spec = {
+            f"reward.{name}": {"low": p.tune[0], "high": p.tune[1], "log": p.log, "type": p.type.__name__}
+            for name, p in cls.params.items()
+            if p.tune is not None
+        }
+        if not spec:
+            raise ConfigError(f"reward {cls.name!r} declares no tunable parameters: give space=<file>")
+        return spec
+    path = Path(space) if space.endswith((".yaml", ".yml")) else tuning_dir() / f"{space}.yaml"
+    if not path.exists():
+        options = sorted(p.stem for p in tuning_dir().glob("*.yaml"))
+        raise ConfigError(f"unknown search space {space!r}: valid options are {options} or a YAML path")
+    spec = yaml.safe_load(path.read_text()) or {}
+    for key, entry in spec.items():
+        if not isinstance(entry, dict):
+            raise ConfigError(
+                f"search space {path}: {key} must map to {{low, high[, log, type]}} or {{choices}}"
+            )
+        check_keys(f"search space entry {key}", entry, SPEC_KEYS)
+        set_key(
+            _copy(train_cfg), key, entry["choices"][0] if "choices" in entry else entry["low"]
+        )  # key exists
+    return spec
+
+
+def _copy(cfg: dict[str, Any]) -> dict[str, Any]:
+    return yaml.safe_load(yaml.safe_dump(cfg))
+
+
+def suggest(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """One value per search-space key, as the trial's parameters."""
+    values = {}
+    for key, s in space.items():
+        if "choices" in s:
+            values[key] = trial.suggest_categorical(key, s["choices"])
+        elif s.get("type", "float") == "int":
+            values[key] = trial.suggest_int(key, int(s["low"]), int(s["high"]), log=s.get("log", False))
+        else:
+            values[key] = trial.suggest_float(key, float(s["low"]), float(s["high"]), log=s.get("log", False))
+    return values
+
+
+def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseStorage:
+    url = tune["storage"]
+    if url == "journal":
+        return JournalStorage(JournalFileBackend(str(study_dir / "journal.log")))
+    if url is None:
+        url = f"sqlite:///{study_dir / 'study.db'}"
+    from sqlalchemy.exc import IntegrityError, OperationalError
+
+    engine = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else None
+    for attempt in range(10):
+        try:
+            return RDBStorage(
+                url,
+                engine_kwargs=engine,
+                heartbeat_interval=tune["heartbeat_interval"],
+                grace_period=tune["grace_period"],
+                heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=tune["max_retry"]),
+            )
+        except (IntegrityError, OperationalError):
+            # Workers started together race to create the schema: the loser retries and finds it.
+            if attempt == 9:
+                raise
+            time.sleep(0.5 + attempt * 0.5)
+    raise AssertionError("unreachable")
+
+
+PRUNERS = {
+    "median": lambda: optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=2),
+    "halving": lambda: optuna.pruners.SuccessiveHalvingPruner(),
+    "none": lambda: optuna.pruners.NopPruner(),
+}
+
+
+def wait_for_slot(study: optuna.Study, trial: optuna.Trial, cap: int) -> bool:
+    """Whether this trial may run under the global cap of ``cap`` complete trials. Trials that
+    started earlier and still run are waited for, so workers never overshoot nor undershoot."""
+    while True:
+        if isinstance(study._storage, RDBStorage) and study._storage.is_heartbeat_enabled():
+            optuna.storages.fail_stale_trials(study)  # a dead worker's trial must not block the cap
+        trials = study.get_trials(deepcopy=False)
+        complete = sum(t.state == TrialState.COMPLETE for t in trials)
+        earlier = sum(t.state == TrialState.RUNNING and t.number < trial.number for t in trials)
+        if complete >= cap:
+            return False
+        if complete + earlier < cap:
+            return True
+        time.sleep(0.5)
+
+
+class Objective:
+    """Mean final best G over the seeds of one trial's train runs."""
+
+    def __init__(self, tune: dict[str, Any], train_args: list[str], space: dict[str, dict[str, Any]]) -> None:
+        self.tune, self.train_args, self.space = tune, train_args, space
+
+    def __call__(self, trial: optuna.Trial) -> float:
+        if not wait_for_slot(trial.study, trial, self.tune["n_trials"]):
+            trial.set_user_attr("skipped", "the study's trial cap was reached")
+            trial.study.stop()
+            raise optuna.TrialPruned("trial cap reached")
+        params = suggest(trial, self.space)
+        study_dir = Path(self.tune["runs_dir"]) / self.tune["study"]
+        scores, run_dirs = [], []
+        seeds = list(self.tune["seeds"])
+        for i, seed in enumerate(seeds):
+            cfg = compose(self.train_args)
+            for key, value in params.items():
+                set_key(cfg, key, value)
+            cfg.update(seed=seed, progress=False, runs_dir=str(study_dir),
+                       name=f"trial_{trial.number:04d}/seed_{seed}")  # fmt: skip
+            validate(cfg)
+            generations = cfg["generations"]
+
+            run_dir = train(cfg, callback=pruning_callback(trial, i * generations, seed))
+            run_dirs.append(str(run_dir))
+            trial.set_user_attr("run_dirs", run_dirs)
+            scores.append(_final_best(run_dir))
+            trial.set_user_attr("scores", scores)
+        return sum(scores) / len(scores)
+
+
+def pruning_callback(trial: optuna.Trial, offset: int, seed: int):
+    """Report each generation's best G at step ``offset + generation``; raise when pruned."""
+
+    def report(gen: int, row: dict[str, float]) -> None:
+        if not math.isnan(row["best_fitness"]):
+            trial.report(row["best_fitness"], step=offset + gen)
+        if trial.should_prune():
+            raise optuna.TrialPruned(f"pruned at generation {gen} of seed {seed}")
+
+    return report
+
+
+def _final_best(run_dir: Path) -> float:
+    import csv
+
+    with open(run_dir / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return float(rows[-1]["best_fitness"])
+
+
+def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[str], study_dir: Path) -> None:
+    """``best.yaml`` (a full train config: ``python -m erl_sb3.train config=best.yaml``) and plots."""
+    complete = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
+    if not complete:
+        return
+    best = study.best_trial
+    cfg = compose(train_args)
+    for key, value in best.params.items():
+        set_key(cfg, key, value)
+    cfg.update(name=None, resume=None)
+    header = f"# best of study {tune['study']!r}: trial {best.number}, mean best G {best.value:.3f}\n"
+    atomic_write_bytes(study_dir / "best.yaml", (header + to_yaml(cfg)).encode())
+    _plots(study, study_dir, complete)
+
+
+def _plots(study: optuna.Study, study_dir: Path, complete: list) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from optuna.exceptions import ExperimentalWarning
+    from optuna.visualization import matplotlib as ovm
+
+    warnings.filterwarnings("ignore", category=ExperimentalWarning)
+
+    plots = {"history.png": lambda: ovm.plot_optimization_history(study)}
+    names = sorted({k for t in complete for k in t.params})
+    if len(names) >= 2 and len(complete) >= 2:
+        plots["importances.png"] = lambda: ovm.plot_param_importances(study)
+        pair = (
+            ["reward.dist_opt", "reward.scale"]
+            if {"reward.dist_opt", "reward.scale"} <= set(names)
+            else names[:2]
+        )
+        plots["contour.png"] = lambda: ovm.plot_contour(study, params=pair)
+    for name, make in plots.items():
+        try:
+            make()
+        except (ValueError, RuntimeError) as e:  # e.g. importances of constant values
+            print(f"warning: {name} not drawn: {e}", file=sys.stderr)
+            plt.close("all")
+            continue
+        fig = plt.gcf()
+        fig.set_size_inches(8, 6)
+        fig.tight_layout()
+        tmp = study_dir / f".{name}.tmp.png"
+        fig.savefig(tmp)
+        tmp.replace(study_dir / name)
+        plt.close("all")
+
+
+def run_study(argv: Sequence[str]) -> optuna.Study:
+    tune, train_args = split_overrides(argv)
+    if not tune["study"]:
+        raise ConfigError("study=NAME is required (the study's name; a rerun with it resumes the study)")
+    train_cfg = compose(train_args)
+    validate(train_cfg)
+    tune["runs_dir"] = train_cfg["runs_dir"]
+    space = load_space(tune["space"], train_cfg)
+    if tune["pruner"] not in PRUNERS:
+        raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
+    study_dir = Path(tune["runs_dir"]) / tune["study"]
+    study_dir.mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    study = optuna.create_study(
+        study_name=tune["study"],
+        storage=make_storage(tune, study_dir),
+        sampler=optuna.samplers.TPESampler(seed=tune["sampler_seed"]),
+        pruner=PRUNERS[tune["pruner"]](),
+        direction="maximize",
+        load_if_exists=True,
+    )
+    cap = optuna.study.MaxTrialsCallback(tune["n_trials"], states=(TrialState.COMPLETE,))
+    objective = Objective(tune, train_args, space)
+    failures = 0
+    while failures < tune["max_failures"]:
+        trials = study.get_trials(deepcopy=False)
+        remaining = tune["n_trials"] - sum(t.state == TrialState.COMPLETE for t in trials)
+        if remaining <= 0:
+            break
+        before = {t.number for t in trials}
+        # A failing trial (an exception, a NaN) is recorded as FAIL and the study goes on.
+        study.optimize(objective, n_trials=remaining, callbacks=[cap], catch=(Exception,),
+                       show_progress_bar=tune["progress"])  # fmt: skip
+        new = [t for t in study.get_trials(deepcopy=False) if t.number not in before]
+        failures += sum(t.state == TrialState.FAIL for t in new)
+        if any(t.user_attrs.get("skipped") for t in new):
+            break
+    write_results(study, tune, train_args, study_dir)
+    return study
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        study = run_study(argv)
+    except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    complete = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
+    if complete:
+        print(f"{len(complete)} complete trials; best {study.best_value:.3f} with {study.best_params}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

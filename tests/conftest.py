@@ -1,0 +1,74 @@
+"""Shared fixtures: a throw-away PostgreSQL server on loopback for the multi-worker tuning tests."""
+
+import glob
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+
+import pytest
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pg_bin() -> str | None:
+    found = sorted(glob.glob("/usr/lib/postgresql/*/bin/pg_ctl"))
+    return os.path.dirname(found[-1]) if found else None
+
+
+def _unavailable(reason: str):
+    if os.environ.get("CI"):
+        pytest.fail(f"PostgreSQL is required in CI: {reason}")
+    pytest.skip(f"no PostgreSQL server can be reached: {reason}")
+
+
+@pytest.fixture(scope="session")
+def postgres_url():
+    """``ERL_SB3_POSTGRES_URL`` if set, else a fresh server (Debian's postgresql package) started
+    in a temporary folder on a free loopback port and stopped afterwards."""
+    if os.environ.get("ERL_SB3_POSTGRES_URL"):
+        yield os.environ["ERL_SB3_POSTGRES_URL"]
+        return
+    pytest.importorskip("psycopg", reason="psycopg is needed to talk to PostgreSQL")
+    bin_dir = _pg_bin()
+    if bin_dir is None:
+        _unavailable("the postgresql package is not installed (apt-get install -y postgresql)")
+    root = tempfile.mkdtemp(prefix="erl_sb3_pg_")
+    data = os.path.join(root, "data")
+    port = _free_port()
+    as_user: list[str] = []
+    if os.geteuid() == 0:  # PostgreSQL refuses to run as root
+        shutil.chown(root, "postgres")
+        as_user = ["runuser", "-u", "postgres", "--"]
+    try:
+        subprocess.run([*as_user, f"{bin_dir}/initdb", "-D", data, "-A", "trust", "-U", "postgres"],
+                       check=True, capture_output=True)  # fmt: skip
+        subprocess.run(
+            [*as_user, f"{bin_dir}/pg_ctl", "-D", data, "-l", os.path.join(root, "log"), "-w", "start",
+             "-o", f"-h 127.0.0.1 -p {port} -k {root}"],
+            check=True, capture_output=True,
+        )  # fmt: skip
+    except (subprocess.CalledProcessError, OSError) as e:
+        shutil.rmtree(root, ignore_errors=True)
+        _unavailable(f"starting a server failed: {e}")
+    url = f"postgresql://postgres@127.0.0.1:{port}/postgres"
+    deadline = time.time() + 30
+    import psycopg
+
+    while True:
+        try:
+            psycopg.connect(url).close()
+            break
+        except psycopg.OperationalError:
+            if time.time() > deadline:
+                raise
+            time.sleep(0.2)
+    yield url
+    subprocess.run([*as_user, f"{bin_dir}/pg_ctl", "-D", data, "-m", "fast", "stop"], capture_output=True)
+    shutil.rmtree(root, ignore_errors=True)

@@ -1,0 +1,166 @@
+"""Optuna studies: end to end, resume, a global cap shared by two workers, retries, failing plugins."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import optuna
+import pytest
+import yaml
+from optuna.trial import TrialState
+
+from erl_sb3.train import parse_cli
+from erl_sb3.tune import load_space, main, run_study
+
+TINY = ["generations=2", "ea.population_size=4", "dqn.gradient_steps=5", "dqn.buffer_size=10000",
+        "dqn.batch_size=32", "dqn.net_arch=[8]", "scenario.horizon=20", "progress=false"]  # fmt: skip
+
+
+def states(study):
+    return [t.state for t in study.get_trials(deepcopy=False)]
+
+
+def test_tiny_study_end_to_end_and_resume(tmp_path):
+    args = [*TINY, f"runs_dir={tmp_path}", "study=s", "n_trials=3", "seeds=[0,1]", "reward=l1"]
+    study = run_study(args)
+    assert states(study).count(TrialState.COMPLETE) == 3
+    best = study.best_trial
+    assert set(best.params) == {"reward.dist_opt", "reward.scale"}
+    assert len(best.user_attrs["scores"]) == 2 and len(best.user_attrs["run_dirs"]) == 2
+    assert best.value == pytest.approx(sum(best.user_attrs["scores"]) / 2)
+    for d in best.user_attrs["run_dirs"]:
+        assert (tmp_path / "s" / d.split("/s/")[-1] / "metrics.csv").exists()
+    # 2 generations x 2 seeds of intermediate values for the pruner.
+    assert sorted(best.intermediate_values) == [0, 1, 2, 3]
+    for name in ("best.yaml", "history.png", "importances.png", "contour.png"):
+        assert (tmp_path / "s" / name).exists(), name
+    cfg = yaml.safe_load((tmp_path / "s" / "best.yaml").read_text())
+    assert cfg["reward"]["dist_opt"] == best.params["reward.dist_opt"]
+    # best.yaml is a config the trainer takes as it is.
+    resolved = parse_cli([f"config={tmp_path / 's' / 'best.yaml'}", "generations=1"])
+    assert resolved["reward"]["scale"] == best.params["reward.scale"] and resolved["generations"] == 1
+    # A rerun with the same study name resumes it: the count grows to the new cap.
+    study = run_study([*args[:-3], "study=s", "n_trials=5", "seeds=[0,1]", "reward=l1"])
+    assert states(study).count(TrialState.COMPLETE) == 5
+
+
+def test_space_defaults_to_the_plugins_declared_ranges():
+    cfg = parse_cli(["reward=l2"])
+    assert load_space(None, cfg) == {
+        "reward.distance_scalar": {"low": 1000.0, "high": 50000.0, "log": True, "type": "float"}
+    }
+    space = load_space("merl", parse_cli([]))
+    assert "ea.population_size" in space and space["ea.population_size"]["type"] == "int"
+
+
+def test_bad_space_and_missing_study_name(tmp_path, capsys):
+    assert main([f"runs_dir={tmp_path}", "study=x", "space=nowhere"]) == 2
+    assert "unknown search space 'nowhere'" in capsys.readouterr().err
+    assert main([f"runs_dir={tmp_path}"]) == 2
+    assert "study=NAME is required" in capsys.readouterr().err
+    assert main([f"runs_dir={tmp_path}", "study=x", "reward=none"]) == 2
+    assert "declares no tunable parameters" in capsys.readouterr().err
+
+
+def worker(tmp_path, storage, study="w", n_trials=4, extra=()):
+    args = [*TINY, f"runs_dir={tmp_path}", f"study={study}", f"n_trials={n_trials}", "seeds=[0]",
+            f"storage={storage}", *extra]  # fmt: skip
+    return subprocess.Popen([sys.executable, "-m", "erl_sb3.tune", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+
+
+def two_workers_reach_exactly_the_cap(tmp_path, storage_arg, storage):
+    procs = [worker(tmp_path, storage_arg), worker(tmp_path, storage_arg)]
+    for p in procs:
+        out, _ = p.communicate(timeout=300)
+        assert p.returncode == 0, out
+    study = optuna.load_study(study_name="w", storage=storage)
+    trials = study.get_trials(deepcopy=False)
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert len(complete) == 4
+    assert not [t for t in trials if t.state in (TrialState.RUNNING, TrialState.FAIL)]
+    assert len({t.number for t in complete}) == 4  # none duplicated
+    assert all("run_dirs" in t.user_attrs for t in complete)  # none lost
+
+
+def test_two_workers_on_one_journal_file(tmp_path):
+    from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+    (tmp_path / "w").mkdir()
+    storage = JournalStorage(JournalFileBackend(str(tmp_path / "w" / "journal.log")))
+    two_workers_reach_exactly_the_cap(tmp_path, "journal", storage)
+
+
+def test_two_workers_on_the_default_sqlite_file(tmp_path):
+    two_workers_reach_exactly_the_cap(tmp_path, "null", f"sqlite:///{tmp_path / 'w' / 'study.db'}")
+
+
+def test_two_workers_on_postgresql(tmp_path, postgres_url):
+    import psycopg
+
+    conn = psycopg.connect(postgres_url, autocommit=True)
+    name = f"erl_sb3_test_{os.getpid()}"
+    with conn.cursor() as cur:
+        cur.execute(f"DROP DATABASE IF EXISTS {name}")
+        cur.execute(f"CREATE DATABASE {name}")
+    url = postgres_url.rsplit("/", 1)[0] + f"/{name}"
+    try:
+        two_workers_reach_exactly_the_cap(tmp_path, url, url)
+    finally:
+        with conn.cursor() as cur:
+            cur.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")
+        conn.close()
+
+
+def test_killed_workers_trial_is_retried(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'k' / 'study.db'}"
+    slow = worker(tmp_path, "null", study="k", n_trials=1,
+                  extra=["generations=100000", "heartbeat_interval=1", "grace_period=2"])  # fmt: skip
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        try:
+            running = [t for t in optuna.load_study(study_name="k", storage=storage).trials
+                       if t.state == TrialState.RUNNING]  # fmt: skip
+            if running:
+                break
+        except (KeyError, Exception):  # the study does not exist yet
+            pass
+        time.sleep(0.3)
+    slow.send_signal(signal.SIGKILL)
+    slow.wait()
+    time.sleep(3)  # past the grace period: the trial is stale
+    study = run_study([*TINY, f"runs_dir={tmp_path}", "study=k", "n_trials=1", "seeds=[0]",
+                       "heartbeat_interval=1", "grace_period=2"])  # fmt: skip
+    trials = study.get_trials(deepcopy=False)
+    assert trials[0].state == TrialState.FAIL
+    retried = [t for t in trials if t.system_attrs.get("failed_trial") == trials[0].number]
+    assert len(retried) == 1 and retried[0].state == TrialState.COMPLETE
+    assert retried[0].params == trials[0].params
+
+
+PLUGIN = """
+import torch
+from erl_sb3.rewards import Param, RewardFunction
+
+class Flaky(RewardFunction):
+    params = {"weight": Param(0.5, low=0.0, high=1.0, tune=(0.0, 1.0))}
+
+    def compute(self, sim, prev, actions, state):
+        value = float("nan") if self.weight > 0.5 else self.weight
+        return torch.full(state.alive.shape, value)
+"""
+
+
+def test_a_plugin_yielding_nan_fails_its_trial_not_the_study(tmp_path, monkeypatch):
+    (tmp_path / "tune_flaky.py").write_text(textwrap.dedent(PLUGIN))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    study = run_study([*TINY, f"runs_dir={tmp_path}", "study=n", "n_trials=3", "seeds=[0]",
+                       "reward=tune_flaky:Flaky", "pruner=none"])  # fmt: skip
+    trials = study.get_trials(deepcopy=False)
+    failed = [t for t in trials if t.state == TrialState.FAIL]
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert failed and all(t.params["reward.weight"] > 0.5 for t in failed)
+    assert len(complete) == 3 and all(t.params["reward.weight"] <= 0.5 for t in complete)
