@@ -1,6 +1,7 @@
 # MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>.
 reward: l1
 scenario: paper
+algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
 name: null            # run directory name under runs_dir; default: <reward>-<scenario>-seed<seed>-<timestamp>
@@ -40,3 +41,10 @@ dqn:
   loss: mse
   max_grad_norm: 10.0
   train_trunk: false
+rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium env (whole network trained)
+  steps_per_generation: 1000  # env steps per metrics row ("generation")
+  learning_starts: 1000
+  train_freq: 4
+  gradient_steps: 1
+  exploration_fraction: 0.3
+  exploration_final_eps: 0.05

@@ -152,6 +152,10 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
     run_dir = run_directory(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
+    if cfg["algorithm"] == "dqn":
+        from erl_sb3.rl_only import train_dqn
+
+        return train_dqn(cfg, run_dir)
     device = resolve_device(cfg["device"])
     if cfg["threads"]:
         torch.set_num_threads(cfg["threads"])
@@ -306,6 +310,15 @@ def validate(cfg: dict[str, Any]) -> None:
     check_keys("config", cfg, compose([]).keys())
     EAConfig(**_checked("ea", cfg["ea"], EAConfig))
     check_keys("dqn", cfg["dqn"], DQN_KEYS)
+    if cfg["algorithm"] not in ("merl", "dqn"):
+        raise ConfigError(
+            f"algorithm={cfg['algorithm']!r} is invalid: choose 'merl' or 'dqn' (the RL-only baseline)"
+        )
+    if cfg["algorithm"] == "dqn" and cfg.get("resume"):
+        raise ConfigError("an RL-only (algorithm=dqn) run cannot resume: rerun it")
+    from erl_sb3.rl_only import RL_ONLY_KEYS
+
+    check_keys("rl_only", cfg["rl_only"], RL_ONLY_KEYS)
     make_scenario(cfg["scenario"])
     make_reward(cfg["reward"])
     resolve_device(cfg["device"])

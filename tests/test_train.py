@@ -156,3 +156,18 @@ def test_sigterm_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     assert done == len(metrics(tmp_path / "sig")) >= 2
     assert main([f"resume={tmp_path / 'sig'}", f"generations={done + 1}"]) == 0
     assert len(metrics(tmp_path / "sig")) == done + 1
+
+
+def test_rl_only_baseline_writes_a_run_directory(tmp_path, capsys):
+    args = ["algorithm=dqn", "reward=difference", "generations=3", "rl_only.steps_per_generation=100",
+            "rl_only.learning_starts=50"]  # fmt: skip
+    run_dir = run(tmp_path, "rl", *args)
+    rows = metrics(run_dir)
+    assert [r["env_steps"] for r in rows] == ["100", "200", "300"]
+    best = [float(r["best_fitness"]) for r in rows]
+    assert best == sorted(best) and best[-1] == max(float(r["rl_fitness"]) for r in rows)
+    model = MultiHeadDQN.load(run_dir / "best_policy.zip")
+    assert model.train_trunk  # RL alone trains the whole network
+    assert (run_dir / "trajectory.png").exists()
+    assert main([f"resume={run_dir}", "generations=4"]) == 2
+    assert "cannot resume" in capsys.readouterr().err

@@ -1,0 +1,106 @@
+"""The RL-only baseline: MultiHeadDQN learning on the Gymnasium env alone (``algorithm=dqn``).
+
+It writes the same run directory as MERL: one metrics row per "generation" of
+``rl_only.steps_per_generation`` env steps, with the greedy policy's G (``rl_fitness``) and the
+best G so far (``best_fitness``), plus ``best_policy.zip`` and ``trajectory.png``. A stopped
+RL-only run does not resume: rerun it (SB3's ``learn`` keeps env and schedule state that a
+checkpoint would have to freeze mid-episode).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+from stable_baselines3.common.utils import set_random_seed
+
+from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.ea import PopulationEvaluator
+from erl_sb3.envs import MOPBSEnv
+from erl_sb3.rewards import make_reward
+from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.utils.io import MetricsCSV
+
+RL_ONLY_KEYS = ["steps_per_generation", "learning_starts", "train_freq", "gradient_steps",
+                "exploration_fraction", "exploration_final_eps"]  # fmt: skip
+
+
+class GenerationCallback(BaseCallback):
+    """Every ``steps`` env steps: evaluate the greedy policy in the batched simulator, write a row."""
+
+    def __init__(self, steps: int, evaluator: PopulationEvaluator, metrics: MetricsCSV, seed: int) -> None:
+        super().__init__()
+        self.steps, self.evaluator, self.metrics, self.seed = steps, evaluator, metrics, seed
+        self.best_fitness, self.best_vector = -math.inf, None
+        self.t0 = self.t_gen = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.steps:
+            return True
+        gen = self.num_timesteps // self.steps - 1
+        vector = self.model.parameters_to_vector()
+        ev = self.evaluator.evaluate(vector[None], 1, torch.Generator().manual_seed(self.seed))
+        g = float(ev.fitness[0])
+        if g > self.best_fitness:
+            self.best_fitness, self.best_vector = g, vector
+        loss = self.model.logger.name_to_value.get("train/loss", math.nan)
+        now = time.perf_counter()
+        row = {
+            "generation": gen, "best_fitness": self.best_fitness, "mean_fitness": g, "median_fitness": g,
+            "rl_fitness": g, "champion_tasks": float(ev.tasks[0]), "champion_alive": float(ev.agents_alive[0]),
+            "dqn_loss": loss, "buffer_size": self.model.replay_buffer.size(), "env_steps": self.num_timesteps,
+            "generation_seconds": now - self.t_gen, "wall_time": now - self.t0,
+        }  # fmt: skip
+        self.t_gen = now
+        self.metrics.write(row)
+        for key, value in row.items():
+            if key != "generation":
+                self.logger.record(f"merl/{key}", value)
+        return True
+
+
+def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
+    """Train the RL-only baseline for ``cfg['generations']`` generations into ``run_dir``."""
+    from erl_sb3.train import METRICS, draw_policy, resolve_device, save_policy
+
+    r, d = cfg["rl_only"], cfg["dqn"]
+    device = resolve_device(cfg["device"])
+    if cfg["threads"]:
+        torch.set_num_threads(cfg["threads"])
+    scenario = make_scenario(cfg["scenario"])
+    reward = make_reward(cfg["reward"])
+    set_random_seed(cfg["seed"])
+    env = MOPBSEnv(scenario=scenario, reward=reward)
+    env.reset(seed=cfg["seed"])
+    env.action_space.seed(cfg["seed"])
+    model = MultiHeadDQN(
+        "MlpPolicy", env, learning_rate=d["learning_rate"], buffer_size=d["buffer_size"],
+        batch_size=d["batch_size"], gamma=d["gamma"], tau=d["tau"],
+        target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"],
+        loss=d["loss"], train_trunk=True, learning_starts=r["learning_starts"], train_freq=r["train_freq"],
+        gradient_steps=r["gradient_steps"], exploration_fraction=r["exploration_fraction"],
+        exploration_final_eps=r["exploration_final_eps"],
+        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"])},
+        seed=cfg["seed"], device=device,
+    )  # fmt: skip
+    model.mopbs_scenario = scenario.to_dict()
+    model.set_logger(Logger(str(run_dir), [TensorBoardOutputFormat(str(run_dir / "tb"))]))
+    evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net)
+    metrics = MetricsCSV(run_dir / "metrics.csv", METRICS, keep_before=0)
+    callback = GenerationCallback(r["steps_per_generation"], evaluator, metrics, cfg["seed"])
+    try:
+        model.learn(cfg["generations"] * r["steps_per_generation"], callback=callback,
+                    log_interval=None, progress_bar=cfg["progress"])  # fmt: skip
+    finally:
+        metrics.close()
+        model.logger.close()
+    save_policy(model, callback.best_vector, run_dir / "best_policy.zip")
+    draw_policy(evaluator, callback.best_vector, run_dir / "trajectory.png", cfg["seed"])
+    print(f"best G {callback.best_fitness:.2f}; run directory: {run_dir}", file=sys.stderr)
+    return run_dir
