@@ -5,6 +5,7 @@ seeds: [0, 1]             # each trial trains once per seed; objective = mean fi
 space: null               # tuning/<space>.yaml or a YAML path; null: the reward plugin's declared ranges
 storage: null             # null: sqlite file <runs_dir>/<study>/study.db; "journal"; or an RDB URL
 pruner: median            # median, halving or none
+pruner_warmup: 20         # reported steps (generations) before a trial may be pruned
 sampler_seed: 0           # TPE sampler seed
 heartbeat_interval: 10    # seconds between a running trial's heartbeats (RDB storages)
 grace_period: 30          # a running trial without a heartbeat for this long is failed and retried

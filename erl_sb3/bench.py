@@ -45,13 +45,47 @@ def bench_buffer(n: int = 1_000_000) -> dict[str, float]:
     return {"transitions": n, "array_MiB": buf.nbytes / 2**20, "rss_growth_MiB": _rss_mib() - before}
 
 
-def _population(k: int, scenario: str, seed: int = 0) -> tuple[MultiHeadDQN, torch.Tensor]:
-    from erl_sb3.train import initial_population
+def homing_vector(model: MultiHeadDQN, target: torch.Tensor) -> torch.Tensor:
+    """A hand-built parameter vector whose greedy policy walks each agent towards ``target[i]``
+    (N, 2; in observation units) and then circles there, so every episode lasts the whole horizon.
 
+    The trunk passes each agent's position through as ReLU pairs (x = relu(x) - relu(-x)); head i
+    scores action a by move_a . (target_i - pos_i).
+    """
+    q = model.q_net
+    n = len(q.heads)
+    layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
+    width = layers[0].out_features
+    if width < 4 * n or any(m.out_features != width for m in layers) or len(q.heads[0]) != 1:
+        raise ValueError("homing_vector needs equal trunk widths >= 4 * n_agents and linear heads")
+    with torch.no_grad():
+        for p in q.parameters():
+            p.zero_()
+        w = layers[0].weight
+        for i in range(n):
+            for d in range(2):
+                w[4 * i + 2 * d, 3 * i + d], w[4 * i + 2 * d + 1, 3 * i + d] = 1.0, -1.0
+        for layer in layers[1:]:
+            layer.weight.copy_(torch.eye(width))
+        angles = torch.arange(8) * (torch.pi / 4)
+        moves = torch.stack([angles.cos(), angles.sin()], -1)  # (8, 2)
+        for i, head in enumerate(q.heads):
+            lin = head[0]
+            for d in range(2):
+                lin.weight[:, 4 * i + 2 * d] = -moves[:, d]
+                lin.weight[:, 4 * i + 2 * d + 1] = moves[:, d]
+            lin.bias.copy_(moves @ target[i])
+    return model.parameters_to_vector()
+
+
+def _population(k: int, scenario: str, seed: int = 0) -> tuple[MultiHeadDQN, torch.Tensor]:
+    """k policies that keep every agent alive for the whole horizon, each circling its own points
+    inside the comm range, so the batched and naive loops both run every step."""
     torch.manual_seed(seed)
     model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=1000)
-    pop = initial_population(model, k) * torch.linspace(0.05, 1.0, k)[:, None]  # a spread of behaviours
-    return model, pop
+    n = len(model.q_net.heads)
+    targets = (torch.rand(k, n, 2) - 0.5) * (2 * 0.4 * 20000 / 30000)  # within 40% of comm range
+    return model, torch.stack([homing_vector(model, t) for t in targets])
 
 
 def bench_eval(
@@ -76,34 +110,34 @@ def bench_eval(
     return out
 
 
-def bench_naive(k: int = 10, scenario: str = "paper") -> dict[str, float]:
+def bench_naive(k: int = 50, episodes: int = 10, scenario: str = "paper") -> dict[str, float]:
     model, pop = _population(k, scenario)
     sim = MOPBSSimulator(make_scenario(scenario))
     evaluator = PopulationEvaluator(sim, model.q_net)
+    evaluator.evaluate(pop, episodes, torch.Generator().manual_seed(0))  # warm-up
     t = time.perf_counter()
-    batched = evaluator.evaluate(pop, 1, torch.Generator().manual_seed(0)).fitness
+    batched = evaluator.evaluate(pop, episodes, torch.Generator().manual_seed(0)).episode_fitness
     t_batched = time.perf_counter() - t
     env = MOPBSEnv(scenario=scenario)
     naive, t, steps = [], time.perf_counter(), 0
     for vector in pop:
         model.vector_to_parameters(vector)
-        obs, _ = env.reset(seed=0)
-        while True:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, term, trunc, info = env.step(action)
-            steps += 1
-            if term or trunc:
-                break
-        naive.append(float(info["global_reward"]))
+        scores = []
+        for e in range(episodes):
+            obs, _ = env.reset(seed=e)
+            while True:
+                action, _ = model.predict(obs, deterministic=True)
+                obs, _, term, trunc, info = env.step(action)
+                steps += 1
+                if term or trunc:
+                    break
+            scores.append(float(info["global_reward"]))
+        naive.append(scores)
     t_naive = time.perf_counter() - t
     if naive != batched.tolist():
         raise AssertionError(f"batched G {batched.tolist()} != naive G {naive}")
-    return {
-        "policies": k,
-        "naive_seconds": t_naive,
-        "batched_seconds": t_batched,
-        "speedup": t_naive / t_batched,
-    }
+    return {"policies": k, "episodes": episodes, "env_steps": steps, "mean_G": float(batched.mean()),
+            "naive_seconds": t_naive, "batched_seconds": t_batched, "speedup": t_naive / t_batched}  # fmt: skip
 
 
 def bench_generation(generations: int = 5) -> dict[str, float]:

@@ -124,9 +124,9 @@ def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseS
 
 
 PRUNERS = {
-    "median": lambda: optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=2),
-    "halving": lambda: optuna.pruners.SuccessiveHalvingPruner(),
-    "none": lambda: optuna.pruners.NopPruner(),
+    "median": lambda warmup: optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=warmup),
+    "halving": lambda warmup: optuna.pruners.SuccessiveHalvingPruner(min_resource=max(warmup, 1)),
+    "none": lambda warmup: optuna.pruners.NopPruner(),
 }
 
 
@@ -267,7 +267,7 @@ def run_study(argv: Sequence[str]) -> optuna.Study:
         study_name=tune["study"],
         storage=make_storage(tune, study_dir),
         sampler=optuna.samplers.TPESampler(seed=tune["sampler_seed"]),
-        pruner=PRUNERS[tune["pruner"]](),
+        pruner=PRUNERS[tune["pruner"]](tune["pruner_warmup"]),
         direction="maximize",
         load_if_exists=True,
     )

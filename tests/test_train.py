@@ -171,3 +171,31 @@ def test_rl_only_baseline_writes_a_run_directory(tmp_path, capsys):
     assert (run_dir / "trajectory.png").exists()
     assert main([f"resume={run_dir}", "generations=4"]) == 2
     assert "cannot resume" in capsys.readouterr().err
+
+
+def test_evaluate_cli_on_a_run_and_on_another_scenario(tmp_path, capsys):
+    from erl_sb3.evaluate import main as evaluate
+
+    run_dir = run(tmp_path, "e", "generations=2")
+    capsys.readouterr()  # the training's own summary
+    assert evaluate([str(run_dir), "episodes=5"]) == 0
+    out = yaml_load(capsys.readouterr().out)
+    assert out["episodes"] == 5 and out["max_G"] == 8.0
+    assert out["G_min"] <= out["G_mean"] <= out["G_max"]
+    assert (run_dir / "best_policy_eval.png").exists()
+    assert (
+        evaluate(
+            [str(run_dir / "best_policy.zip"), "scenario=current", "episodes=3", f"output={tmp_path}/c.png"]
+        )
+        == 0
+    )
+    assert (tmp_path / "c.png").exists()
+    assert evaluate([str(run_dir), "scenario=random"]) == 2  # random observes task flags and positions
+    assert "takes 12 observations" in capsys.readouterr().err
+    assert evaluate([str(tmp_path / "nowhere")]) == 2
+
+
+def yaml_load(text):
+    import yaml
+
+    return yaml.safe_load(text)
