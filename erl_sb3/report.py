@@ -28,7 +28,7 @@ import torch
 import yaml
 from scipy import stats
 
-from erl_sb3.utils.io import atomic_write_bytes
+from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
 
 BOOTSTRAP_RESAMPLES = 2000
 
@@ -121,10 +121,7 @@ def plot_curves(curves: dict[str, dict[int, np.ndarray]], out: Path, title: str)
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    atomic_write_bytes(out, buf.getvalue())
+    atomic_save_figure(fig, out)
 
 
 def best_cell(exp_dir: Path, method: str, curves: dict[int, np.ndarray]) -> Path | None:
@@ -178,10 +175,7 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
     ax.set_ylabel("fraction of episodes")
     ax.legend()
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    atomic_write_bytes(out / "heldout.png", buf.getvalue())
+    atomic_save_figure(fig, out / "heldout.png")
 
 
 def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:

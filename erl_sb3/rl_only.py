@@ -20,7 +20,6 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.utils import set_random_seed
 
-from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
@@ -67,9 +66,9 @@ class GenerationCallback(BaseCallback):
 
 def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     """Train the RL-only baseline for ``cfg['generations']`` generations into ``run_dir``."""
-    from erl_sb3.train import METRICS, draw_policy, resolve_device, save_policy
+    from erl_sb3.train import METRICS, draw_policy, make_model, resolve_device, save_policy
 
-    r, d = cfg["rl_only"], cfg["dqn"]
+    r = cfg["rl_only"]
     device = resolve_device(cfg["device"])
     if cfg["threads"]:
         torch.set_num_threads(cfg["threads"])
@@ -79,17 +78,11 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     env = MOPBSEnv(scenario=scenario, reward=reward)
     env.reset(seed=cfg["seed"])
     env.action_space.seed(cfg["seed"])
-    model = MultiHeadDQN(
-        "MlpPolicy", env, learning_rate=d["learning_rate"], buffer_size=d["buffer_size"],
-        batch_size=d["batch_size"], gamma=d["gamma"], tau=d["tau"],
-        target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"],
-        loss=d["loss"], train_trunk=True, learning_starts=r["learning_starts"], train_freq=r["train_freq"],
-        gradient_steps=r["gradient_steps"], exploration_fraction=r["exploration_fraction"],
-        exploration_final_eps=r["exploration_final_eps"],
-        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"])},
-        seed=cfg["seed"], device=device,
+    model = make_model(
+        cfg, scenario, reward, device, env=env, train_trunk=True, learning_starts=r["learning_starts"],
+        train_freq=r["train_freq"], gradient_steps=r["gradient_steps"], exploration_initial_eps=1.0,
+        exploration_fraction=r["exploration_fraction"], exploration_final_eps=r["exploration_final_eps"],
     )  # fmt: skip
-    model.mopbs_scenario = scenario.to_dict()
     model.set_logger(Logger(str(run_dir), [TensorBoardOutputFormat(str(run_dir / "tb"))]))
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net)
     metrics = MetricsCSV(run_dir / "metrics.csv", METRICS, keep_before=0)

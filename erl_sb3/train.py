@@ -53,29 +53,29 @@ def resolve_device(device: str) -> str:
     return device
 
 
-def make_model(cfg: dict[str, Any], scenario: Scenario, reward: RewardFunction, device: str) -> MultiHeadDQN:
-    """The MultiHeadDQN learner for ``cfg['dqn']`` on the scenario's spaces."""
+def make_model(
+    cfg: dict[str, Any],
+    scenario: Scenario,
+    reward: RewardFunction,
+    device: str,
+    env: MOPBSEnv | None = None,
+    **extra: Any,
+) -> MultiHeadDQN:
+    """The MultiHeadDQN learner for ``cfg['dqn']`` on the scenario's spaces. MERL drives it by
+    ``train()`` alone (no exploration, no warm-up); ``extra`` replaces any argument (the RL-only
+    baseline sets its exploration, train frequency and ``train_trunk`` there)."""
     d = cfg["dqn"]
     check_keys("dqn", d, DQN_KEYS)
-    model = MultiHeadDQN(
-        "MlpPolicy",
-        MOPBSEnv(scenario=scenario, reward=reward),
-        learning_rate=d["learning_rate"],
-        buffer_size=d["buffer_size"],
-        batch_size=d["batch_size"],
-        gamma=d["gamma"],
-        tau=d["tau"],
-        target_update_interval=d["target_update_interval"],
-        max_grad_norm=d["max_grad_norm"],
-        loss=d["loss"],
-        train_trunk=d["train_trunk"],
-        learning_starts=0,
-        exploration_initial_eps=0.0,
-        exploration_final_eps=0.0,
+    kwargs = dict(
+        learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
+        gamma=d["gamma"], tau=d["tau"], target_update_interval=d["target_update_interval"],
+        max_grad_norm=d["max_grad_norm"], loss=d["loss"], train_trunk=d["train_trunk"], learning_starts=0,
+        exploration_initial_eps=0.0, exploration_final_eps=0.0,
         policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"])},
-        seed=cfg["seed"],
-        device=device,
-    )
+        seed=cfg["seed"], device=device,
+    )  # fmt: skip
+    env = env if env is not None else MOPBSEnv(scenario=scenario, reward=reward)
+    model = MultiHeadDQN("MlpPolicy", env, **{**kwargs, **extra})
     model.mopbs_scenario = scenario.to_dict()  # saved in every zip, so a policy knows its scenario
     return model
 

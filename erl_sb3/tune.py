@@ -28,7 +28,7 @@ from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
 from erl_sb3.utils.config_files import config_dir, tuning_dir
-from erl_sb3.utils.io import atomic_write_bytes
+from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
 
 SPEC_KEYS = {"low", "high", "log", "type", "choices", "step"}
 
@@ -243,9 +243,7 @@ def _plots(study: optuna.Study, study_dir: Path, complete: list) -> None:
         fig = plt.gcf()
         fig.set_size_inches(8, 6)
         fig.tight_layout()
-        tmp = study_dir / f".{name}.tmp.png"
-        fig.savefig(tmp)
-        tmp.replace(study_dir / name)
+        atomic_save_figure(fig, study_dir / name)
         plt.close("all")
 
 

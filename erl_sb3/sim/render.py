@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -90,11 +89,6 @@ def figure_to_rgb(fig: plt.Figure) -> np.ndarray:
 
 def save_trajectory(path: str | Path, *args, **kwargs) -> Path:
     """Draw with :func:`draw_trajectory` and write a PNG atomically (temp file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig = draw_trajectory(*args, **kwargs)
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+    from erl_sb3.utils.io import atomic_save_figure
+
+    return atomic_save_figure(draw_trajectory(*args, **kwargs), path)
