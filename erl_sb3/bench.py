@@ -7,6 +7,7 @@
 * naive: the same policies run one by one through the Gymnasium env with ``model.predict``; checks
   that every G is identical and reports the speed-up.
 * generation: seconds per MERL generation of the default train config.
+* scaling: evaluation seconds as population, episodes and agents grow; peak memory.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import resource
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -156,7 +158,32 @@ def bench_generation(generations: int = 5) -> dict[str, float]:
     return {"generations": generations, "seconds_per_generation": float(np.median(secs))}
 
 
-BENCHES = {"buffer": bench_buffer, "eval": bench_eval, "naive": bench_naive, "generation": bench_generation}
+def bench_scaling(repeats: int = 3) -> dict[str, Any]:
+    """Seconds per batched evaluation (100 steps) as population, episodes and agents grow, and the
+    process's peak resident memory afterwards."""
+    out: dict[str, Any] = {}
+    for scenario, k, episodes in [("paper", 10, 10), ("paper", 50, 10), ("paper", 200, 10), ("paper", 50, 1),
+                                  ("paper", 50, 50), ("scale", 50, 10)]:  # fmt: skip
+        model, pop = _population(k, scenario)
+        sim = MOPBSSimulator(make_scenario(scenario))
+        evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
+        gen = torch.Generator().manual_seed(0)
+        evaluator.evaluate(pop, episodes, gen, collect=True)
+        t = time.perf_counter()
+        for _ in range(repeats):
+            evaluator.evaluate(pop, episodes, gen, collect=True)
+        out[f"{scenario} k={k} E={episodes}"] = round((time.perf_counter() - t) / repeats, 4)
+    out["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+BENCHES = {
+    "buffer": bench_buffer,
+    "eval": bench_eval,
+    "naive": bench_naive,
+    "generation": bench_generation,
+    "scaling": bench_scaling,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
