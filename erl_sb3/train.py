@@ -48,8 +48,15 @@ CHECKPOINT = "checkpoint.pt"
 
 
 def resolve_device(device: str) -> str:
+    """``auto`` -> cuda when present, else cpu; a CUDA device that is not there is an error."""
     if device == "auto":
         return "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        torch.device(device)
+    except (RuntimeError, TypeError) as e:
+        raise ConfigError(f"device={device!r} is invalid: use cpu, cuda, cuda:N or auto") from e
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device={device!r}: no CUDA device is available here (use cpu or auto)")
     return device
 
 

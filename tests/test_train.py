@@ -104,6 +104,7 @@ def test_reward_none_takes_no_gradient_step(tmp_path):
         (["scenario.speed=0"], "scenario.speed=0 is invalid"),
         (["generations=0"], "generations=0 is invalid"),
         (["seed"], "is not key=value"),
+        (["device=gpu0"], "device='gpu0' is invalid"),
     ],
 )
 def test_bad_config_fails_with_a_clear_message(args, message, capsys, tmp_path):
