@@ -1,7 +1,7 @@
 """Reward plugins: the interface, the built-ins and discovery through entry points."""
 
 from erl_sb3.rewards.base import FunctionReward, Param, RewardError, RewardFunction
-from erl_sb3.rewards.builtin import DifferenceReward, GlobalReward, L1Reward, L2Reward, NoReward
+from erl_sb3.rewards.builtin import DifferenceReward, GlobalReward, L1Reward, L2Reward, MixReward, NoReward
 from erl_sb3.rewards.registry import (
     GROUP,
     RewardPluginError,
@@ -17,6 +17,7 @@ __all__ = [
     "GlobalReward",
     "L1Reward",
     "L2Reward",
+    "MixReward",
     "NoReward",
     "Param",
     "RewardError",

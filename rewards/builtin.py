@@ -57,6 +57,30 @@ class L2Reward(RewardFunction):
         return torch.exp(-d_task / self.distance_scalar)  # exp(-inf) = 0 when all are done
 
 
+class MixReward(RewardFunction):
+    """A weighted sum of L1 and L2, ``l1_weight * L1 + l2_weight * L2``, with their parameters:
+    spacing that keeps relays in range plus a pull towards the open tasks, so chains form
+    towards tasks rather than agents running out alone."""
+
+    name = "mix"
+    params = {
+        "l1_weight": Param(1.0, low=0.0, tune=(0.0, 2.0)),
+        "l2_weight": Param(1.0, low=0.0, tune=(0.0, 2.0)),
+        **L1Reward.params,
+        **L2Reward.params,
+    }
+
+    def __init__(self, debug: bool = False, **kwargs) -> None:
+        super().__init__(debug=debug, **kwargs)
+        self.l1 = L1Reward(dist_opt=self.dist_opt, scale=self.scale)
+        self.l2 = L2Reward(distance_scalar=self.distance_scalar)
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        return self.l1_weight * self.l1.compute(sim, prev, actions, state) + self.l2_weight * self.l2.compute(
+            sim, prev, actions, state
+        )
+
+
 class GlobalReward(RewardFunction):
     """The sparse global reward: G given to every (alive) agent on the last step, 0 before."""
 

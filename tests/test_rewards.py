@@ -74,6 +74,15 @@ def test_l2_nearest_incomplete_task_and_zero_when_all_done():
     assert call(make_reward("l2"), sim, s) == [0.0]
 
 
+def test_mix_is_the_weighted_sum_of_l1_and_l2():
+    tasks = ((10000.0, 0.0),)
+    sim, s = sim_and_state([[0.0, 0.0], [12000.0, 0.0]], [True, True], tasks=tasks)
+    mix = make_reward({"name": "mix", "l1_weight": 0.5, "l2_weight": 2.0, "dist_opt": 10000.0})
+    l1 = call(L1Reward(dist_opt=10000.0), sim, s)
+    l2 = call(make_reward("l2"), sim, s)
+    assert call(mix, sim, s) == pytest.approx([0.5 * a + 2.0 * b for a, b in zip(l1, l2, strict=True)])
+
+
 def test_global_reward_only_on_the_last_step():
     sim, s = sim_and_state([[0.0, 0.0], [1.0, 0.0]], [True, False], done=[True], t=50)
     assert call(make_reward("global"), sim, s) == [0.0, 0.0]
@@ -128,7 +137,7 @@ def test_make_reward_accepts_names_mappings_classes_instances_and_paths():
 
 def test_unknown_name_lists_the_available_ones():
     with pytest.raises(
-        RewardPluginError, match=r"unknown reward 'l3'.*\['difference', 'global', 'l1', 'l2', 'none'"
+        RewardPluginError, match=r"unknown reward 'l3'.*\['difference', 'global', 'l1', 'l2', 'mix', 'none'"
     ):
         make_reward("l3")
 
