@@ -29,10 +29,6 @@ class MOPBSState(NamedTuple):
     def batch_size(self) -> int:
         return self.pos.shape[0]
 
-    def index(self, rows: torch.Tensor | slice) -> MOPBSState:
-        """The sub-batch of episodes ``rows``."""
-        return MOPBSState(self.pos[rows], self.alive[rows], self.done_tasks[rows], self.tasks[rows], self.t)
-
 
 def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Euclidean distances (..., P, Q) between points a (..., P, 2) and b (..., Q, 2), computed per
