@@ -68,6 +68,9 @@ def evaluate_policy(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
     if not argv or "=" in argv[0]:
         print(
             "usage: python -m erl_sb3.evaluate <run dir or zip> [scenario=NAME] [episodes=N] [seed=S]",

@@ -222,6 +222,9 @@ def _fix_paths(run_dir: Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
     try:
         cfg = load_experiment(argv)
         results = run_experiment(cfg)

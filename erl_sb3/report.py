@@ -230,6 +230,9 @@ def report(exp_dir: str | Path) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
     if len(argv) != 1:
         print("usage: python -m erl_sb3.report runs/<experiment>", file=sys.stderr)
         return 2

@@ -4,6 +4,8 @@ Each generation: evaluate the unevaluated members of the population in one batch
 (their transitions go into the replay buffer) -> pick the champion -> load it into MultiHeadDQN,
 take ``dqn.gradient_steps`` head updates -> evaluate that RL copy -> next population = elites +
 RL copy + children (tournament selection, crossover, mutation). ``reward=none`` runs EA-only.
+
+Every key is documented in configs/train.yaml; ``print_config=true`` prints the resolved config.
 """
 
 from __future__ import annotations
@@ -336,6 +338,9 @@ def validate(cfg: dict[str, Any]) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
     try:
         cfg = parse_cli(argv)
         validate(cfg)

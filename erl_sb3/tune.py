@@ -291,6 +291,9 @@ def run_study(argv: Sequence[str]) -> optuna.Study:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
     try:
         study = run_study(argv)
     except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
