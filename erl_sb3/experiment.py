@@ -231,6 +231,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("experiment stopped: the running cells wrote checkpoints; rerun to resume", file=sys.stderr)
+        return 0
     counts = {s: sum(r[2] == s for r in results) for s in ("ran", "resumed", "skipped")}
     print(f"{len(results)} cells: {counts}; results in {Path(cfg['runs_dir']) / cfg['name']}")
     return 0

@@ -123,6 +123,17 @@ def draw_policy(evaluator: PopulationEvaluator, vector: torch.Tensor, path: Path
     return float(ev.fitness[0])
 
 
+class TrainingStopped(KeyboardInterrupt):
+    """Raised by :func:`train` after a SIGINT/SIGTERM, once the run's checkpoint is written; it is a
+    KeyboardInterrupt so that callers (Optuna, worker pools) stop too instead of carrying on."""
+
+    def __init__(self, run_dir: Path, generation: int, signum: int) -> None:
+        super().__init__(
+            f"stopped by signal {signum} after generation {generation}; continue with resume={run_dir}"
+        )
+        self.run_dir, self.generation = run_dir, generation
+
+
 class StopRequest:
     """SIGINT/SIGTERM set a flag; the loop checkpoints after the current generation and exits."""
 
@@ -273,12 +284,11 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             if last or stop.signal is not None or (gen + 1) % cfg["checkpoint_every"] == 0:
                 checkpoint(gen + 1)
             if stop.signal is not None and not last:
-                tqdm.write(
-                    f"stopped by signal {stop.signal} after generation {gen}; continue with resume={run_dir}"
-                )
                 break
         save_policy(model, best_vector, run_dir / "best_policy.zip")
         g = draw_policy(evaluator, best_vector, run_dir / "trajectory.png", cfg["seed"])
+        if stop.signal is not None and not last:
+            raise TrainingStopped(run_dir, gen, stop.signal)
         tqdm.write(f"best G {best_fitness:.2f} (drawn episode: G {g:.0f}); run directory: {run_dir}")
     finally:
         bar.close()
@@ -355,6 +365,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FileExistsError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except TrainingStopped as e:
+        print(e, file=sys.stderr)  # a clean stop: the checkpoint is written
     return 0
 
 

@@ -26,7 +26,7 @@ from optuna.trial import TrialState
 
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.rewards import load_reward_class
-from erl_sb3.train import train, validate
+from erl_sb3.train import TrainingStopped, train, validate
 from erl_sb3.utils.config_files import config_dir, tuning_dir
 from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
 
@@ -299,6 +299,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except TrainingStopped as e:
+        # The running trial is recorded as failed, never as complete with a partial score.
+        print(f"study stopped ({e}); rerun the same command to continue it", file=sys.stderr)
+        return 0
     complete = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
     if complete:
         print(f"{len(complete)} complete trials; best {study.best_value:.3f} with {study.best_params}")

@@ -151,7 +151,7 @@ def test_sigterm_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     proc.send_signal(signal.SIGTERM)
     err, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
-    assert "stopped by signal" in err
+    assert "stopped by signal 15" in err and "resume=" in err
     ckpt = torch.load(tmp_path / "sig" / "checkpoint.pt", weights_only=False)
     done = ckpt["generation"]
     assert done == len(metrics(tmp_path / "sig")) >= 2

@@ -164,3 +164,24 @@ def test_a_plugin_yielding_nan_fails_its_trial_not_the_study(tmp_path, monkeypat
     complete = [t for t in trials if t.state == TrialState.COMPLETE]
     assert failed and all(t.params["reward.weight"] > 0.5 for t in failed)
     assert len(complete) == 3 and all(t.params["reward.weight"] <= 0.5 for t in complete)
+
+
+def test_sigterm_stops_the_study_without_completing_a_partial_trial(tmp_path):
+    storage = f"sqlite:///{tmp_path / 't' / 'study.db'}"
+    proc = worker(tmp_path, "null", study="t", n_trials=3, extra=["generations=100000"])
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        try:
+            study = optuna.load_study(study_name="t", storage=storage)
+            trial = next((t for t in study.trials if t.state == TrialState.RUNNING), None)
+            if trial is not None and trial.intermediate_values:
+                break
+        except (KeyError, Exception):  # the study does not exist yet
+            pass
+        time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, out
+    assert "study stopped" in out
+    trials = optuna.load_study(study_name="t", storage=storage).trials
+    assert [t.state for t in trials] == [TrialState.FAIL]
