@@ -26,6 +26,7 @@ from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
 from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.utils.cli import run_cli
 
 
 def _rss_mib() -> float:
@@ -186,16 +187,21 @@ BENCHES = {
 }
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    names = list(sys.argv[1:] if argv is None else argv) or list(BENCHES)
-    for name in names:
-        if name not in BENCHES:
-            print(f"error: unknown benchmark {name!r}: choose from {list(BENCHES)}", file=sys.stderr)
-            return 2
+def _parse(argv: list[str]) -> list[str]:
+    unknown = [n for n in argv if n not in BENCHES]
+    if unknown:
+        raise ValueError(f"unknown benchmark {unknown[0]!r}: choose from {list(BENCHES)}")
+    return argv or list(BENCHES)
+
+
+def _run(names: list[str]) -> None:
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
     for name in names:
         print(name, BENCHES[name]())
-    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli(__doc__, argv, _parse, _run)
 
 
 if __name__ == "__main__":

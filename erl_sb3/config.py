@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from erl_sb3.utils.config_files import config_dir, config_path, unknown_key_error
+from erl_sb3.utils.config_files import check_keys, config_dir, config_path, unknown_key_error
 
 GROUPS = ("reward", "scenario")
 
@@ -140,14 +140,6 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
 
 def to_yaml(cfg: Mapping[str, Any]) -> str:
     return yaml.safe_dump(copy.deepcopy(dict(cfg)), sort_keys=False)
-
-
-def check_keys(section: str, given: Mapping[str, Any], valid: Iterable[str]) -> None:
-    """Raise naming the first key of ``given`` not in ``valid``."""
-    valid = list(valid)
-    for key in given:
-        if key not in valid:
-            raise unknown_key_error(section, key, valid)
 
 
 __all__ = ["GROUPS", "ConfigError", "check_keys", "compose", "load_group", "set_key", "to_yaml"]

@@ -13,11 +13,12 @@ from typing import Any
 
 import torch
 
-from erl_sb3.config import ConfigError, compose, to_yaml
+from erl_sb3.config import compose, to_yaml
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.sim import MOPBSSimulator, make_scenario
 from erl_sb3.train import draw_policy, resolve_device
+from erl_sb3.utils.cli import run_cli
 
 
 def policy_path(target: str | Path) -> Path:
@@ -66,25 +67,17 @@ def evaluate_policy(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]
     return stats
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if {"-h", "--help"} & set(argv):
-        print(__doc__)
-        return 0
+def _parse(argv: list[str]) -> dict[str, float]:
     if not argv or "=" in argv[0]:
-        print(
-            "usage: python -m erl_sb3.evaluate <run dir or zip> [scenario=NAME] [episodes=N] [seed=S]",
-            file=sys.stderr,
+        raise ValueError(
+            "usage: python -m erl_sb3.evaluate <run dir or zip> [scenario=NAME] [episodes=N] [seed=S]"
         )
-        return 2
-    try:
-        cfg = compose(argv[1:], entry="evaluate")
-        stats = evaluate_policy(argv[0], cfg)
-    except (ConfigError, KeyError, ValueError, TypeError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    print(to_yaml(stats).rstrip("\n"))
-    return 0
+    # Evaluating is cheap and its failures (no zip, a scenario the policy cannot read) are the user's.
+    return evaluate_policy(argv[0], compose(argv[1:], entry="evaluate"))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli(__doc__, argv, _parse, lambda stats: print(to_yaml(stats).rstrip("\n")))
 
 
 if __name__ == "__main__":

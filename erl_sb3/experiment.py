@@ -26,6 +26,7 @@ import yaml
 from tqdm import tqdm
 
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
+from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_path
 from erl_sb3.utils.io import atomic_write_bytes
 
@@ -220,23 +221,21 @@ def _fix_paths(run_dir: Path) -> None:
     atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if {"-h", "--help"} & set(argv):
-        print(__doc__)
-        return 0
-    try:
-        cfg = load_experiment(argv)
-        results = run_experiment(cfg)
-    except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("experiment stopped: the running cells wrote checkpoints; rerun to resume", file=sys.stderr)
-        return 0
+def _parse(argv: list[str]) -> dict[str, Any]:
+    cfg = load_experiment(argv)
+    make_cells(cfg)  # validates every cell's train config
+    return cfg
+
+
+def _run(cfg: dict[str, Any]) -> None:
+    results = run_experiment(cfg)
     counts = {s: sum(r[2] == s for r in results) for s in ("ran", "resumed", "skipped")}
     print(f"{len(results)} cells: {counts}; results in {Path(cfg['runs_dir']) / cfg['name']}")
-    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    stopped = "experiment stopped: the running cells wrote checkpoints; rerun to resume"
+    return run_cli(__doc__, argv, _parse, _run, stopped=stopped)
 
 
 if __name__ == "__main__":

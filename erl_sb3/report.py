@@ -28,6 +28,7 @@ import torch
 import yaml
 from scipy import stats
 
+from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
 
 BOOTSTRAP_RESAMPLES = 2000
@@ -141,19 +142,24 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
     scenario = make_scenario(spec["scenario"])
     sim = MOPBSSimulator(scenario)
     episodes, seed = spec["episodes"], spec["seed"]
-    samples: dict[str, np.ndarray] = {}
+    # Every cell's best policy in one population: one batched simulation for the whole experiment.
+    owners, models = [], []
     for method, seeds in curves.items():
-        values = []
         for s in sorted(seeds):
             path = exp_dir / method / f"seed_{s}" / "best_policy.zip"
             if path.exists():
-                model = MultiHeadDQN.load(path)
-                ev = PopulationEvaluator(sim, model.q_net).evaluate(
-                    model.parameters_to_vector()[None], episodes, torch.Generator().manual_seed(seed)
-                )
-                values.append(ev.episode_fitness[0].numpy())
-        if values:
-            samples[method] = np.concatenate(values)
+                owners.append(method)
+                models.append(MultiHeadDQN.load(path))
+    samples: dict[str, np.ndarray] = {}
+    if models:
+        pop = torch.stack([m.parameters_to_vector() for m in models])
+        g = (
+            PopulationEvaluator(sim, models[0].q_net)
+            .evaluate(pop, episodes, torch.Generator().manual_seed(seed))
+            .episode_fitness.numpy()
+        )
+        for method in dict.fromkeys(owners):
+            samples[method] = g[[i for i, m in enumerate(owners) if m == method]].ravel()
     rnd = _random_on_heldout(sim, episodes, seed)
     samples["random_policy"] = rnd
     rows = [{"method": m, "episodes": len(x), "mean": float(x.mean()), "std": float(x.std()),
@@ -228,22 +234,22 @@ def report(exp_dir: str | Path) -> Path:
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if {"-h", "--help"} & set(argv):
-        print(__doc__)
-        return 0
+def _parse(argv: list[str]) -> Path:
     if len(argv) != 1:
-        print("usage: python -m erl_sb3.report runs/<experiment>", file=sys.stderr)
-        return 2
-    try:
-        out = report(argv[0])
-    except FileNotFoundError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        raise ValueError("usage: python -m erl_sb3.report runs/<experiment>")
+    if not load_curves(Path(argv[0])):
+        raise FileNotFoundError(f"{argv[0]}: no <method>/seed_<s>/metrics.csv found")
+    return Path(argv[0])
+
+
+def _run(exp_dir: Path) -> None:
+    out = report(exp_dir)
     print((out / "final_scores.md").read_text())
     print(f"report written to {out}")
-    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli(__doc__, argv, _parse, _run)
 
 
 if __name__ == "__main__":

@@ -53,14 +53,11 @@ class GenerationCallback(BaseCallback):
         row = {
             "generation": gen, "best_fitness": self.best_fitness, "mean_fitness": g, "median_fitness": g,
             "rl_fitness": g, "champion_tasks": float(ev.tasks[0]), "champion_alive": float(ev.agents_alive[0]),
-            "dqn_loss": loss, "buffer_size": self.model.replay_buffer.size(), "env_steps": self.num_timesteps,
+            "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.num_timesteps,
             "generation_seconds": now - self.t_gen, "wall_time": now - self.t0,
         }  # fmt: skip
         self.t_gen = now
-        self.metrics.write(row)
-        for key, value in row.items():
-            if key != "generation":
-                self.logger.record(f"merl/{key}", value)
+        self.metrics.write(row, self.logger)
         return True
 
 

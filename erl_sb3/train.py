@@ -34,7 +34,8 @@ from erl_sb3.ea import EAConfig, PopulationEvaluator, elite_indices, next_genera
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
-from erl_sb3.sim.render import save_trajectory
+from erl_sb3.sim.render import save_trajectory, trajectory_arrays
+from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import MetricsCSV, atomic_torch_save, atomic_write_bytes
 
 METRICS = [
@@ -111,15 +112,7 @@ def save_policy(model: MultiHeadDQN, vector: torch.Tensor, path: Path) -> None:
 def draw_policy(evaluator: PopulationEvaluator, vector: torch.Tensor, path: Path, seed: int) -> float:
     """Trajectory PNG of one greedy episode of ``vector``; returns its G."""
     ev = evaluator.evaluate(vector[None], 1, torch.Generator().manual_seed(seed), keep_history=True)
-    h = ev.history
-    save_trajectory(
-        path,
-        evaluator.sim.scenario,
-        positions=torch.stack([s.pos[0] for s in h]).cpu().numpy(),
-        alive=torch.stack([s.alive[0] for s in h]).cpu().numpy(),
-        tasks=ev.final.tasks[0].cpu().numpy(),
-        done_tasks=ev.final.done_tasks[0].cpu().numpy(),
-    )
+    save_trajectory(path, evaluator.sim.scenario, **trajectory_arrays(ev.history))
     return float(ev.fitness[0])
 
 
@@ -167,7 +160,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
     """Run MERL for ``cfg`` (a composed train config); returns the run directory.
 
     ``callback(generation, metrics_row)`` runs after each generation's row is written (Optuna's
-    pruning hook raises from it; the run then ends as if stopped, its checkpoint intact).
+    pruning hook raises from it; the run then ends there, keeping its last checkpoint).
     """
     run_dir = run_directory(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -233,7 +226,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             ev = evaluator.evaluate(
                 population[todo.to(device)], ea.episodes, generator, ea.epsilon, collect=reward.dense
             )
-            scores[todo] = torch.stack([ev.fitness, ev.tasks, ev.agents_alive], 1)
+            scores[todo] = ev.scores
             fitness = scores[:, 0]
             env_steps += ev.env_steps
             if ev.transitions is not None:
@@ -247,15 +240,15 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
                      "median_fitness": float(fitness.median())}  # fmt: skip
             # 3. RL: the champion's heads learn from the buffer; the trained copy is evaluated.
             rl_vector, rl_scores, loss = None, torch.full((1, 3), math.nan), math.nan
-            buffered = model.replay_buffer.size() * model.replay_buffer.n_envs
-            migrate = reward.dense and ea.rl_every > 0 and gen % ea.rl_every == 0 and buffered > 0
+            migrate = reward.dense and ea.rl_every > 0 and gen % ea.rl_every == 0
+            migrate = migrate and model.replay_buffer.n_transitions > 0
             if migrate:
                 model.vector_to_parameters(population[champ])
                 model.train(cfg["dqn"]["gradient_steps"], cfg["dqn"]["batch_size"])
                 loss = model.last_loss
                 rl_vector = model.parameters_to_vector().to(device)
                 ev_rl = evaluator.evaluate(rl_vector[None], ea.episodes, generator, ea.epsilon, collect=True)
-                rl_scores = torch.stack([ev_rl.fitness, ev_rl.tasks, ev_rl.agents_alive], 1)
+                rl_scores = ev_rl.scores
                 env_steps += ev_rl.env_steps
                 model.replay_buffer.extend_batch(*ev_rl.transitions)
                 if rl_scores[0, 0] > best_fitness:
@@ -268,17 +261,13 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             row = {
                 "generation": gen, **stats, "rl_fitness": float(rl_scores[0, 0]),
                 "champion_tasks": float(champ_scores[1]), "champion_alive": float(champ_scores[2]),
-                "dqn_loss": loss, "buffer_size": model.replay_buffer.size() * model.replay_buffer.n_envs,
+                "dqn_loss": loss, "buffer_size": model.replay_buffer.n_transitions,
                 "env_steps": env_steps, "generation_seconds": time.perf_counter() - t_gen,
                 "wall_time": time.perf_counter() - t0,
             }  # fmt: skip
-            metrics.write(row)
+            metrics.write(row, model.logger)
             if callback is not None:
                 callback(gen, row)
-            for key, value in row.items():
-                if key != "generation":
-                    model.logger.record(f"merl/{key}", value)
-            model.logger.dump(step=gen)
             bar.set_postfix(best=f"{best_fitness:.2f}", rl=f"{float(rl_scores[0, 0]):.2f}")
             last = gen + 1 == cfg["generations"]
             if last or stop.signal is not None or (gen + 1) % cfg["checkpoint_every"] == 0:
@@ -346,28 +335,23 @@ def validate(cfg: dict[str, Any]) -> None:
             raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {int(key != 'seed')}")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if {"-h", "--help"} & set(argv):
-        print(__doc__)
-        return 0
-    try:
-        cfg = parse_cli(argv)
-        validate(cfg)
-    except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+def _parse(argv: list[str]) -> dict[str, Any]:
+    cfg = parse_cli(argv)
+    validate(cfg)
+    if not cfg.get("resume") and not cfg["print_config"]:
+        run_directory(cfg)  # refuses to overwrite an existing run
+    return cfg
+
+
+def _run(cfg: dict[str, Any]) -> None:
     if cfg["print_config"]:
         print(to_yaml(cfg), end="")
-        return 0
-    try:
+    else:
         train(cfg)
-    except FileExistsError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except TrainingStopped as e:
-        print(e, file=sys.stderr)  # a clean stop: the checkpoint is written
-    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli(__doc__, argv, _parse, _run)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,8 @@ from optuna.trial import TrialState
 
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.rewards import load_reward_class
-from erl_sb3.train import TrainingStopped, train, validate
+from erl_sb3.train import train, validate
+from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_dir, tuning_dir
 from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
 
@@ -248,6 +249,12 @@ def _plots(study: optuna.Study, study_dir: Path, complete: list) -> None:
 
 
 def run_study(argv: Sequence[str]) -> optuna.Study:
+    """Check the command line, then run the study."""
+    return optimize(prepare(argv))
+
+
+def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]:
+    """(tune config, train overrides, search space), every one of them checked."""
     tune, train_args = split_overrides(argv)
     if not tune["study"]:
         raise ConfigError("study=NAME is required (the study's name; a rerun with it resumes the study)")
@@ -257,6 +264,12 @@ def run_study(argv: Sequence[str]) -> optuna.Study:
     space = load_space(tune["space"], train_cfg)
     if tune["pruner"] not in PRUNERS:
         raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
+    return tune, train_args, space
+
+
+def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) -> optuna.Study:
+    """Create or resume the study and run trials until ``n_trials`` are complete."""
+    tune, train_args, space = prepared
     study_dir = Path(tune["runs_dir"]) / tune["study"]
     study_dir.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -289,24 +302,17 @@ def run_study(argv: Sequence[str]) -> optuna.Study:
     return study
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if {"-h", "--help"} & set(argv):
-        print(__doc__)
-        return 0
-    try:
-        study = run_study(argv)
-    except (ConfigError, KeyError, ValueError, TypeError, ImportError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except TrainingStopped as e:
-        # The running trial is recorded as failed, never as complete with a partial score.
-        print(f"study stopped ({e}); rerun the same command to continue it", file=sys.stderr)
-        return 0
+def _run(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) -> None:
+    study = optimize(prepared)
     complete = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
     if complete:
         print(f"{len(complete)} complete trials; best {study.best_value:.3f} with {study.best_params}")
-    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    # A signal-stopped run fails its trial (never completes it with a partial score).
+    stopped = "study stopped ({}); rerun the same command to continue it"
+    return run_cli(__doc__, argv, prepare, _run, stopped=stopped)
 
 
 if __name__ == "__main__":

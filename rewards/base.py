@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
-from erl_sb3.utils.config_files import unknown_key_error
+from erl_sb3.utils.config_files import check_keys
 
 if TYPE_CHECKING:
     from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
@@ -68,9 +68,7 @@ class RewardFunction:
     check_calls: ClassVar[int] = 3
 
     def __init__(self, debug: bool = False, **kwargs: Any) -> None:
-        for key in kwargs:
-            if key not in self.params:
-                raise unknown_key_error(f"reward {self.plugin_name!r}", key, self.params)
+        check_keys(f"reward {self.plugin_name!r}", kwargs, self.params)
         self.config = {
             k: p.validate(k, self.plugin_name, kwargs.get(k, p.default)) for k, p in self.params.items()
         }

@@ -80,6 +80,11 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         self.__dict__.update(state)
 
     @property
+    def n_transitions(self) -> int:
+        """Transitions held (rows times envs)."""
+        return self.size() * self.n_envs
+
+    @property
     def nbytes(self) -> int:
         """Bytes held by the stored arrays."""
         arrays = (

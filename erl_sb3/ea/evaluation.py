@@ -33,6 +33,11 @@ class Evaluation(NamedTuple):
     final: MOPBSState  # last state of the whole batch (policy-major: row = policy * E + episode)
     history: list[MOPBSState] | None
 
+    @property
+    def scores(self) -> torch.Tensor:
+        """(k, 3) per policy: mean G, mean tasks completed, mean agents alive."""
+        return torch.stack([self.fitness, self.tasks, self.agents_alive], 1)
+
 
 class PopulationEvaluator:
     """Runs a population of flat parameter vectors of ``q_net`` (a :class:`MultiHeadQNetwork`)

@@ -122,12 +122,9 @@ class MOPBSEnv(gym.Env):
 
     def trajectory(self) -> dict[str, np.ndarray]:
         """The episode so far, as arrays for :func:`erl_sb3.sim.render.draw_trajectory`."""
-        return {
-            "positions": torch.stack([s.pos[0] for s in self._history]).cpu().numpy(),
-            "alive": torch.stack([s.alive[0] for s in self._history]).cpu().numpy(),
-            "tasks": self.state.tasks[0].cpu().numpy(),
-            "done_tasks": self.state.done_tasks[0].cpu().numpy(),
-        }
+        from erl_sb3.sim.render import trajectory_arrays
+
+        return trajectory_arrays(self._history)
 
     def render(self):
         if self.render_mode != "rgb_array" or self.state is None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -9,8 +10,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import torch  # noqa: E402
 from matplotlib.colors import to_rgb  # noqa: E402
 
+from erl_sb3.sim.core import MOPBSState  # noqa: E402
 from erl_sb3.sim.scenario import Scenario  # noqa: E402
 
 AGENT_COLOURS = [
@@ -23,6 +26,16 @@ AGENT_COLOURS = [
     "tab:cyan",
     "tab:gray",
 ]
+
+
+def trajectory_arrays(history: Sequence[MOPBSState], row: int = 0) -> dict[str, np.ndarray]:
+    """Episode ``row`` of a batch's states from reset on, as :func:`draw_trajectory`'s arrays."""
+    return {
+        "positions": torch.stack([s.pos[row] for s in history]).cpu().numpy(),
+        "alive": torch.stack([s.alive[row] for s in history]).cpu().numpy(),
+        "tasks": history[-1].tasks[row].cpu().numpy(),
+        "done_tasks": history[-1].done_tasks[row].cpu().numpy(),
+    }
 
 
 def draw_trajectory(

@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from erl_sb3.utils.config_files import config_path, unknown_key_error
+from erl_sb3.utils.config_files import check_keys, config_path
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,12 +135,10 @@ def _validate(s: Scenario) -> None:
 def _build_sub(cls: type, key: str, value: Any) -> Any:
     if value is None or isinstance(value, cls):
         return value
-    if not isinstance(value, Mapping):
-        _fail(key, value, f"expected a mapping with keys {[f.name for f in dataclasses.fields(cls)]}")
     names = [f.name for f in dataclasses.fields(cls)]
-    for k in value:
-        if k not in names:
-            raise unknown_key_error(f"scenario.{key}", k, names)
+    if not isinstance(value, Mapping):
+        _fail(key, value, f"expected a mapping with keys {names}")
+    check_keys(f"scenario.{key}", value, names)
     out = dict(value)
     if cls is RandomTasks:
         for k in ("radius", "bearing"):
@@ -179,10 +177,7 @@ def make_scenario(
         if not isinstance(data, Mapping):
             raise ValueError(f"scenario file {path} must hold a mapping, got {type(data).__name__}")
     data.update(overrides)
-    names = [f.name for f in dataclasses.fields(Scenario)]
-    for key in data:
-        if key not in names:
-            raise unknown_key_error("scenario", key, names)
+    check_keys("scenario", data, [f.name for f in dataclasses.fields(Scenario)])
     if "base" in data:
         data["base"] = _point("base", data["base"])
     if data.get("tasks") is not None:

@@ -47,3 +47,11 @@ def unknown_key_error(where: str, key: str, valid: Iterable[str]) -> ConfigKeyEr
     close = difflib.get_close_matches(str(key), valid, n=3, cutoff=0.5)
     hint = f" Did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
     return ConfigKeyError(f"unknown key {key!r} in {where}.{hint} Valid keys: {valid}")
+
+
+def check_keys(where: str, given: Iterable[str], valid: Iterable[str]) -> None:
+    """Raise :func:`unknown_key_error` for the first key of ``given`` not in ``valid``."""
+    valid = list(valid)
+    for key in given:
+        if key not in valid:
+            raise unknown_key_error(where, key, valid)

@@ -1,0 +1,37 @@
+"""The one shape of every ``python -m erl_sb3.<command>`` entry point."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+#: What a bad command line raises (ConfigError, ConfigKeyError and RewardPluginError included):
+#: reported as "error: ..." with exit status 2, never as a traceback.
+USER_ERRORS = (ValueError, KeyError, TypeError, ImportError, FileNotFoundError, FileExistsError)
+
+
+def run_cli(
+    doc: str,
+    argv: Sequence[str] | None,
+    parse: Callable[[list[str]], Any],
+    run: Callable[[Any], int | None],
+    stopped: str = "{}",
+) -> int:
+    """``--help`` prints ``doc``; ``parse(argv)`` checks the input (its user errors exit 2); then
+    ``run(parsed)`` does the work, outside that net so that real bugs keep their tracebacks. A
+    stop by SIGINT/SIGTERM (checkpoints written) prints ``stopped`` and exits 0."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if {"-h", "--help"} & set(argv):
+        print(doc)
+        return 0
+    try:
+        parsed = parse(argv)
+    except USER_ERRORS as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        return run(parsed) or 0
+    except KeyboardInterrupt as e:
+        print(stopped.format(e), file=sys.stderr)
+        return 0
