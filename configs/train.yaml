@@ -1,6 +1,6 @@
 # MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>.
 reward: l1
-scenario: paper
+scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
 algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
@@ -13,14 +13,14 @@ checkpoint_every: 10  # generations between checkpoints (one is also written at 
 progress: true        # progress bar
 print_config: false   # print the resolved config and exit
 ea:
-  population_size: 10
+  population_size: 2000      # batched evaluation makes a large population cheap (the paper: 10)
   episodes: 1               # episodes per fitness evaluation (greedy policies: 1 suffices on a fixed scenario)
-  elites: 1
-  tournament_size: 3
+  elites: 100
+  tournament_size: 10
   crossover_prob: 1.0
   mutation_prob: 0.9
   mutation_frac: 0.1
-  mutation_strength: 0.1
+  mutation_strength: 0.5
   super_mutation_prob: 0.05
   super_mutation_strength: 10.0
   reset_prob: 0.05
@@ -28,11 +28,12 @@ ea:
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
+  reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
 dqn:
-  net_arch: [64, 64]
+  net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])
   head_arch: []
-  learning_rate: 0.001
-  gamma: 0.99
+  learning_rate: 0.0001
+  gamma: 0.9
   batch_size: 256
   gradient_steps: 100
   buffer_size: 1000000

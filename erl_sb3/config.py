@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from erl_sb3.utils.config_files import check_keys, config_dir, config_path, unknown_key_error
+from erl_sb3.utils.config_files import check_keys, config_dir, config_path, load_mapping, unknown_key_error
 
 GROUPS = ("reward", "scenario")
 
@@ -31,12 +31,11 @@ def _parse(raw: str) -> Any:
         raise ConfigError(f"cannot parse {raw!r} as YAML: {e}") from e
 
 
-def _load(path: Path) -> dict[str, Any]:
-    with open(path) as f:
-        data = yaml.safe_load(f) or {}
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{path} must hold a mapping, got {type(data).__name__}")
-    return dict(data)
+def _load(path: Path, group: str | None = None) -> dict[str, Any]:
+    try:
+        return load_mapping(path, group)
+    except ValueError as e:
+        raise ConfigError(str(e)) from e
 
 
 def load_group(group: str, option: Any) -> dict[str, Any]:
@@ -47,7 +46,7 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
     if not isinstance(option, str):
         raise ConfigError(f"{group}={option!r} is invalid: give the name of a {group} option")
     if option.endswith((".yaml", ".yml")):
-        return _load(Path(option))
+        return _load(Path(option), group)
     if group == "reward":
         from erl_sb3.rewards import available_rewards, load_reward_class
 
@@ -55,7 +54,7 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
         if not path.exists() and (":" in option or option in available_rewards()):
             # A plugin without a config file: its declared defaults, so each is settable and shown.
             return {"name": option, **{k: p.default for k, p in load_reward_class(option).params.items()}}
-    return _load(config_path(group, option))
+    return _load(config_path(group, option), group)
 
 
 def _flat_keys(cfg: Mapping[str, Any], prefix: str = "") -> list[str]:

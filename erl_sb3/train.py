@@ -30,7 +30,14 @@ from tqdm import tqdm
 
 from erl_sb3.config import ConfigError, check_keys, compose, to_yaml
 from erl_sb3.dqn import MultiHeadDQN
-from erl_sb3.ea import EAConfig, PopulationEvaluator, elite_indices, next_generation, row_ids
+from erl_sb3.ea import (
+    EAConfig,
+    PopulationEvaluator,
+    elite_indices,
+    next_generation,
+    row_ids,
+    selection_fitness,
+)
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
@@ -186,15 +193,16 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
 
     start, env_steps, wall_offset = 0, 0, 0.0
     population = initial_population(model, k).to(device)
-    scores = torch.full((k, 3), math.nan)  # per member: mean G, tasks completed, agents alive
-    best_vector, best_fitness = population[0].clone(), -math.inf
+    scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks completed, agents alive, reach
+    # The best member ever, by selection fitness (``best``), and its G (``best_fitness``).
+    best_vector, best, best_fitness = population[0].clone(), -math.inf, -math.inf
     if (run_dir / CHECKPOINT).exists():
         ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False, map_location=device)
         model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=model.get_env(), device=device)
         model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
         evaluator = PopulationEvaluator(sim, model.q_net, reward)
         population, scores = ckpt["population"].to(device), ckpt["scores"]
-        best_vector, best_fitness = ckpt["best_vector"].to(device), ckpt["best_fitness"]
+        best_vector, best, best_fitness = ckpt["best_vector"].to(device), ckpt["best"], ckpt["best_fitness"]
         start, env_steps, wall_offset = ckpt["generation"], ckpt["env_steps"], ckpt["wall_time"]
         generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
@@ -209,7 +217,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
         model.save(model_zip, exclude=["replay_buffer"])
         state = {
             "generation": next_generation, "population": population.cpu(), "scores": scores,
-            "best_vector": best_vector.cpu(), "best_fitness": best_fitness, "env_steps": env_steps,
+            "best_vector": best_vector.cpu(), "best": best, "best_fitness": best_fitness, "env_steps": env_steps,
             "wall_time": time.perf_counter() - t0, "generator": generator.get_state(),
             "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
             "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(model.replay_buffer),
@@ -232,14 +240,19 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             if ev.transitions is not None:
                 model.replay_buffer.extend_batch(*ev.transitions)
             # 2. The champion.
-            champ = int(elite_indices(fitness, 1)[0])
+            ranked = selection_fitness(scores, ea)
+            champ = int(elite_indices(ranked, 1)[0])
             champ_scores = scores[champ].clone()
-            if fitness[champ] > best_fitness:
-                best_vector, best_fitness = population[champ].clone(), float(fitness[champ])
+            if ranked[champ] > best:
+                best_vector, best, best_fitness = (
+                    population[champ].clone(),
+                    float(ranked[champ]),
+                    float(fitness[champ]),
+                )
             stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
                      "median_fitness": float(fitness.median())}  # fmt: skip
             # 3. RL: the champion's heads learn from the buffer; the trained copy is evaluated.
-            rl_vector, rl_scores, loss = None, torch.full((1, 3), math.nan), math.nan
+            rl_vector, rl_scores, loss = None, torch.full((1, 4), math.nan), math.nan
             migrate = reward.dense and ea.rl_every > 0 and gen % ea.rl_every == 0
             migrate = migrate and model.replay_buffer.n_transitions > 0
             if migrate:
@@ -251,8 +264,9 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
                 rl_scores = ev_rl.scores
                 env_steps += ev_rl.env_steps
                 model.replay_buffer.extend_batch(*ev_rl.transitions)
-                if rl_scores[0, 0] > best_fitness:
-                    best_vector, best_fitness = rl_vector.clone(), float(rl_scores[0, 0])
+                rl_ranked = float(selection_fitness(rl_scores, ea)[0])
+                if rl_ranked > best:
+                    best_vector, best, best_fitness = rl_vector.clone(), rl_ranked, float(rl_scores[0, 0])
             # 4. The next generation: elites, the RL copy, children.
             population, scores = next_generation(
                 population, scores, rl_vector, rl_scores[0], ea, rows, generator

@@ -7,6 +7,7 @@ import torch
 from erl_sb3.rewards import make_reward
 
 from erl_sb3 import MOPBSEnv, MultiHeadDQN
+from erl_sb3.bench import homing_vector
 from erl_sb3.ea import (
     EAConfig,
     PopulationEvaluator,
@@ -14,6 +15,7 @@ from erl_sb3.ea import (
     mutate,
     next_generation,
     row_ids,
+    selection_fitness,
     tournament_select,
 )
 from erl_sb3.sim import MOPBSSimulator, make_scenario
@@ -148,3 +150,51 @@ def test_population_shape_error():
     sim = MOPBSSimulator(make_scenario("paper"))
     with pytest.raises(ValueError, match=r"population has shape \(2, 5\), expected \(k, "):
         PopulationEvaluator(sim, model.q_net).evaluate(torch.zeros(2, 5), 1, gen())
+
+
+def linear_model(scenario):
+    """A network without a hidden layer (``net_arch=[]``): each head is linear in the observation."""
+    env = MOPBSEnv(scenario=scenario)
+    return MultiHeadDQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": []})
+
+
+def test_the_relay_chain_plan_is_a_linear_q_function_of_position_and_task_flags():
+    """Why the default network has no hidden layer: with task flags observed, the full-score plan
+    (two relays hold, two tips visit their two tasks in turn) is a linear Q-function."""
+    scenario = make_scenario("paper", obs_task_flags=True)
+    tasks = torch.tensor(scenario.tasks) / scenario.obs_scale
+    relay = torch.tensor([[math.cos(a), math.sin(a)] for a in (math.pi / 4, -math.pi / 4)]) * 0.5
+    model = linear_model(scenario)
+    targets = torch.stack([tasks[0], relay[0], tasks[2], relay[1]])
+    vector = homing_vector(model, targets, switch={0: (0, tasks[1]), 2: (2, tasks[3])})
+    ev = PopulationEvaluator(MOPBSSimulator(scenario), model.q_net).evaluate(vector[None], 1, gen())
+    assert ev.fitness.item() == 8.0 and ev.reach.item() == 1.0
+
+
+def test_reach_measures_how_close_connected_agents_came_to_each_task():
+    """Every agent heads east until it leaves the range at x = 21000: alive at x <= 20000 only."""
+    scenario = make_scenario("paper")
+    model = linear_model(scenario)
+    east = homing_vector(model, torch.tensor([[1e5, 0.0]] * 4))
+    home = homing_vector(model, torch.zeros(4, 2))
+    evaluator = PopulationEvaluator(MOPBSSimulator(scenario), model.q_net)
+    ev = evaluator.evaluate(torch.stack([east, home]), 1, gen(), keep_history=True)
+    assert ev.fitness.tolist() == [0.0, 4.0]
+    xs = torch.arange(0, 20001, 1000.0)
+    covered = [1 - ((xs - tx) ** 2 + ty**2).sqrt().min() / 30000 for tx, ty in scenario.tasks]
+    assert ev.reach[0].item() == pytest.approx(float(sum(covered)) / 4, rel=1e-5)
+    # Agents that hover around the base: the closest point any of them visited, per task.
+    visited = torch.cat([h.pos[1] for h in ev.history])  # (steps * agents, 2), all alive
+    closest = torch.cdist(torch.tensor(scenario.tasks, dtype=torch.float64), visited.double()).amin(1)
+    assert ev.reach[1].item() == pytest.approx(float((1 - closest / 30000).mean()), rel=1e-5)
+    assert 0 < ev.reach[1] < 0.05 < ev.reach[0]
+    assert ev.scores.shape == (2, 4) and torch.equal(ev.scores[:, 3], ev.reach)
+
+
+def test_reach_bonus_breaks_ties_between_equal_g_only():
+    scores = torch.tensor([[4.0, 0, 4, 0.9], [5.0, 1, 4, 0.1], [4.0, 0, 4, 0.2], [5.0, 1, 4, 0.3]])
+    assert torch.equal(selection_fitness(scores, EAConfig()), scores[:, 0])
+    ranked = selection_fitness(scores, EAConfig(reach_bonus=0.9))
+    assert ranked.argsort(descending=True).tolist() == [3, 1, 0, 2]
+    with pytest.raises(ValueError, match=r"ea.reach_bonus=1.0 is invalid: must be in \[0, 1\)"):
+        EAConfig(reach_bonus=1.0)

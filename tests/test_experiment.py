@@ -11,7 +11,7 @@ from erl_sb3.experiment import load_experiment, main, run_experiment
 from erl_sb3.report import final_table, load_curves, report
 from erl_sb3.train import METRICS
 
-TINY = {"ea.population_size": 4, "dqn.gradient_steps": 5, "dqn.buffer_size": 10000, "dqn.batch_size": 32,
+TINY = {"ea.population_size": 4, "ea.elites": 1, "dqn.gradient_steps": 5, "dqn.buffer_size": 10000, "dqn.batch_size": 32,
         "dqn.net_arch": [8], "scenario.horizon": 20}  # fmt: skip
 METHODS = "methods={ea_only: {reward: none}, merl_l1: {reward: l1}}"
 

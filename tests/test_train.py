@@ -16,8 +16,8 @@ from erl_sb3 import MultiHeadDQN
 from erl_sb3.train import main, parse_cli, train
 
 TINY = [
-    "ea.population_size=5", "dqn.buffer_size=20000", "dqn.gradient_steps=10", "dqn.batch_size=32",
-    "dqn.net_arch=[16]", "scenario.horizon=30", "progress=false", "checkpoint_every=2",
+    "scenario=paper", "ea.population_size=5", "ea.elites=1", "dqn.buffer_size=20000", "dqn.gradient_steps=10",
+    "dqn.batch_size=32", "dqn.net_arch=[16]", "scenario.horizon=30", "progress=false", "checkpoint_every=2",
 ]  # fmt: skip
 WALL = {"generation_seconds", "wall_time"}
 
@@ -100,7 +100,7 @@ def test_reward_none_takes_no_gradient_step(tmp_path):
         (["scenario=nowhere"], "unknown scenario 'nowhere': valid options are"),
         (["reward=l7"], "unknown reward 'l7'"),
         (["reward.dist_opt=-3"], "dist_opt=-3.0 is out of bounds"),
-        (["ea.elites=99"], "ea.elites=99 is invalid"),
+        (["ea.elites=2000"], "ea.elites=2000 is invalid"),
         (["scenario.speed=0"], "scenario.speed=0 is invalid"),
         (["generations=0"], "generations=0 is invalid"),
         (["seed"], "is not key=value"),

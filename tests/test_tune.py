@@ -15,7 +15,7 @@ from optuna.trial import TrialState
 from erl_sb3.train import parse_cli
 from erl_sb3.tune import load_space, main, run_study
 
-TINY = ["generations=2", "ea.population_size=4", "dqn.gradient_steps=5", "dqn.buffer_size=10000",
+TINY = ["generations=2", "ea.population_size=4", "ea.elites=1", "dqn.gradient_steps=5", "dqn.buffer_size=10000",
         "dqn.batch_size=32", "dqn.net_arch=[8]", "scenario.horizon=20", "progress=false"]  # fmt: skip
 
 

@@ -1,4 +1,6 @@
-# The paper's comparison (Fig. 5) plus MERL with the difference reward and the RL-only baseline.
+# The paper's comparison (Fig. 5) with the paper's settings (population 10, a [64, 64] trunk, the
+# paper's observation, no reach bonus), plus MERL with the difference reward and the RL-only baseline.
+# experiment=best runs the same methods with the library's tuned defaults.
 name: paper
 seeds: 10                 # a count (0 .. n-1) or a list of seeds
 generations: 100
@@ -7,7 +9,16 @@ executor: local           # local (worker processes) or ray (RAY_ADDRESS, or a l
 runs_dir: runs
 progress: true
 baseline: ea_only         # the report's reference for % change and Welch's t-test
-train: {}                 # train overrides shared by every method, e.g. {ea.population_size: 20}
+train:                    # train overrides shared by every method: the paper's settings
+  scenario: paper
+  ea.population_size: 10
+  ea.elites: 1
+  ea.tournament_size: 3
+  ea.mutation_strength: 0.1
+  ea.reach_bonus: 0.0
+  dqn.net_arch: [64, 64]
+  dqn.learning_rate: 0.001
+  dqn.gamma: 0.99
 methods:                  # method name -> its train overrides
   ea_only: {reward: none}
   merl_l1: {reward: l1}

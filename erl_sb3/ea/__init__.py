@@ -9,6 +9,7 @@ from erl_sb3.ea.operators import (
     mutate,
     next_generation,
     row_ids,
+    selection_fitness,
     tournament_select,
 )
 
@@ -22,6 +23,7 @@ __all__ = [
     "elite_indices",
     "mutate",
     "next_generation",
+    "selection_fitness",
     "row_ids",
     "tournament_select",
 ]

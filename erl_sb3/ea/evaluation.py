@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import torch
 from torch import nn
 
 from erl_sb3.rewards.base import RewardFunction
-from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
+from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances
 
 
 class Transitions(NamedTuple):
@@ -27,6 +28,7 @@ class Evaluation(NamedTuple):
     episode_fitness: torch.Tensor  # (k, E) G of every episode
     tasks: torch.Tensor  # (k,) mean tasks completed
     agents_alive: torch.Tensor  # (k,) mean agents connected at the end
+    reach: torch.Tensor  # (k,) mean over episodes and tasks of how close alive agents came, in [0, 1]
     env_steps: int  # episode-steps simulated while at least one agent was alive
     batch_steps: int  # steps the whole batch advanced (each one simulates every episode)
     transitions: Transitions | None
@@ -35,8 +37,8 @@ class Evaluation(NamedTuple):
 
     @property
     def scores(self) -> torch.Tensor:
-        """(k, 3) per policy: mean G, mean tasks completed, mean agents alive."""
-        return torch.stack([self.fitness, self.tasks, self.agents_alive], 1)
+        """(k, 4) per policy: mean G, mean tasks completed, mean agents alive, mean reach."""
+        return torch.stack([self.fitness, self.tasks, self.agents_alive, self.reach], 1)
 
 
 class PopulationEvaluator:
@@ -88,6 +90,11 @@ class PopulationEvaluator:
             heads = [[(torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))]]
         return trunk, heads
 
+    def _closest(self, state: MOPBSState) -> torch.Tensor:
+        """(B, K) distance from each task to its closest alive agent (inf if none is alive)."""
+        d = distances(state.pos, state.tasks).masked_fill(~state.alive.unsqueeze(-1), math.inf)
+        return d.amin(-2)
+
     @staticmethod
     def _apply(layers: list, x: torch.Tensor) -> torch.Tensor:
         for layer in layers:
@@ -123,6 +130,7 @@ class PopulationEvaluator:
         state = sim.reset(k * episodes)._replace(tasks=tasks)
         history = [state]
         obs = [sim.observe(state)]
+        closest = self._closest(state)
         actions_t, rewards_t = [], []
         while not sim.truncated(state) and bool(state.alive.any()):
             q = self.q_values(layers, obs[-1].view(k, episodes, -1))
@@ -138,6 +146,7 @@ class PopulationEvaluator:
                 rewards_t.append(self.reward(sim, state, actions, nxt))
             state = nxt
             history.append(state)
+            closest = torch.minimum(closest, self._closest(state))
         # (T + 1, B, N) alive flags; a transition counts while at least one agent of its episode lives.
         alive_t = torch.stack([h.alive for h in history])
         live = alive_t[:-1].any(-1)  # (T, B)
@@ -154,11 +163,17 @@ class PopulationEvaluator:
         g = sim.global_reward(state).view(k, episodes)
         tasks_done = state.done_tasks.sum(-1).float().view(k, episodes)
         alive = state.alive.sum(-1).float().view(k, episodes)
+        # Reach of a task: 1 once done, else the share of its distance from the base that the
+        # closest alive agent covered (0 if none ever left the base in its direction).
+        start = distances(sim.base.expand(len(tasks), 1, 2), tasks).squeeze(1)  # (B, K)
+        covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
+        reach = torch.where(state.done_tasks, 1.0, covered).mean(-1).view(k, episodes)
         return Evaluation(
             g.mean(1).cpu(),
             g.cpu(),
             tasks_done.mean(1).cpu(),
             alive.mean(1).cpu(),
+            reach.mean(1).cpu(),
             steps,
             len(history) - 1,
             transitions,

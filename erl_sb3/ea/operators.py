@@ -33,6 +33,7 @@ class EAConfig:
     rl_every: int = 1
     rl_slot: str = "child"
     epsilon: float = 0.0
+    reach_bonus: float = 0.0
 
     def __post_init__(self) -> None:
         def bad(key: str, valid: str) -> None:
@@ -63,6 +64,8 @@ class EAConfig:
         ):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 bad(key, "must be a probability in [0, 1]")
+        if not 0.0 <= self.reach_bonus < 1.0:
+            bad("reach_bonus", "must be in [0, 1), so that it only breaks ties between equal G")
         if self.super_mutation_prob + self.reset_prob > 1.0:
             bad("reset_prob", "super_mutation_prob + reset_prob must be <= 1")
 
@@ -137,6 +140,18 @@ def breed(
     return mutate(children, cfg, generator)
 
 
+def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
+    """(k,) what selection ranks: mean G (column 0), plus ``reach_bonus`` times the reach (column 3).
+
+    The bonus is below 1, so it never outranks a whole point of G on one episode; it orders members
+    of equal G by how far towards the tasks they got while connected, a gradient across the G
+    plateaus that G alone lacks.
+    """
+    if cfg.reach_bonus == 0.0:
+        return scores[:, 0]
+    return scores[:, 0] + cfg.reach_bonus * scores[:, 3]
+
+
 def elite_indices(fitness: torch.Tensor, n: int) -> torch.Tensor:
     """The ``n`` fittest, best first; ties keep the lower index (stable sort)."""
     return torch.sort(fitness, descending=True, stable=True).indices[:n]
@@ -153,20 +168,21 @@ def next_generation(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The next population and its known scores (NaN rows for the unevaluated children).
 
-    ``scores`` (k, S) holds each evaluated member's scores, fitness first. The RL copy (if any)
+    ``scores`` (k, S) holds each evaluated member's scores, G first (see :func:`selection_fitness`). The RL copy (if any)
     either takes a child's slot (``rl_slot="child"``: elites + RL copy + children) or first
     replaces the worst member, so it competes for elite and parent places (``"worst"``).
     """
     k = pop.shape[0]
     if rl_vector is not None and cfg.rl_slot == "worst":
-        worst = int(scores[:, 0].argmin())
+        worst = int(selection_fitness(scores, cfg).argmin())
         pop, scores = pop.clone(), scores.clone()
         pop[worst], scores[worst] = rl_vector, rl_scores
         rl_vector = None
-    elites = elite_indices(scores[:, 0], cfg.elites)
+    fitness = selection_fitness(scores, cfg)
+    elites = elite_indices(fitness, cfg.elites)
     migrants = [] if rl_vector is None else [rl_vector.reshape(1, -1)]
     n_children = k - cfg.elites - len(migrants)
-    children = breed(pop, scores[:, 0], n_children, cfg, rows, generator)
+    children = breed(pop, fitness, n_children, cfg, rows, generator)
     new_pop = torch.cat([pop[elites.to(pop.device)], *migrants, children])
     unknown = torch.full((n_children, scores.shape[1]), float("nan"))
     new_scores = torch.cat([scores[elites], *([rl_scores.reshape(1, -1)] if migrants else []), unknown])

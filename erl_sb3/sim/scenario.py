@@ -9,9 +9,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from erl_sb3.utils.config_files import check_keys, config_path
+from erl_sb3.utils.config_files import check_keys, config_path, load_mapping
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,10 +170,7 @@ def make_scenario(
         path = Path(spec)
         if not (path.suffix in (".yaml", ".yml") and path.exists()):
             path = config_path("scenario", str(spec))
-        with open(path) as f:
-            data = yaml.safe_load(f) or {}
-        if not isinstance(data, Mapping):
-            raise ValueError(f"scenario file {path} must hold a mapping, got {type(data).__name__}")
+        data = load_mapping(path, "scenario")
     data.update(overrides)
     check_keys("scenario", data, [f.name for f in dataclasses.fields(Scenario)])
     if "base" in data:

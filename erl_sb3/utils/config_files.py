@@ -1,11 +1,15 @@
-"""Where the packaged YAML configs live, and the one error for an unknown key."""
+"""Where the packaged YAML configs live, how an option file is read, and the one error for an
+unknown key."""
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 
 def config_dir() -> Path:
@@ -32,6 +36,24 @@ def config_path(group: str, option: str) -> Path:
         hint = f" Did you mean {close}?" if close else ""
         raise ValueError(f"unknown {group} {option!r}: valid options are {options}.{hint}")
     return path
+
+
+def load_mapping(path: Path, group: str | None = None, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The mapping in the YAML file ``path``. In an option file of ``group``, ``extends: <option>``
+    first loads that option of the same group, and the file's own keys replace its values."""
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path} must hold a mapping, got {type(data).__name__}")
+    data = dict(data)
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if group is None:
+        raise ValueError(f"{path}: 'extends' works only in the option files of a config group")
+    if str(parent) in _seen:
+        raise ValueError(f"{path}: 'extends: {parent}' loops back through {list(_seen)}")
+    return {**load_mapping(config_path(group, str(parent)), group, (*_seen, str(parent))), **data}
 
 
 class ConfigKeyError(KeyError):
