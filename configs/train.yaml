@@ -28,6 +28,7 @@ ea:
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
+  reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
 dqn:
   net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])

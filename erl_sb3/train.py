@@ -229,8 +229,9 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
     try:
         for gen in bar:
             t_gen = time.perf_counter()
-            # 1. Evaluate every unevaluated member in one batch; keep its transitions.
-            todo = scores[:, 0].isnan().nonzero().squeeze(1)
+            # 1. Evaluate every unevaluated member (or all, with ea.reevaluate) in one batch; keep the transitions.
+            todo = scores[:, 0].isnan() | ea.reevaluate
+            todo = todo.nonzero().squeeze(1)
             ev = evaluator.evaluate(
                 population[todo.to(device)], ea.episodes, generator, ea.epsilon, collect=reward.dense
             )

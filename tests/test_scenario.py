@@ -27,6 +27,23 @@ def test_every_packaged_scenario_loads_and_round_trips(tmp_path):
         assert make_scenario(s.to_dict()) == s
 
 
+def test_an_option_file_extends_another_option_of_its_group(tmp_path):
+    from erl_sb3.config import ConfigError, compose
+
+    flags = make_scenario("paper_flags")
+    assert flags == make_scenario("paper", obs_task_flags=True)
+    assert (
+        compose(["scenario=paper_flags"])["scenario"] == make_scenario("paper", obs_task_flags=True).to_dict()
+    )
+    child = tmp_path / "child.yaml"
+    child.write_text("extends: paper_flags\nhorizon: 50\n")
+    assert make_scenario(str(child)).horizon == 50 and make_scenario(str(child)).obs_task_flags
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("extends: papr\n")
+    with pytest.raises(ConfigError, match="unknown scenario 'papr': valid options are"):
+        compose([f"scenario={bad}"])
+
+
 @pytest.mark.parametrize("key", ["comm_range", "speed", "task_radius", "obs_scale"])
 @pytest.mark.parametrize("value", [0, -1.0])
 def test_non_positive_values_are_rejected(key, value):

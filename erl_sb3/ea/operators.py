@@ -34,6 +34,7 @@ class EAConfig:
     rl_slot: str = "child"
     epsilon: float = 0.0
     reach_bonus: float = 0.0
+    reevaluate: bool = False
 
     def __post_init__(self) -> None:
         def bad(key: str, valid: str) -> None:
