@@ -3,7 +3,8 @@
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
   the process's resident-memory growth while filling it).
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
-  100 steps by default), with and without collecting transitions.
+  100 steps by default), with and without collecting transitions, for the default network (linear
+  heads) and the paper's [64, 64] trunk.
 * naive: the same policies run one by one through the Gymnasium env with ``model.predict``; checks
   that every G is identical and reports the speed-up.
 * generation: seconds per MERL generation of the default train config.
@@ -101,11 +102,27 @@ def homing_vector(
     return model.parameters_to_vector()
 
 
-def _population(k: int, scenario: str, seed: int = 0) -> tuple[MultiHeadDQN, torch.Tensor]:
-    """k policies that keep every agent alive for the whole horizon, each circling its own points
-    inside the comm range, so the batched and naive loops both run every step."""
+PAPER_TRUNK = [64, 64]
+
+
+def default_net_arch() -> list[int]:
+    """The trunk of the default train config (``dqn.net_arch``)."""
+    from erl_sb3.config import compose
+
+    return list(compose([])["dqn"]["net_arch"])
+
+
+def _population(
+    k: int, scenario: str, net_arch: list[int] | None = None, seed: int = 0
+) -> tuple[MultiHeadDQN, torch.Tensor]:
+    """k policies of the ``net_arch`` network (default: the train config's) that keep every agent
+    alive for the whole horizon, each circling its own points inside the comm range, so the batched
+    and naive loops both run every step."""
     torch.manual_seed(seed)
-    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=1000)
+    arch = default_net_arch() if net_arch is None else net_arch
+    model = MultiHeadDQN(
+        "MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=1000, policy_kwargs={"net_arch": arch}
+    )
     n = len(model.q_net.heads)
     targets = (torch.rand(k, n, 2) - 0.5) * (2 * 0.4 * 20000 / 30000)  # within 40% of comm range
     return model, torch.stack([homing_vector(model, t) for t in targets])
@@ -113,23 +130,28 @@ def _population(k: int, scenario: str, seed: int = 0) -> tuple[MultiHeadDQN, tor
 
 def bench_eval(
     k: int = 50, episodes: int = 10, repeats: int = 5, scenario: str = "paper"
-) -> dict[str, float]:
-    model, pop = _population(k, scenario)
+) -> dict[str, dict[str, float]]:
+    """Seconds and env-steps per second of one batched evaluation, with and without collecting
+    transitions, for the default network and for the paper's [64, 64] trunk."""
     sim = MOPBSSimulator(make_scenario(scenario, horizon=100))
-    evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
     out = {}
-    for collect in (False, True):
-        gen = torch.Generator().manual_seed(0)
-        evaluator.evaluate(pop, episodes, gen, collect=collect)  # warm-up
-        t, simulated = time.perf_counter(), 0
-        for _ in range(repeats):
-            # Every batch step simulates all k x E episodes (the batch runs in lock-step).
-            simulated += k * episodes * evaluator.evaluate(pop, episodes, gen, collect=collect).batch_steps
-        dt = time.perf_counter() - t
-        out["collect" if collect else "no_collect"] = {
-            "seconds": dt / repeats,
-            "env_steps_per_s": simulated / dt,
-        }
+    for arch in (default_net_arch(), PAPER_TRUNK):
+        model, pop = _population(k, scenario, arch)
+        evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
+        for collect in (False, True):
+            gen = torch.Generator().manual_seed(0)
+            evaluator.evaluate(pop, episodes, gen, collect=collect)  # warm-up
+            t, simulated = time.perf_counter(), 0
+            for _ in range(repeats):
+                # Every batch step simulates all k x E episodes (the batch runs in lock-step).
+                simulated += (
+                    k * episodes * evaluator.evaluate(pop, episodes, gen, collect=collect).batch_steps
+                )
+            dt = time.perf_counter() - t
+            out[f"net_arch={arch} {'collect' if collect else 'no_collect'}"] = {
+                "seconds": dt / repeats,
+                "env_steps_per_s": simulated / dt,
+            }
     return out
 
 
@@ -183,8 +205,8 @@ def bench_scaling(repeats: int = 3) -> dict[str, Any]:
     """Seconds per batched evaluation (100 steps) as population, episodes and agents grow, and the
     process's peak resident memory afterwards."""
     out: dict[str, Any] = {}
-    for scenario, k, episodes in [("paper", 10, 10), ("paper", 50, 10), ("paper", 200, 10), ("paper", 50, 1),
-                                  ("paper", 50, 50), ("scale", 50, 10)]:  # fmt: skip
+    for scenario, k, episodes in [("paper", 10, 10), ("paper", 50, 10), ("paper", 200, 10), ("paper", 2000, 1),
+                                  ("paper", 50, 1), ("paper", 50, 50), ("scale", 50, 10)]:  # fmt: skip
         model, pop = _population(k, scenario)
         sim = MOPBSSimulator(make_scenario(scenario))
         evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))

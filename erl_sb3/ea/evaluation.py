@@ -90,11 +90,6 @@ class PopulationEvaluator:
             heads = [[(torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))]]
         return trunk, heads
 
-    def _closest(self, state: MOPBSState) -> torch.Tensor:
-        """(B, K) distance from each task to its closest alive agent (inf if none is alive)."""
-        d = distances(state.pos, state.tasks).masked_fill(~state.alive.unsqueeze(-1), math.inf)
-        return d.amin(-2)
-
     @staticmethod
     def _apply(layers: list, x: torch.Tensor) -> torch.Tensor:
         for layer in layers:
@@ -130,7 +125,6 @@ class PopulationEvaluator:
         state = sim.reset(k * episodes)._replace(tasks=tasks)
         history = [state]
         obs = [sim.observe(state)]
-        closest = self._closest(state)
         actions_t, rewards_t = [], []
         while not sim.truncated(state) and bool(state.alive.any()):
             q = self.q_values(layers, obs[-1].view(k, episodes, -1))
@@ -146,7 +140,6 @@ class PopulationEvaluator:
                 rewards_t.append(self.reward(sim, state, actions, nxt))
             state = nxt
             history.append(state)
-            closest = torch.minimum(closest, self._closest(state))
         # (T + 1, B, N) alive flags; a transition counts while at least one agent of its episode lives.
         alive_t = torch.stack([h.alive for h in history])
         live = alive_t[:-1].any(-1)  # (T, B)
@@ -164,7 +157,13 @@ class PopulationEvaluator:
         tasks_done = state.done_tasks.sum(-1).float().view(k, episodes)
         alive = state.alive.sum(-1).float().view(k, episodes)
         # Reach of a task: 1 once done, else the share of its distance from the base that the
-        # closest alive agent covered (0 if none ever left the base in its direction).
+        # closest alive agent covered at any step (0 if none ever left the base in its direction).
+        # One distance computation over the whole history costs less than one per step.
+        pos_t = torch.stack([h.pos for h in history])  # (T + 1, B, N, 2)
+        d = distances(pos_t, tasks.expand(len(history), -1, -1, -1)).masked_fill(
+            ~alive_t.unsqueeze(-1), math.inf
+        )
+        closest = d.amin(2).amin(0)  # (B, K)
         start = distances(sim.base.expand(len(tasks), 1, 2), tasks).squeeze(1)  # (B, K)
         covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
         reach = torch.where(state.done_tasks, 1.0, covered).mean(-1).view(k, episodes)
