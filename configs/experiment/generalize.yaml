@@ -8,7 +8,12 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {scenario: random, ea.episodes: 5}
+train:                    # the best held-out setting measured (docs/results.md, W1/W5)
+  scenario: random
+  ea.population_size: 1000
+  ea.elites: 50
+  ea.episodes: 10
+  ea.reevaluate: true
 methods:
   ea_only: {reward: none}
   merl_l2: {reward: l2}
