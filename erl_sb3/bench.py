@@ -27,6 +27,7 @@ from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
 from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.sim.core import action_directions
 from erl_sb3.utils.cli import run_cli
 
 
@@ -88,8 +89,7 @@ def homing_vector(
                         layers[0].weight[col, 3 * i + d] = sign
             for layer in layers[1:]:
                 layer.weight.copy_(torch.eye(width))
-        angles = torch.arange(8) * (torch.pi / 4)
-        moves = torch.stack([angles.cos(), angles.sin()], -1)  # (8, 2)
+        moves = action_directions().float()  # (8, 2)
         for i, head in enumerate(q.heads):
             lin = head[0]
             for d in range(2):
@@ -139,20 +139,25 @@ def bench_eval(
         model, pop = _population(k, scenario, arch)
         evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
         for collect in (False, True):
-            gen = torch.Generator().manual_seed(0)
-            evaluator.evaluate(pop, episodes, gen, collect=collect)  # warm-up
-            t, simulated = time.perf_counter(), 0
-            for _ in range(repeats):
-                # Every batch step simulates all k x E episodes (the batch runs in lock-step).
-                simulated += (
-                    k * episodes * evaluator.evaluate(pop, episodes, gen, collect=collect).batch_steps
-                )
-            dt = time.perf_counter() - t
+            seconds, batch_steps = _timed(evaluator, pop, episodes, repeats, collect)
+            # Every batch step simulates all k x E episodes (the batch runs in lock-step).
             out[f"net_arch={arch} {'collect' if collect else 'no_collect'}"] = {
-                "seconds": dt / repeats,
-                "env_steps_per_s": simulated / dt,
+                "seconds": seconds,
+                "env_steps_per_s": k * episodes * batch_steps / seconds,
             }
     return out
+
+
+def _timed(
+    evaluator: PopulationEvaluator, pop: torch.Tensor, episodes: int, repeats: int, collect: bool
+) -> tuple[float, int]:
+    """Mean seconds of one evaluation over ``repeats`` (after a warm-up), and its batch steps."""
+    gen = torch.Generator().manual_seed(0)
+    evaluator.evaluate(pop, episodes, gen, collect=collect)  # warm-up
+    t, steps = time.perf_counter(), 0
+    for _ in range(repeats):
+        steps += evaluator.evaluate(pop, episodes, gen, collect=collect).batch_steps
+    return (time.perf_counter() - t) / repeats, steps // repeats
 
 
 def bench_naive(k: int = 50, episodes: int = 10, scenario: str = "paper") -> dict[str, float]:
@@ -210,12 +215,8 @@ def bench_scaling(repeats: int = 3) -> dict[str, Any]:
         model, pop = _population(k, scenario)
         sim = MOPBSSimulator(make_scenario(scenario))
         evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
-        gen = torch.Generator().manual_seed(0)
-        evaluator.evaluate(pop, episodes, gen, collect=True)
-        t = time.perf_counter()
-        for _ in range(repeats):
-            evaluator.evaluate(pop, episodes, gen, collect=True)
-        out[f"{scenario} k={k} E={episodes}"] = round((time.perf_counter() - t) / repeats, 4)
+        seconds, _ = _timed(evaluator, pop, episodes, repeats, collect=True)
+        out[f"{scenario} k={k} E={episodes}"] = round(seconds, 4)
     out["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
 

@@ -10,7 +10,6 @@ turns the directory into figures and tables.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import os
 import shutil
@@ -27,8 +26,8 @@ from tqdm import tqdm
 
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.config_files import config_path
-from erl_sb3.utils.io import atomic_write_bytes
+from erl_sb3.utils.config_files import config_path, load_mapping
+from erl_sb3.utils.io import atomic_write_bytes, read_metrics
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
                    "baseline", "evaluate", "progress"]  # fmt: skip
@@ -47,7 +46,7 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     argv = list(argv)
     name = next((a.split("=", 1)[1] for a in argv if a.startswith("experiment=")), "paper")
     path = Path(name) if name.endswith((".yaml", ".yml")) else config_path("experiment", name)
-    cfg = yaml.safe_load(path.read_text())
+    cfg = load_mapping(path, "experiment")
     check_keys(f"experiment {name}", cfg, EXPERIMENT_KEYS)
     for item in argv:
         if item.startswith("experiment="):
@@ -99,8 +98,7 @@ def cell_status(cell: Cell, generations: int) -> str:
     metrics = run_dir / "metrics.csv"
     if not metrics.exists():
         return "new"
-    with open(metrics, newline="") as f:
-        rows = sum(1 for _ in csv.DictReader(f))
+    rows = len(read_metrics(metrics))
     return "done" if rows >= generations and (run_dir / "best_policy.zip").exists() else "stopped"
 
 
@@ -140,22 +138,11 @@ def run_cell_remote(
     with tempfile.TemporaryDirectory() as scratch:
         local = Path(scratch) / "cell"
         _unpack(files, local)
-        moved = dataclasses.replace(
-            cell,
-            run_dir=str(local),
-            overrides=tuple(
-                f"runs_dir={scratch}"
-                if o.startswith("runs_dir=")
-                else "name=cell"
-                if o.startswith("name=")
-                else o
-                for o in cell.overrides
-            ),
-        )
+        here = {"runs_dir": f"runs_dir={scratch}", "name": "name=cell"}
+        overrides = tuple(here.get(o.split("=", 1)[0], o) for o in cell.overrides)
+        moved = dataclasses.replace(cell, run_dir=str(local), overrides=overrides)
         if files:  # a resumed checkpoint remembers where it was written: point its config here
-            saved = yaml.safe_load((local / "config.yaml").read_text())
-            saved.update(runs_dir=scratch, name="cell")
-            (local / "config.yaml").write_text(to_yaml(saved))
+            _fix_paths(local)
         result = run_cell(moved, generations)
         return result, _pack(local)
 
@@ -215,7 +202,7 @@ def _run_ray(cells: list[Cell], generations: int, bar: tqdm) -> list[tuple[str, 
 
 
 def _fix_paths(run_dir: Path) -> None:
-    """A cell that ran elsewhere names its scratch folder: name its real place again."""
+    """Point a moved run directory's config at where it now lies (``runs_dir`` and ``name``)."""
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     cfg.update(runs_dir=str(run_dir.parent), name=run_dir.name)
     atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())

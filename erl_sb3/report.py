@@ -29,7 +29,7 @@ import yaml
 from scipy import stats
 
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
+from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes, best_so_far, pyplot, read_metrics
 
 BOOTSTRAP_RESAMPLES = 2000
 
@@ -38,11 +38,10 @@ def load_curves(exp_dir: Path) -> dict[str, dict[int, np.ndarray]]:
     """{method: {seed: best-so-far G per generation}} from every cell with a metrics.csv."""
     curves: dict[str, dict[int, np.ndarray]] = {}
     for metrics in sorted(exp_dir.glob("*/seed_*/metrics.csv")):
-        with open(metrics, newline="") as f:
-            best = np.array([float(r["best_fitness"]) for r in csv.DictReader(f)])
+        best = best_so_far(read_metrics(metrics))
         if len(best):
             seed = int(metrics.parent.name.removeprefix("seed_"))
-            curves.setdefault(metrics.parent.parent.name, {})[seed] = np.maximum.accumulate(best)
+            curves.setdefault(metrics.parent.parent.name, {})[seed] = best
     return curves
 
 
@@ -102,12 +101,7 @@ def _write_table(rows: list[dict[str, Any]], out: Path, title: str) -> None:
 
 
 def plot_curves(curves: dict[str, dict[int, np.ndarray]], out: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
     for method, seeds in curves.items():
         n = min(len(c) for c in seeds.values())
         runs = np.stack([c[:n] for c in seeds.values()])
@@ -168,12 +162,7 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
     _write_table(
         rows, out / "heldout", f"Held-out evaluation on {spec['scenario']} ({episodes} episodes per policy)"
     )
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
     bins = np.arange(-0.5, scenario.max_global_reward + 1.5)
     for m, x in samples.items():
         ax.hist(x, bins=bins, alpha=0.45, density=True, label=m)
@@ -186,13 +175,10 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
 
 def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
     """G of a uniform random policy on the same held-out task draws (the same generator stream)."""
-    from erl_sb3.sim.scripted import RandomPolicy
+    from erl_sb3.sim.scripted import RandomPolicy, run_policy
 
-    state = sim.reset(episodes, generator=torch.Generator().manual_seed(seed))
-    policy = RandomPolicy(sim, seed=seed)
-    while not sim.truncated(state) and bool(state.alive.any()):
-        state = sim.step(state, policy(state))
-    return sim.global_reward(state).numpy()
+    final, _ = run_policy(sim, RandomPolicy(sim, seed=seed), episodes, seed=seed)
+    return sim.global_reward(final).numpy()
 
 
 def report(exp_dir: str | Path) -> Path:

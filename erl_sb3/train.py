@@ -194,15 +194,15 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
     start, env_steps, wall_offset = 0, 0, 0.0
     population = initial_population(model, k).to(device)
     scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks completed, agents alive, reach
-    # The best member ever, by selection fitness (``best``), and its G (``best_fitness``).
-    best_vector, best, best_fitness = population[0].clone(), -math.inf, -math.inf
+    # The best member ever (by selection fitness) and its scores.
+    best_vector, best_scores = population[0].clone(), torch.full((4,), -math.inf)
     if (run_dir / CHECKPOINT).exists():
         ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False, map_location=device)
         model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=model.get_env(), device=device)
         model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
         evaluator = PopulationEvaluator(sim, model.q_net, reward)
         population, scores = ckpt["population"].to(device), ckpt["scores"]
-        best_vector, best, best_fitness = ckpt["best_vector"].to(device), ckpt["best"], ckpt["best_fitness"]
+        best_vector, best_scores = ckpt["best_vector"].to(device), ckpt["best_scores"]
         start, env_steps, wall_offset = ckpt["generation"], ckpt["env_steps"], ckpt["wall_time"]
         generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
@@ -217,7 +217,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
         model.save(model_zip, exclude=["replay_buffer"])
         state = {
             "generation": next_generation, "population": population.cpu(), "scores": scores,
-            "best_vector": best_vector.cpu(), "best": best, "best_fitness": best_fitness, "env_steps": env_steps,
+            "best_vector": best_vector.cpu(), "best_scores": best_scores, "env_steps": env_steps,
             "wall_time": time.perf_counter() - t0, "generator": generator.get_state(),
             "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
             "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(model.replay_buffer),
@@ -230,8 +230,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
         for gen in bar:
             t_gen = time.perf_counter()
             # 1. Evaluate every unevaluated member (or all, with ea.reevaluate) in one batch; keep the transitions.
-            todo = scores[:, 0].isnan() | ea.reevaluate
-            todo = todo.nonzero().squeeze(1)
+            todo = (scores[:, 0].isnan() | ea.reevaluate).nonzero().squeeze(1)
             ev = evaluator.evaluate(
                 population[todo.to(device)], ea.episodes, generator, ea.epsilon, collect=reward.dense
             )
@@ -244,12 +243,8 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             ranked = selection_fitness(scores, ea)
             champ = int(elite_indices(ranked, 1)[0])
             champ_scores = scores[champ].clone()
-            if ranked[champ] > best:
-                best_vector, best, best_fitness = (
-                    population[champ].clone(),
-                    float(ranked[champ]),
-                    float(fitness[champ]),
-                )
+            if _ranks_above(champ_scores, best_scores, ea):
+                best_vector, best_scores = population[champ].clone(), champ_scores
             stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
                      "median_fitness": float(fitness.median())}  # fmt: skip
             # 3. RL: the champion's heads learn from the buffer; the trained copy is evaluated.
@@ -265,9 +260,8 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
                 rl_scores = ev_rl.scores
                 env_steps += ev_rl.env_steps
                 model.replay_buffer.extend_batch(*ev_rl.transitions)
-                rl_ranked = float(selection_fitness(rl_scores, ea)[0])
-                if rl_ranked > best:
-                    best_vector, best, best_fitness = rl_vector.clone(), rl_ranked, float(rl_scores[0, 0])
+                if _ranks_above(rl_scores[0], best_scores, ea):
+                    best_vector, best_scores = rl_vector.clone(), rl_scores[0].clone()
             # 4. The next generation: elites, the RL copy, children.
             population, scores = next_generation(
                 population, scores, rl_vector, rl_scores[0], ea, rows, generator
@@ -283,7 +277,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             metrics.write(row, model.logger)
             if callback is not None:
                 callback(gen, row)
-            bar.set_postfix(best=f"{best_fitness:.2f}", rl=f"{float(rl_scores[0, 0]):.2f}")
+            bar.set_postfix(best=f"{float(best_scores[0]):.2f}", rl=f"{float(rl_scores[0, 0]):.2f}")
             last = gen + 1 == cfg["generations"]
             if last or stop.signal is not None or (gen + 1) % cfg["checkpoint_every"] == 0:
                 checkpoint(gen + 1)
@@ -293,13 +287,19 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
         g = draw_policy(evaluator, best_vector, run_dir / "trajectory.png", cfg["seed"])
         if stop.signal is not None and not last:
             raise TrainingStopped(run_dir, gen, stop.signal)
-        tqdm.write(f"best G {best_fitness:.2f} (drawn episode: G {g:.0f}); run directory: {run_dir}")
+        tqdm.write(f"best G {float(best_scores[0]):.2f} (drawn episode: G {g:.0f}); run directory: {run_dir}")
     finally:
         bar.close()
         metrics.close()
         model.logger.close()
         stop.restore()
     return run_dir
+
+
+def _ranks_above(row: torch.Tensor, other: torch.Tensor, ea: EAConfig) -> bool:
+    """Whether a member's scores ``row`` rank above ``other``'s for selection."""
+    both = selection_fitness(torch.stack([row, other]), ea)
+    return bool(both[0] > both[1])
 
 
 def _checked(section: str, values: dict[str, Any], cls: type) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """Optuna studies over reward (and EA/DQN) parameters: ``python -m erl_sb3.tune reward=l1 study=NAME``.
 
 Keys of ``configs/tune.yaml`` (study, n_trials, seeds, space, storage, pruner, ...) set the study;
-every other ``key=value`` is a train override. The objective is the best G at the final generation,
+every other ``key=value`` is a train override. The objective is the best G a run reached,
 averaged over ``seeds``; intermediate values (step = seed index x generations + generation) feed the
 pruner. Storage: an embedded SQLite file ``<runs_dir>/<study>/study.db`` by default (heartbeats, so
 a killed worker's trial is retried), ``storage=journal`` for Optuna's journal file, or any RDB URL
@@ -10,6 +10,7 @@ a killed worker's trial is retried), ``storage=journal`` for Optuna's journal fi
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import time
@@ -28,14 +29,14 @@ from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.config_files import config_dir, tuning_dir
-from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes
+from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir
+from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes, best_so_far, pyplot, read_metrics
 
 SPEC_KEYS = {"low", "high", "log", "type", "choices", "step"}
 
 
 def tune_defaults() -> dict[str, Any]:
-    return yaml.safe_load((config_dir() / "tune.yaml").read_text())
+    return load_mapping(config_dir() / "tune.yaml")
 
 
 def split_overrides(argv: Sequence[str]) -> tuple[dict[str, Any], list[str]]:
@@ -68,21 +69,16 @@ def load_space(space: str | None, train_cfg: dict[str, Any]) -> dict[str, dict[s
     if not path.exists():
         options = sorted(p.stem for p in tuning_dir().glob("*.yaml"))
         raise ConfigError(f"unknown search space {space!r}: valid options are {options} or a YAML path")
-    spec = yaml.safe_load(path.read_text()) or {}
+    spec = load_mapping(path)
     for key, entry in spec.items():
         if not isinstance(entry, dict):
             raise ConfigError(
                 f"search space {path}: {key} must map to {{low, high[, log, type]}} or {{choices}}"
             )
         check_keys(f"search space entry {key}", entry, SPEC_KEYS)
-        set_key(
-            _copy(train_cfg), key, entry["choices"][0] if "choices" in entry else entry["low"]
-        )  # key exists
+        # Setting the key in a copy checks that it exists and that the range has its type.
+        set_key(copy.deepcopy(train_cfg), key, entry["choices"][0] if "choices" in entry else entry["low"])
     return spec
-
-
-def _copy(cfg: dict[str, Any]) -> dict[str, Any]:
-    return yaml.safe_load(yaml.safe_dump(cfg))
 
 
 def suggest(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -192,11 +188,8 @@ def pruning_callback(trial: optuna.Trial, offset: int, seed: int):
 
 
 def _final_best(run_dir: Path) -> float:
-    import csv
-
-    with open(run_dir / "metrics.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    return float(rows[-1]["best_fitness"])
+    """The best G the run reached (the report's final best G)."""
+    return float(best_so_far(read_metrics(run_dir / "metrics.csv"))[-1])
 
 
 def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[str], study_dir: Path) -> None:
@@ -215,15 +208,11 @@ def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[st
 
 
 def _plots(study: optuna.Study, study_dir: Path, complete: list) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from optuna.exceptions import ExperimentalWarning
     from optuna.visualization import matplotlib as ovm
 
     warnings.filterwarnings("ignore", category=ExperimentalWarning)
-
+    plt = pyplot()
     plots = {"history.png": lambda: ovm.plot_optimization_history(study)}
     names = sorted({k for t in complete for k in t.params})
     if len(names) >= 2 and len(complete) >= 2:

@@ -122,8 +122,9 @@ def test_killed_workers_trial_is_retried(tmp_path):
     deadline = time.time() + 120
     while time.time() < deadline:
         try:
+            # Running with its parameters drawn: the worker is training, past its wait for a slot.
             running = [t for t in optuna.load_study(study_name="k", storage=storage).trials
-                       if t.state == TrialState.RUNNING]  # fmt: skip
+                       if t.state == TrialState.RUNNING and t.params]  # fmt: skip
             if running:
                 break
         except (KeyError, Exception):  # the study does not exist yet

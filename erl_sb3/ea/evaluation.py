@@ -164,7 +164,7 @@ class PopulationEvaluator:
             ~alive_t.unsqueeze(-1), math.inf
         )
         closest = d.amin(2).amin(0)  # (B, K)
-        start = distances(sim.base.expand(len(tasks), 1, 2), tasks).squeeze(1)  # (B, K)
+        start = (tasks - sim.base).norm(dim=-1)  # (B, K) distance of each task from the base
         covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
         reach = torch.where(state.done_tasks, 1.0, covered).mean(-1).view(k, episodes)
         return Evaluation(

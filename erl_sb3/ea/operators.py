@@ -169,9 +169,10 @@ def next_generation(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The next population and its known scores (NaN rows for the unevaluated children).
 
-    ``scores`` (k, S) holds each evaluated member's scores, G first (see :func:`selection_fitness`). The RL copy (if any)
-    either takes a child's slot (``rl_slot="child"``: elites + RL copy + children) or first
-    replaces the worst member, so it competes for elite and parent places (``"worst"``).
+    ``scores`` (k, S) holds each evaluated member's scores, G first; selection ranks them by
+    :func:`selection_fitness`. The RL copy (if any) either takes a child's slot
+    (``rl_slot="child"``: elites + RL copy + children) or first replaces the worst member, so it
+    competes for elite and parent places (``"worst"``).
     """
     k = pop.shape[0]
     if rl_vector is not None and cfg.rl_slot == "worst":

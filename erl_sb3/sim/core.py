@@ -16,6 +16,12 @@ from erl_sb3.sim.scenario import Scenario
 N_ACTIONS = 8
 
 
+def action_directions() -> torch.Tensor:
+    """(8, 2) float64 unit vectors: action k moves along (cos k*pi/4, sin k*pi/4) (E, NE, N, ... SE)."""
+    angles = torch.arange(N_ACTIONS, dtype=torch.float64) * (math.pi / 4)
+    return torch.stack([angles.cos(), angles.sin()], -1)
+
+
 class MOPBSState(NamedTuple):
     """The state of B episodes. Tensors are never modified in place, so old states stay valid."""
 
@@ -68,8 +74,7 @@ class MOPBSSimulator:
         s = scenario
         kw = {"device": self.device, "dtype": self.dtype}
         self.base = torch.tensor(s.base, **kw)
-        angles = torch.arange(N_ACTIONS, dtype=torch.float64) * (math.pi / 4)
-        self.moves = (s.speed * torch.stack([angles.cos(), angles.sin()], -1)).to(**kw)  # (8, 2)
+        self.moves = (s.speed * action_directions()).to(**kw)  # (8, 2)
         self.fixed_tasks = torch.tensor(s.tasks, **kw) if s.random_tasks is None else None
         if s.current is not None:
             self.drift = torch.tensor(s.current.velocity, **kw)

@@ -1,4 +1,5 @@
-"""Writes that never leave a half-written file: temp file in the same folder, fsync, rename."""
+"""Run files: writes that never leave a half-written file (temp file in the same folder, fsync,
+rename), and the per-generation ``metrics.csv``."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 
@@ -33,10 +35,19 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
-def atomic_save_figure(fig: Any, path: str | Path) -> Path:
-    """Write a matplotlib figure as PNG atomically, then close it."""
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the non-interactive Agg backend (files only, no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def atomic_save_figure(fig: Any, path: str | Path) -> Path:
+    """Write a matplotlib figure as PNG atomically, then close it."""
+    plt = pyplot()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
     plt.close(fig)
@@ -47,6 +58,18 @@ def atomic_torch_save(obj: Any, path: str | Path) -> Path:
     buffer = io.BytesIO()
     torch.save(obj, buffer)
     return atomic_write_bytes(path, buffer.getvalue())
+
+
+def read_metrics(path: str | Path) -> list[dict[str, str]]:
+    """The rows of a run's ``metrics.csv``."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def best_so_far(rows: list[dict[str, str]]) -> np.ndarray:
+    """The best G reached up to each generation (the ``best_fitness`` column's running maximum):
+    what the report plots and tables and what a tuning trial scores, whatever a row itself holds."""
+    return np.maximum.accumulate(np.array([float(r["best_fitness"]) for r in rows]))
 
 
 class MetricsCSV:
@@ -61,8 +84,7 @@ class MetricsCSV:
         self.fields = fields
         rows: list[dict[str, str]] = []
         if keep_before is not None and self.path.exists():
-            with open(self.path, newline="") as f:
-                rows = [r for r in csv.DictReader(f) if int(r["generation"]) < keep_before]
+            rows = [r for r in read_metrics(self.path) if int(r["generation"]) < keep_before]
         text = io.StringIO()
         writer = csv.DictWriter(text, fieldnames=fields)
         writer.writeheader()
