@@ -33,6 +33,7 @@ ea:
 dqn:
   net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])
   head_arch: []
+  heading: false            # heads output a 2-D heading; action values are its projections on the 8 moves
   learning_rate: 0.0001
   gamma: 0.9
   batch_size: 256

@@ -64,7 +64,7 @@ def homing_vector(
     q = model.q_net
     n = len(q.heads)
     layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
-    if len(q.heads[0]) != 1:
+    if len(q.heads[0]) != 1 + q.heading:
         raise ValueError("homing_vector needs linear heads")
     if layers and (
         switch
@@ -89,7 +89,8 @@ def homing_vector(
                         layers[0].weight[col, 3 * i + d] = sign
             for layer in layers[1:]:
                 layer.weight.copy_(torch.eye(width))
-        moves = action_directions().float()  # (8, 2)
+        # What a head outputs for a heading h: the 8 move values, or h itself (heading heads).
+        moves = torch.eye(2) if q.heading else action_directions().float()
         for i, head in enumerate(q.heads):
             lin = head[0]
             for d in range(2):

@@ -50,7 +50,7 @@ METRICS = [
     "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
 ]  # fmt: skip
 DQN_KEYS = [
-    "net_arch", "head_arch", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
+    "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk",
 ]  # fmt: skip
 RESUME_KEYS = {"resume", "generations", "progress", "checkpoint_every", "device", "print_config"}
@@ -88,7 +88,7 @@ def make_model(
         gamma=d["gamma"], tau=d["tau"], target_update_interval=d["target_update_interval"],
         max_grad_norm=d["max_grad_norm"], loss=d["loss"], train_trunk=d["train_trunk"], learning_starts=0,
         exploration_initial_eps=0.0, exploration_final_eps=0.0,
-        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"])},
+        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"]},
         seed=cfg["seed"], device=device,
     )  # fmt: skip
     env = env if env is not None else MOPBSEnv(scenario=scenario, reward=reward)

@@ -49,6 +49,20 @@ def test_head_mlp_option():
     assert model.q_net(th.randn(2, 12)).shape == (2, 4, 8)
 
 
+def test_heading_heads_score_each_move_by_its_projection_on_the_heading():
+    model = make_model(policy_kwargs=dict(net_arch=[], heading=True))
+    head = model.q_net.heads[0]
+    assert [type(m).__name__ for m in head] == ["Linear", "Heading"] and head[0].out_features == 2
+    assert sum(p.numel() for p in model.q_net.parameters()) == 4 * (12 * 2 + 2)
+    with th.no_grad():
+        head[0].weight.zero_()
+        head[0].bias.copy_(th.tensor([-1.0, -0.9]))  # heading SW, a little closer to S than to W
+    q = model.q_net(th.randn(3, 12))
+    assert q.shape == (3, 4, 8) and (q[:, 0].argmax(-1) == 5).all()  # action 5: SW
+    with pytest.raises(TypeError, match="heading='yes' is invalid: expected true or false"):
+        make_model(policy_kwargs=dict(heading="yes"))
+
+
 @pytest.mark.parametrize("train_trunk", [False, True])
 def test_train_trunk_switch(train_trunk):
     model = make_model(train_trunk=train_trunk, learning_rate=1e-2)
@@ -195,8 +209,9 @@ def test_rejects_a_discrete_action_space():
         MultiHeadDQN("MlpPolicy", gym.make("CartPole-v1"))
 
 
-def test_save_load_keeps_predictions_and_goes_on_training(tmp_path):
-    model = make_model(loss="huber")
+@pytest.mark.parametrize("heading", [False, True])
+def test_save_load_keeps_predictions_and_goes_on_training(tmp_path, heading):
+    model = make_model(loss="huber", policy_kwargs=dict(net_arch=[32, 32], heading=heading))
     model.learn(600)
     model.save(tmp_path / "m.zip")
     model.save_replay_buffer(tmp_path / "rb.pkl")
@@ -205,7 +220,7 @@ def test_save_load_keeps_predictions_and_goes_on_training(tmp_path):
     np.testing.assert_array_equal(
         loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
     )
-    assert loaded.loss == "huber" and not loaded.train_trunk
+    assert loaded.loss == "huber" and not loaded.train_trunk and loaded.q_net.heading is heading
     resumed = MultiHeadDQN.load(tmp_path / "m.zip", env=MOPBSEnv(reward="l2"))
     resumed.load_replay_buffer(tmp_path / "rb.pkl")
     assert resumed.replay_buffer.pos == model.replay_buffer.pos

@@ -114,17 +114,29 @@ def rollout_alone(model, vector, scenario, reward):
             return info["global_reward"], steps
 
 
-@pytest.mark.parametrize("scenario", ["paper", "current"])
-def test_batched_evaluation_gives_every_policy_its_gym_env_score(scenario):
+@pytest.mark.parametrize(
+    ("scenario", "net"),
+    [
+        ("paper", {}),
+        ("current", {}),
+        ("paper", {"net_arch": [], "heading": True}),
+        ("paper", {"heading": True}),
+    ],
+)
+def test_batched_evaluation_gives_every_policy_its_gym_env_score(scenario, net):
     torch.manual_seed(0)
-    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100)
-    pop = initial_population(model, 12) * torch.linspace(0.05, 1.5, 12)[:, None]
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100, policy_kwargs=net)
+    # Random networks mostly drive every agent out of range at once; homing on random points
+    # plus noise gives policies that keep some agents and complete some tasks.
+    targets = torch.rand(12, 4, 2, generator=gen()) * 2 - 1
+    homing = torch.stack([homing_vector(model, t) for t in targets])
+    pop = initial_population(model, 12) * torch.linspace(0.05, 1.5, 12)[:, None] + homing
     sim = MOPBSSimulator(make_scenario(scenario))
     reward = make_reward("l1")
     ev = PopulationEvaluator(sim, model.q_net, reward).evaluate(pop, 2, gen(), collect=True)
     alone = [rollout_alone(model, v, scenario, "l1") for v in pop]
     assert ev.fitness.tolist() == [float(g) for g, _ in alone]
-    assert len(set(ev.fitness.tolist())) > 1  # the check is not vacuous
+    assert len(set(ev.fitness.tolist())) > 2  # the check is not vacuous
     assert ev.env_steps == 2 * sum(s for _, s in alone)
     t = ev.transitions
     assert t.observations.shape[0] == ev.env_steps
@@ -152,19 +164,21 @@ def test_population_shape_error():
         PopulationEvaluator(sim, model.q_net).evaluate(torch.zeros(2, 5), 1, gen())
 
 
-def linear_model(scenario):
+def linear_model(scenario, heading=False):
     """A network without a hidden layer (``net_arch=[]``): each head is linear in the observation."""
     env = MOPBSEnv(scenario=scenario)
-    return MultiHeadDQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": []})
+    return MultiHeadDQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": [], "heading": heading})
 
 
-def test_the_relay_chain_plan_is_a_linear_q_function_of_position_and_task_flags():
+@pytest.mark.parametrize("heading", [False, True])
+def test_the_relay_chain_plan_is_a_linear_q_function_of_position_and_task_flags(heading):
     """Why the default network has no hidden layer: with task flags observed, the full-score plan
-    (two relays hold, two tips visit their two tasks in turn) is a linear Q-function."""
+    (two relays hold, two tips visit their two tasks in turn) is a linear Q-function, with 8 action
+    values per head or with a 2-D heading per head."""
     scenario = make_scenario("paper", obs_task_flags=True)
     tasks = torch.tensor(scenario.tasks) / scenario.obs_scale
     relay = torch.tensor([[math.cos(a), math.sin(a)] for a in (math.pi / 4, -math.pi / 4)]) * 0.5
-    model = linear_model(scenario)
+    model = linear_model(scenario, heading)
     targets = torch.stack([tasks[0], relay[0], tasks[2], relay[1]])
     vector = homing_vector(model, targets, switch={0: (0, tasks[1]), 2: (2, tasks[3])})
     ev = PopulationEvaluator(MOPBSSimulator(scenario), model.q_net).evaluate(vector[None], 1, gen())

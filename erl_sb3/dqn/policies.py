@@ -11,6 +11,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_
 from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
 from torch import nn
 
+from erl_sb3.sim.core import action_directions
+
 
 def _check_action_space(action_space: spaces.Space) -> tuple[int, int]:
     if not isinstance(action_space, spaces.MultiDiscrete) or len(set(action_space.nvec.tolist())) != 1:
@@ -20,9 +22,27 @@ def _check_action_space(action_space: spaces.Space) -> tuple[int, int]:
     return len(action_space.nvec), int(action_space.nvec[0])
 
 
+class Heading(nn.Module):
+    """Action values from a 2-D heading h: Q(a) = u_a . h for the unit move direction u_a of each
+    of the 8 actions, so the greedy action is the move closest to h. No parameters (a buffer)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("directions", action_directions().float().T.contiguous(), persistent=False)
+
+    def forward(self, heading: th.Tensor) -> th.Tensor:
+        return heading @ self.directions
+
+
 class MultiHeadQNetwork(QNetwork):
     """Q-values (batch, n_agents, n_actions): a shared ``trunk`` MLP over the joint observation and
-    one head per agent in ``heads`` (a linear layer, or a small MLP when ``head_arch`` is given)."""
+    one head per agent in ``heads`` (a linear layer, or a small MLP when ``head_arch`` is given).
+
+    With ``heading=True`` each head outputs a 2-D heading instead of 8 values and a fixed
+    :class:`Heading` layer turns it into the 8 move values (MOP-BS actions are directions). A
+    policy is then a heading field: 2 outputs per head instead of 8, and greedy homing on a point,
+    the relay-chain plan, is exactly a linear head.
+    """
 
     action_space: spaces.MultiDiscrete
 
@@ -34,6 +54,7 @@ class MultiHeadQNetwork(QNetwork):
         features_dim: int,
         net_arch: list[int] | None = None,
         head_arch: list[int] | None = None,
+        heading: bool = False,
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_images: bool = True,
     ) -> None:
@@ -48,15 +69,22 @@ class MultiHeadQNetwork(QNetwork):
         self.n_agents, self.n_actions = _check_action_space(action_space)
         self.net_arch = net_arch if net_arch is not None else [64, 64]
         self.head_arch = head_arch or []
+        self.heading = heading
+        if not isinstance(heading, bool):
+            raise TypeError(f"heading={heading!r} is invalid: expected true or false")
+        if heading and self.n_actions != 8:
+            raise ValueError(f"heading=True needs the 8 MOP-BS move actions, got {self.n_actions} actions")
         self.activation_fn = activation_fn
         self.features_dim = features_dim
         # Every trunk layer, the last included, is followed by its activation.
         self.trunk = nn.Sequential(*create_mlp(features_dim, -1, self.net_arch, activation_fn))
         latent = self.net_arch[-1] if self.net_arch else features_dim
-        self.heads = nn.ModuleList(
-            nn.Sequential(*create_mlp(latent, self.n_actions, self.head_arch, activation_fn))
-            for _ in range(self.n_agents)
-        )
+        self.heads = nn.ModuleList(self._make_head(latent) for _ in range(self.n_agents))
+
+    def _make_head(self, latent: int) -> nn.Sequential:
+        if self.heading:
+            return nn.Sequential(*create_mlp(latent, 2, self.head_arch, self.activation_fn), Heading())
+        return nn.Sequential(*create_mlp(latent, self.n_actions, self.head_arch, self.activation_fn))
 
     def latent(self, obs: th.Tensor) -> th.Tensor:
         """The trunk's output (batch, latent)."""
@@ -74,7 +102,7 @@ class MultiHeadQNetwork(QNetwork):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(head_arch=self.head_arch)
+        data.update(head_arch=self.head_arch, heading=self.heading)
         return data
 
 
@@ -89,16 +117,18 @@ class MultiHeadDQNPolicy(DQNPolicy):
         self,
         *args: Any,
         head_arch: list[int] | None = None,
+        heading: bool = False,
         train_trunk: bool = False,
         **kwargs: Any,
     ) -> None:
         self.head_arch = head_arch
+        self.heading = heading
         self.train_trunk = train_trunk
         super().__init__(*args, **kwargs)
 
     def make_q_net(self) -> MultiHeadQNetwork:
         net_args = self._update_features_extractor(self.net_args, features_extractor=None)
-        return MultiHeadQNetwork(head_arch=self.head_arch, **net_args).to(self.device)
+        return MultiHeadQNetwork(head_arch=self.head_arch, heading=self.heading, **net_args).to(self.device)
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
@@ -109,7 +139,7 @@ class MultiHeadDQNPolicy(DQNPolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(head_arch=self.head_arch, train_trunk=self.train_trunk)
+        data.update(head_arch=self.head_arch, heading=self.heading, train_trunk=self.train_trunk)
         return data
 
 

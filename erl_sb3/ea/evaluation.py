@@ -8,6 +8,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from erl_sb3.dqn.policies import Heading
 from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances
 
@@ -58,7 +59,11 @@ class PopulationEvaluator:
         self.shapes = [p.shape for p in q_net.parameters()]
         self.sizes = [p.numel() for p in q_net.parameters()]
         self.dim = sum(self.sizes)
-        self.fused_heads = all(len(h) == 1 and isinstance(h[0], nn.Linear) for h in q_net.heads)
+        # Linear heads (optionally followed by the fixed Heading layer) fuse into one product.
+        self.fused_heads = all(
+            isinstance(h[0], nn.Linear) and (len(h) == 1 or (len(h) == 2 and isinstance(h[1], Heading)))
+            for h in q_net.heads
+        )
         for module in [*q_net.trunk, *(m for h in q_net.heads for m in h)]:
             if list(module.children()) or (list(module.parameters()) and not isinstance(module, nn.Linear)):
                 raise TypeError(f"batched evaluation supports Linear layers and activations, not {module}")
@@ -86,8 +91,9 @@ class PopulationEvaluator:
 
         trunk = layers("trunk", self.net.trunk)
         heads = [layers(f"heads.{j}", h) for j, h in enumerate(self.net.heads)]
-        if self.fused_heads:  # N linear heads -> one (k, hidden, N * A) product
-            heads = [[(torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))]]
+        if self.fused_heads:  # N linear heads -> one (k, hidden, N * out) product, then any Heading
+            fused = (torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))
+            heads = [[fused, *heads[0][1:]]]
         return trunk, heads
 
     @staticmethod
@@ -102,7 +108,8 @@ class PopulationEvaluator:
         latent = self._apply(trunk, obs)
         k, e = obs.shape[:2]
         if self.fused_heads:
-            return self._apply(heads[0], latent).view(k, e, len(self.net.heads), -1)
+            fused, *rest = heads[0]
+            return self._apply(rest, self._apply([fused], latent).view(k, e, len(self.net.heads), -1))
         return torch.stack([self._apply(h, latent) for h in heads], dim=2)
 
     @torch.no_grad()
