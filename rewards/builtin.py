@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from erl_sb3.rewards.base import Param, RewardFunction
 
-from erl_sb3.sim.core import distances, reachable
+from erl_sb3.sim.core import distances, nearest_open_task, reachable
 
 
 class NoReward(RewardFunction):
@@ -51,9 +51,7 @@ class L2Reward(RewardFunction):
     }
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
-        d = distances(state.pos, state.tasks)  # (B, N, K)
-        open_ = ~state.done_tasks.unsqueeze(-2)
-        d_task = torch.where(open_, d, torch.full_like(d, torch.inf)).amin(-1)
+        d_task, _ = nearest_open_task(state.pos, state.tasks, state.done_tasks)
         return torch.exp(-d_task / self.distance_scalar)  # exp(-inf) = 0 when all are done
 
 

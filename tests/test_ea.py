@@ -185,6 +185,29 @@ def test_the_relay_chain_plan_is_a_linear_q_function_of_position_and_task_flags(
     assert ev.fitness.item() == 8.0 and ev.reach.item() == 1.0
 
 
+def test_the_nearest_task_chain_plan_is_a_linear_heading_policy_on_random_scenarios():
+    """With each agent's nearest open task observed, tip 2j homing on its own and relay 2j + 1 on
+    half of it is a linear heading head: it plays exactly like the scripted plan."""
+    from erl_sb3.sim.scripted import NearestTaskChainPolicy, run_policy
+
+    scenario = make_scenario("random_nearest")
+    model = linear_model(scenario, heading=True)
+    nearest = scenario.obs_dim - 2 * scenario.n_agents  # first column of agent 0's nearest task
+    with torch.no_grad():
+        for p in model.q_net.parameters():
+            p.zero_()
+        for agent, head in enumerate(model.q_net.heads):
+            tip = agent - agent % 2
+            for d in range(2):
+                head[0].weight[d, 3 * agent + d] = -1.0  # minus own position
+                head[0].weight[d, nearest + 2 * tip + d] = 1.0 if agent == tip else 0.5
+    sim = MOPBSSimulator(scenario)
+    ev = PopulationEvaluator(sim, model.q_net).evaluate(model.parameters_to_vector()[None], 200, gen(7))
+    final, _ = run_policy(sim, NearestTaskChainPolicy(sim), 200, seed=7)
+    assert torch.equal(ev.episode_fitness[0], sim.global_reward(final).float())
+    assert ev.fitness.item() > 7.0
+
+
 def test_reach_measures_how_close_connected_agents_came_to_each_task():
     """Every agent heads east until it leaves the range at x = 21000: alive at x <= 20000 only."""
     scenario = make_scenario("paper")

@@ -183,6 +183,19 @@ def test_observation_layout_and_switches():
     assert obs[-1].item() == pytest.approx(0.99)
 
 
+def test_nearest_task_observation_skips_done_tasks_and_falls_back_to_the_base():
+    sim = MOPBSSimulator(line_scenario(tasks=[[10000.0, 0.0], [0.0, 6000.0]], obs_nearest_task=True))
+    assert sim.scenario.obs_dim == 3 * 2 + 2 * 2
+    s = state_of(sim, [[7000.0, 0.0], [0.0, 1000.0]])
+    np.testing.assert_allclose(sim.observe(s)[0, 6:].numpy(), np.array([10000, 0, 0, 6000]) / 30000)
+    s = state_of(sim, [[7000.0, 0.0], [0.0, 1000.0]], done=[True, False])
+    np.testing.assert_allclose(sim.observe(s)[0, 6:].numpy(), np.array([0, 6000, 0, 6000]) / 30000)
+    s = state_of(sim, [[7000.0, 0.0], [0.0, 1000.0]], done=[True, True])
+    assert torch.equal(sim.observe(s)[0, 6:], torch.zeros(4))
+    with pytest.raises(ValueError, match=r"scenario\.obs_nearest_task=1 is invalid: expected true or false"):
+        make_scenario("paper", obs_nearest_task=1)
+
+
 def test_ocean_current_drifts_alive_agents_only():
     sim = MOPBSSimulator(line_scenario(current={"velocity": [0.0, 100.0]}))
     s = state_of(sim, [[0.0, 0.0], [5000.0, 0.0]], alive=[True, False])
@@ -199,6 +212,17 @@ def test_random_scenario_draws_tasks_in_range():
     assert r.min() >= 25000 - 1e-2 and r.max() <= 35000 + 1e-2
     assert bearing.min() >= -90 and bearing.max() <= 90
     assert tasks.std(0).min() > 1000  # really drawn per episode
+
+
+def test_sorted_random_tasks_are_the_same_draws_numbered_by_bearing():
+    unsorted = MOPBSSimulator(make_scenario("random")).reset(200, seed=0).tasks
+    tasks = MOPBSSimulator(make_scenario("random_sorted")).reset(200, seed=0).tasks
+    assert (torch.atan2(tasks[..., 1], tasks[..., 0]).diff(dim=-1) >= 0).all()
+    order = torch.atan2(unsorted[..., 1], unsorted[..., 0]).argsort(-1)
+    assert torch.equal(unsorted.gather(1, order.unsqueeze(-1).expand(-1, -1, 2)), tasks)
+    assert not torch.equal(tasks, unsorted)
+    with pytest.raises(ValueError, match=r"random_tasks\.sort_by_bearing='yes' is invalid"):
+        make_scenario("random", random_tasks={"sort_by_bearing": "yes"})
 
 
 def test_trajectory_png(tmp_path):
@@ -218,7 +242,7 @@ def test_env_passes_gymnasium_and_sb3_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    for name in ("paper", "random", "current"):
+    for name in ("paper", "random", "random_nearest", "random_sorted", "current"):
         check_env(gym.make("erl_sb3/MOPBS-v0", scenario=name).unwrapped)
     sb3_check_env(erl_sb3.MOPBSEnv())
 

@@ -2,14 +2,15 @@
 # random scenarios (seeds never used in training) beside a uniform random policy.
 name: generalize
 seeds: 10
-generations: 100
+generations: 300
 workers: null
 executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train:                    # the best held-out setting measured (docs/results.md, W1/W5)
-  scenario: random
+train:                    # the best held-out setting measured (docs/results.md, Z6/Z7)
+  scenario: random_nearest  # scenario=random plus each agent's nearest open task observed
+  dqn.heading: true
   ea.population_size: 1000
   ea.elites: 50
   ea.episodes: 10
@@ -18,4 +19,4 @@ methods:
   ea_only: {reward: none}
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
-evaluate: {scenario: random, episodes: 100, seed: 1000003}
+evaluate: {scenario: random_nearest, episodes: 100, seed: 1000003}

@@ -14,6 +14,7 @@ horizon: 100
 obs_scale: 30000.0
 obs_task_flags: false
 obs_task_positions: false
+obs_nearest_task: false
 obs_time: false
 random_tasks: null
 current:

@@ -14,6 +14,7 @@ horizon: 100
 obs_scale: 30000.0
 obs_task_flags: false
 obs_task_positions: false
+obs_nearest_task: false   # per agent, its nearest incomplete task (the base once all are done)
 obs_time: false
 random_tasks: null
 current: null

@@ -10,6 +10,7 @@ horizon: 100
 obs_scale: 30000.0
 obs_task_flags: true
 obs_task_positions: true
+obs_nearest_task: false
 obs_time: false
 random_tasks:
   n_tasks: 4

@@ -17,6 +17,7 @@ horizon: 100
 obs_scale: 30000.0
 obs_task_flags: true
 obs_task_positions: false
+obs_nearest_task: false
 obs_time: false
 random_tasks: null
 current: null

@@ -35,15 +35,18 @@ def observation_space(scenario: Scenario) -> spaces.Box:
     if scenario.obs_task_flags:
         low[i : i + k], high[i : i + k] = 0.0, 1.0
         i += k
+    rt = scenario.random_tasks
+    far = (
+        rt.radius[1]
+        if rt is not None
+        else max(np.hypot(*np.subtract(t, scenario.base)) for t in scenario.tasks)
+    ) / scenario.obs_scale
     if scenario.obs_task_positions:
-        rt = scenario.random_tasks
-        far = (
-            rt.radius[1]
-            if rt is not None
-            else max(np.hypot(*np.subtract(t, scenario.base)) for t in scenario.tasks)
-        )
-        low[i : i + 2 * k], high[i : i + 2 * k] = -far / scenario.obs_scale, far / scenario.obs_scale
+        low[i : i + 2 * k], high[i : i + 2 * k] = -far, far
         i += 2 * k
+    if scenario.obs_nearest_task:  # a task, or the base once all are done
+        low[i : i + 2 * n], high[i : i + 2 * n] = -far, far
+        i += 2 * n
     if scenario.obs_time:
         low[i], high[i] = 0.0, 1.0
     return spaces.Box(low, high, dtype=np.float32)

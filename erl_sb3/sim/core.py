@@ -42,6 +42,15 @@ def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return torch.cdist(a, b, compute_mode="donot_use_mm_for_euclid_dist")
 
 
+def nearest_open_task(
+    pos: torch.Tensor, tasks: torch.Tensor, done: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per agent, the distance (B, N) to its nearest incomplete task (inf once all are done) and
+    that task's index (B, N)."""
+    d = distances(pos, tasks).masked_fill(done.unsqueeze(-2), torch.inf)  # (B, N, K)
+    return d.min(-1)
+
+
 def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_range: float) -> torch.Tensor:
     """Which alive agents are linked to the base, directly or over any number of hops.
 
@@ -102,6 +111,9 @@ class MOPBSSimulator:
             u = torch.rand(batch_size, rt.n_tasks, 2, generator=generator, dtype=torch.float64)
             radius = rt.radius[0] + (rt.radius[1] - rt.radius[0]) * u[..., 0]
             bearing = torch.deg2rad(rt.bearing[0] + (rt.bearing[1] - rt.bearing[0]) * u[..., 1])
+            if rt.sort_by_bearing:
+                bearing, order = bearing.sort(-1)
+                radius = radius.gather(-1, order)
             offsets = torch.stack([radius * bearing.cos(), radius * bearing.sin()], -1)
             tasks = offsets.to(self.device, self.dtype) + self.base
         pos = self.base.expand(batch_size, self.n_agents, 2).clone()
@@ -141,7 +153,8 @@ class MOPBSSimulator:
 
     def observe(self, state: MOPBSState) -> torch.Tensor:
         """(B, obs_dim) observation: per agent (x, y) relative to the base / obs_scale and the alive
-        flag, agent after agent; then the optional task flags, task positions and remaining time."""
+        flag, agent after agent; then the optional task flags, task positions, each agent's nearest
+        incomplete task (the base once all are done) and remaining time."""
         s = self.scenario
         rel = (state.pos - self.base) / s.obs_scale
         parts = [torch.cat([rel, state.alive.unsqueeze(-1).to(self.dtype)], -1).flatten(1)]
@@ -150,6 +163,11 @@ class MOPBSSimulator:
             parts.append(state.done_tasks.to(self.dtype))
         if s.obs_task_positions:
             parts.append(((state.tasks - self.base) / s.obs_scale).flatten(1))
+        if s.obs_nearest_task:
+            dist, index = nearest_open_task(state.pos, state.tasks, state.done_tasks)
+            nearest = state.tasks.gather(1, index.unsqueeze(-1).expand(-1, -1, 2))
+            nearest = torch.where(dist.isinf().unsqueeze(-1), self.base, nearest)
+            parts.append(((nearest - self.base) / s.obs_scale).flatten(1))
         if s.obs_time:
             remaining = 1.0 - state.t / s.horizon
             parts.append(torch.full((b, 1), remaining, device=self.device, dtype=self.dtype))

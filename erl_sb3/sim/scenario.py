@@ -14,11 +14,17 @@ from erl_sb3.utils.config_files import check_keys, config_path, load_mapping
 
 @dataclasses.dataclass(frozen=True)
 class RandomTasks:
-    """Task positions drawn per episode: uniform radius and bearing (degrees) around the base."""
+    """Task positions drawn per episode: uniform radius and bearing (degrees) around the base.
+
+    ``sort_by_bearing`` numbers the drawn tasks by increasing bearing. The set of tasks is the
+    same; only their order in the state and observation changes, so task k has a consistent
+    meaning (the k-th from the right) instead of an arbitrary one.
+    """
 
     n_tasks: int = 4
     radius: tuple[float, float] = (25000.0, 35000.0)
     bearing: tuple[float, float] = (-90.0, 90.0)
+    sort_by_bearing: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +53,7 @@ class Scenario:
     obs_scale: float = 30000.0
     obs_task_flags: bool = False
     obs_task_positions: bool = False
+    obs_nearest_task: bool = False
     obs_time: bool = False
     random_tasks: RandomTasks | None = None
     current: Current | None = None
@@ -58,7 +65,14 @@ class Scenario:
     @property
     def obs_dim(self) -> int:
         k = self.n_tasks
-        return 3 * self.n_agents + k * self.obs_task_flags + 2 * k * self.obs_task_positions + self.obs_time
+        n = self.n_agents
+        return (
+            3 * n
+            + k * self.obs_task_flags
+            + 2 * k * self.obs_task_positions
+            + 2 * n * self.obs_nearest_task
+            + self.obs_time
+        )
 
     @property
     def max_global_reward(self) -> int:
@@ -110,6 +124,9 @@ def _validate(s: Scenario) -> None:
         value = getattr(s, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             _fail(key, value, "must be an integer >= 1")
+    for key in ("obs_task_flags", "obs_task_positions", "obs_nearest_task", "obs_time"):
+        if not isinstance(getattr(s, key), bool):
+            _fail(key, getattr(s, key), "expected true or false")
     if s.random_tasks is None:
         if s.tasks is None:
             _fail("tasks", None, "give a list of [x, y] task positions, or random_tasks")
@@ -128,6 +145,8 @@ def _validate(s: Scenario) -> None:
             _fail("random_tasks.n_tasks", rt.n_tasks, "must be an integer >= 1")
         if rt.radius[0] < 0:
             _fail("random_tasks.radius", list(rt.radius), "radii must be >= 0")
+        if not isinstance(rt.sort_by_bearing, bool):
+            _fail("random_tasks.sort_by_bearing", rt.sort_by_bearing, "expected true or false")
 
 
 def _build_sub(cls: type, key: str, value: Any) -> Any:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import torch
 
-from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
+from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, nearest_open_task
 
 
 def greedy_actions(sim: MOPBSSimulator, pos: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
@@ -53,6 +53,26 @@ class RelayChainPolicy:
         return greedy_actions(sim, state.pos, targets)
 
 
+class NearestTaskChainPolicy:
+    """Pairs (tip 2j, relay 2j + 1): the tip homes on its nearest incomplete task, the relay on the
+    point half-way from the base to the tip's target. Needs no task order, so it plays any random
+    scenario; with ``obs_nearest_task`` observed it is a linear heading policy."""
+
+    def __init__(self, sim: MOPBSSimulator) -> None:
+        if sim.n_agents % 2:
+            raise ValueError(f"NearestTaskChainPolicy needs an even n_agents, got {sim.n_agents}")
+        self.sim = sim
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        dist, index = nearest_open_task(state.pos, state.tasks, state.done_tasks)
+        target = state.tasks.gather(1, index.unsqueeze(-1).expand(-1, -1, 2))
+        target = torch.where(dist.isinf().unsqueeze(-1), self.sim.base, target)  # all done: go home
+        tips = target[:, 0::2]
+        relays = self.sim.base + 0.5 * (tips - self.sim.base)
+        targets = torch.stack([tips, relays], 2).flatten(1, 2)
+        return greedy_actions(self.sim, state.pos, targets)
+
+
 class RandomPolicy:
     """Uniform random joint actions from a seeded generator."""
 
@@ -77,4 +97,4 @@ def run_policy(
     return state, history
 
 
-__all__ = ["RandomPolicy", "RelayChainPolicy", "greedy_actions", "run_policy"]
+__all__ = ["NearestTaskChainPolicy", "RandomPolicy", "RelayChainPolicy", "greedy_actions", "run_policy"]
