@@ -136,24 +136,18 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
     scenario = make_scenario(spec["scenario"])
     sim = MOPBSSimulator(scenario)
     episodes, seed = spec["episodes"], spec["seed"]
-    # Every cell's best policy in one population: one batched simulation for the whole experiment.
-    owners, models = [], []
-    for method, seeds in curves.items():
-        for s in sorted(seeds):
-            path = exp_dir / method / f"seed_{s}" / "best_policy.zip"
-            if path.exists():
-                owners.append(method)
-                models.append(MultiHeadDQN.load(path))
+    # One batched simulation per method: its seeds share a network shape, but methods may not
+    # (experiment=best compares linear heads with the paper's [64, 64] trunk).
     samples: dict[str, np.ndarray] = {}
-    if models:
-        pop = torch.stack([m.parameters_to_vector() for m in models])
-        g = (
-            PopulationEvaluator(sim, models[0].q_net)
-            .evaluate(pop, episodes, torch.Generator().manual_seed(seed))
-            .episode_fitness.numpy()
-        )
-        for method in dict.fromkeys(owners):
-            samples[method] = g[[i for i, m in enumerate(owners) if m == method]].ravel()
+    for method, seeds in curves.items():
+        paths = [exp_dir / method / f"seed_{s}" / "best_policy.zip" for s in sorted(seeds)]
+        models = [MultiHeadDQN.load(p) for p in paths if p.exists()]
+        if models:
+            pop = torch.stack([m.parameters_to_vector() for m in models])
+            ev = PopulationEvaluator(sim, models[0].q_net).evaluate(
+                pop, episodes, torch.Generator().manual_seed(seed)
+            )
+            samples[method] = ev.episode_fitness.numpy().ravel()
     rnd = _random_on_heldout(sim, episodes, seed)
     samples["random_policy"] = rnd
     rows = [{"method": m, "episodes": len(x), "mean": float(x.mean()), "std": float(x.std()),

@@ -194,8 +194,8 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
     start, env_steps, wall_offset = 0, 0, 0.0
     population = initial_population(model, k).to(device)
     scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks completed, agents alive, reach
-    # The best member ever (by selection fitness) and its scores.
-    best_vector, best_scores = population[0].clone(), torch.full((4,), -math.inf)
+    # The best member ever (by selection fitness) and its scores; none yet: G = -inf, reach 0.
+    best_vector, best_scores = population[0].clone(), torch.tensor([-math.inf, 0.0, 0.0, 0.0])
     if (run_dir / CHECKPOINT).exists():
         ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False, map_location=device)
         model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=model.get_env(), device=device)

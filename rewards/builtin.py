@@ -51,7 +51,7 @@ class L2Reward(RewardFunction):
     }
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
-        d_task, _ = nearest_open_task(state.pos, state.tasks, state.done_tasks)
+        d_task, _ = nearest_open_task(state.pos, state.tasks, state.done_tasks, sim.base)
         return torch.exp(-d_task / self.distance_scalar)  # exp(-inf) = 0 when all are done
 
 

@@ -110,6 +110,19 @@ def test_heldout_evaluation_beside_a_random_policy(tmp_path):
     assert (out / "heldout.png").exists()
 
 
+def test_heldout_evaluation_of_methods_with_different_networks(tmp_path):
+    methods = ("methods={small: {reward: none, scenario: random}, "
+               "linear: {reward: none, scenario: random, dqn.net_arch: [], dqn.heading: true}}")  # fmt: skip
+    evaluate = "evaluate={scenario: random, episodes: 5, seed: 99}"
+    cfg = tiny_experiment(tmp_path, "seeds=2", methods, evaluate, "baseline=small")
+    run_experiment(cfg)
+    out = report(tmp_path / "paper")
+    with open(out / "heldout.csv") as f:
+        rows = {r["method"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"small", "linear", "random_policy"}
+    assert int(rows["small"]["episodes"]) == int(rows["linear"]["episodes"]) == 10
+
+
 def test_bad_experiment_configs(tmp_path, capsys):
     assert main(["experiment=paper", "executor=spark"]) == 2
     assert "executor='spark' is invalid" in capsys.readouterr().err

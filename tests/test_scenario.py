@@ -1,5 +1,7 @@
 """Scenario loading and every bad-input case."""
 
+import dataclasses
+
 import pytest
 
 from erl_sb3.sim import make_scenario
@@ -38,6 +40,11 @@ def test_an_option_file_extends_another_option_of_its_group(tmp_path):
     child = tmp_path / "child.yaml"
     child.write_text("extends: paper_flags\nhorizon: 50\n")
     assert make_scenario(str(child)).horizon == 50 and make_scenario(str(child)).obs_task_flags
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("extends: random\nrandom_tasks: {n_tasks: 6}\n")  # the other random_tasks keys stay
+    assert make_scenario(str(nested)).random_tasks == dataclasses.replace(
+        make_scenario("random").random_tasks, n_tasks=6
+    )
     bad = tmp_path / "bad.yaml"
     bad.write_text("extends: papr\n")
     with pytest.raises(ConfigError, match="unknown scenario 'papr': valid options are"):

@@ -2,7 +2,4 @@
 # same held-out episodes, but task k always means the k-th from the right.
 extends: random
 random_tasks:
-  n_tasks: 4
-  radius: [25000.0, 35000.0]
-  bearing: [-90.0, 90.0]
   sort_by_bearing: true

@@ -148,8 +148,6 @@ def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
     of equal G by how far towards the tasks they got while connected, a gradient across the G
     plateaus that G alone lacks.
     """
-    if cfg.reach_bonus == 0.0:
-        return scores[:, 0]
     return scores[:, 0] + cfg.reach_bonus * scores[:, 3]
 
 

@@ -43,12 +43,14 @@ def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def nearest_open_task(
-    pos: torch.Tensor, tasks: torch.Tensor, done: torch.Tensor
+    pos: torch.Tensor, tasks: torch.Tensor, done: torch.Tensor, base: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Per agent, the distance (B, N) to its nearest incomplete task (inf once all are done) and
-    that task's index (B, N)."""
+    that task's position (B, N, 2; the ``base`` once all are done)."""
     d = distances(pos, tasks).masked_fill(done.unsqueeze(-2), torch.inf)  # (B, N, K)
-    return d.min(-1)
+    dist, index = d.min(-1)
+    point = tasks.gather(1, index.unsqueeze(-1).expand(-1, -1, 2))
+    return dist, torch.where(dist.isinf().unsqueeze(-1), base, point)
 
 
 def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_range: float) -> torch.Tensor:
@@ -164,9 +166,7 @@ class MOPBSSimulator:
         if s.obs_task_positions:
             parts.append(((state.tasks - self.base) / s.obs_scale).flatten(1))
         if s.obs_nearest_task:
-            dist, index = nearest_open_task(state.pos, state.tasks, state.done_tasks)
-            nearest = state.tasks.gather(1, index.unsqueeze(-1).expand(-1, -1, 2))
-            nearest = torch.where(dist.isinf().unsqueeze(-1), self.base, nearest)
+            _, nearest = nearest_open_task(state.pos, state.tasks, state.done_tasks, self.base)
             parts.append(((nearest - self.base) / s.obs_scale).flatten(1))
         if s.obs_time:
             remaining = 1.0 - state.t / s.horizon

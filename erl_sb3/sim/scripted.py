@@ -64,9 +64,8 @@ class NearestTaskChainPolicy:
         self.sim = sim
 
     def __call__(self, state: MOPBSState) -> torch.Tensor:
-        dist, index = nearest_open_task(state.pos, state.tasks, state.done_tasks)
-        target = state.tasks.gather(1, index.unsqueeze(-1).expand(-1, -1, 2))
-        target = torch.where(dist.isinf().unsqueeze(-1), self.sim.base, target)  # all done: go home
+        # Once every task is done the target is the base: the pairs go home.
+        _, target = nearest_open_task(state.pos, state.tasks, state.done_tasks, self.sim.base)
         tips = target[:, 0::2]
         relays = self.sim.base + 0.5 * (tips - self.sim.base)
         targets = torch.stack([tips, relays], 2).flatten(1, 2)

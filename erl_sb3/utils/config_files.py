@@ -38,9 +38,19 @@ def config_path(group: str, option: str) -> Path:
     return path
 
 
+def _merged(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``update``'s values; where both hold a mapping, merged key by key."""
+    out = dict(base)
+    for key, value in update.items():
+        both = isinstance(value, Mapping) and isinstance(out.get(key), Mapping)
+        out[key] = _merged(out[key], value) if both else value
+    return out
+
+
 def load_mapping(path: Path, group: str | None = None, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
     """The mapping in the YAML file ``path``. In an option file of ``group``, ``extends: <option>``
-    first loads that option of the same group, and the file's own keys replace its values."""
+    first loads that option of the same group; the file's own keys replace its values, and nested
+    mappings (``random_tasks``, ``current``) merge key by key."""
     with open(path) as f:
         data = yaml.safe_load(f) or {}
     if not isinstance(data, Mapping):
@@ -53,7 +63,7 @@ def load_mapping(path: Path, group: str | None = None, _seen: tuple[str, ...] = 
         raise ValueError(f"{path}: 'extends' works only in the option files of a config group")
     if str(parent) in _seen:
         raise ValueError(f"{path}: 'extends: {parent}' loops back through {list(_seen)}")
-    return {**load_mapping(config_path(group, str(parent)), group, (*_seen, str(parent))), **data}
+    return _merged(load_mapping(config_path(group, str(parent)), group, (*_seen, str(parent))), data)
 
 
 class ConfigKeyError(KeyError):
