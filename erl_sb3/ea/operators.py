@@ -146,8 +146,10 @@ def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
 
     The bonus is below 1, so it never outranks a whole point of G on one episode; it orders members
     of equal G by how far towards the tasks they got while connected, a gradient across the G
-    plateaus that G alone lacks.
+    plateaus that G alone lacks. Without a bonus only G is read, so ``scores`` may hold G alone.
     """
+    if cfg.reach_bonus == 0.0:
+        return scores[:, 0]
     return scores[:, 0] + cfg.reach_bonus * scores[:, 3]
 
 
