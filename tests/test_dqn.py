@@ -181,6 +181,18 @@ def test_parameter_vector_round_trip_resyncs_target_and_resets_optimizer():
         model.vector_to_parameters(new[:-1])
 
 
+def test_training_a_loaded_vector_leaves_the_callers_tensor_alone():
+    # MERL loads the champion's row of the population; training the copy must not rewrite it.
+    model = make_model(learning_rate=1e-2)
+    fill_random(model)
+    population = th.randn(3, model.parameters_to_vector().numel())
+    before = population.clone()
+    model.vector_to_parameters(population[1])
+    model.train(5, 32)
+    assert not th.equal(model.parameters_to_vector(), before[1])
+    assert th.equal(population, before)
+
+
 def test_target_update_counts_gradient_steps():
     model = make_model(target_update_interval=4, learning_rate=1e-2)
     fill_random(model)

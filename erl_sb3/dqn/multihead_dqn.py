@@ -163,7 +163,9 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         expected = sum(p.numel() for p in self.q_net.parameters())
         if vector.shape != (expected,):
             raise ValueError(f"parameter vector has shape {tuple(vector.shape)}, expected ({expected},)")
-        with th.no_grad():
-            th.nn.utils.vector_to_parameters(vector, self.q_net.parameters())
+        params = list(self.q_net.parameters())
+        with th.no_grad():  # copy, not th.nn.utils.vector_to_parameters: that aliases the caller's tensor
+            for param, chunk in zip(params, vector.split([p.numel() for p in params]), strict=True):
+                param.copy_(chunk.view_as(param))
         self.q_net_target.load_state_dict(self.q_net.state_dict())
         self.policy.optimizer.state.clear()
