@@ -57,12 +57,27 @@ def test_same_seed_same_metrics(tmp_path):
     assert a != c
 
 
-def test_resume_gives_the_uninterrupted_metrics(tmp_path):
-    straight = metrics(run(tmp_path, "straight", "generations=4"))
-    half = run(tmp_path, "half", "generations=2")
+@pytest.mark.parametrize("learner", ["clone", "persistent"])
+def test_resume_gives_the_uninterrupted_metrics(tmp_path, learner):
+    straight = metrics(run(tmp_path, "straight", "generations=4", f"ea.rl_learner={learner}"))
+    half = run(tmp_path, "half", "generations=2", f"ea.rl_learner={learner}")
     assert len(metrics(half)) == 2
     assert main([f"resume={half}", "generations=4"]) == 0
     assert metrics(half) == straight
+
+
+def test_persistent_learner_is_loaded_with_a_champion_only_once(tmp_path, monkeypatch):
+    loads = []
+    original = MultiHeadDQN.vector_to_parameters
+    monkeypatch.setattr(
+        MultiHeadDQN, "vector_to_parameters", lambda self, v: loads.append(1) or original(self, v)
+    )
+    clone = metrics(run(tmp_path, "clone", "generations=3"))
+    assert len(loads) == 3 + 1  # one champion per generation, then the best policy's zip
+    loads.clear()
+    persistent = metrics(run(tmp_path, "persistent", "generations=3", "ea.rl_learner=persistent"))
+    assert len(loads) == 1 + 1
+    assert clone[0] == persistent[0] and clone[1:] != persistent[1:]
 
 
 def test_resume_drops_rows_past_the_checkpoint(tmp_path):

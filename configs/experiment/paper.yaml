@@ -1,5 +1,6 @@
 # The paper's comparison (Fig. 5) with the paper's settings (population 10, a [64, 64] trunk, the
-# paper's observation, no reach bonus), plus MERL with the difference reward and the RL-only baseline.
+# paper's observation, no reach bonus), plus MERL with the difference reward, MERL with a persistent
+# learner (ERL's design) and the RL-only baseline.
 # experiment=best runs the same methods with the library's tuned defaults.
 name: paper
 seeds: 10                 # a count (0 .. n-1) or a list of seeds
@@ -24,5 +25,7 @@ methods:                  # method name -> its train overrides
   merl_l1: {reward: l1}
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
+  merl_l1_persistent: {reward: l1, ea.rl_learner: persistent}   # ERL's learner: not reset to the champion
+  merl_l2_persistent: {reward: l2, ea.rl_learner: persistent}
   rl_only: {algorithm: dqn, reward: difference}
 evaluate: null            # {scenario, episodes, seed}: the report re-evaluates each best policy there

@@ -32,6 +32,7 @@ class EAConfig:
     weight_limit: float = 1e6
     rl_every: int = 1
     rl_slot: str = "child"
+    rl_learner: str = "clone"
     epsilon: float = 0.0
     reach_bonus: float = 0.0
     reevaluate: bool = False
@@ -54,6 +55,12 @@ class EAConfig:
             bad(
                 "rl_slot",
                 "must be 'child' (the RL copy takes a child's slot) or 'worst' (it replaces the worst)",
+            )
+        if self.rl_learner not in ("clone", "persistent"):
+            bad(
+                "rl_learner",
+                "must be 'clone' (loaded with the champion every generation) or 'persistent' "
+                "(loaded once, then trains on across generations)",
             )
         for key in (
             "crossover_prob",
