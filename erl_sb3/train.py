@@ -191,7 +191,7 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
     generator = torch.Generator().manual_seed(cfg["seed"])
     k = ea.population_size
 
-    start, env_steps, wall_offset, learner_started = 0, 0, 0.0, False
+    start, env_steps, wall_offset = 0, 0, 0.0
     population = initial_population(model, k).to(device)
     scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks completed, agents alive, reach
     # The best member ever (by selection fitness) and its scores; none yet: G = -inf, reach 0.
@@ -204,7 +204,6 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
         population, scores = ckpt["population"].to(device), ckpt["scores"]
         best_vector, best_scores = ckpt["best_vector"].to(device), ckpt["best_scores"]
         start, env_steps, wall_offset = ckpt["generation"], ckpt["env_steps"], ckpt["wall_time"]
-        learner_started = ckpt.get("learner_started", False)  # absent in clone-only checkpoints
         generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
         np.random.set_state(ckpt["numpy_rng"])  # noqa: NPY002 - SB3 draws from the global generator
@@ -222,7 +221,6 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             "wall_time": time.perf_counter() - t0, "generator": generator.get_state(),
             "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
             "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(model.replay_buffer),
-            "learner_started": learner_started,
         }  # fmt: skip
         atomic_torch_save(state, run_dir / CHECKPOINT)
 
@@ -250,14 +248,14 @@ def train(cfg: dict[str, Any], callback: Callable[[int, dict[str, float]], None]
             stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
                      "median_fitness": float(fitness.median())}  # fmt: skip
             # 3. RL: the champion's heads learn from the buffer; the trained copy is evaluated.
-            # (ea.rl_learner=persistent: the learner is loaded with a champion only the first time.)
+            # ea.rl_learner=persistent loads a champion only at the first migration, generation 0
+            # (the buffer is never empty after it), and the learner trains on from there.
             rl_vector, rl_scores, loss = None, torch.full((1, 4), math.nan), math.nan
             migrate = reward.dense and ea.rl_every > 0 and gen % ea.rl_every == 0
             migrate = migrate and model.replay_buffer.n_transitions > 0
             if migrate:
-                if ea.rl_learner == "clone" or not learner_started:
+                if ea.rl_learner == "clone" or gen == 0:
                     model.vector_to_parameters(population[champ])
-                    learner_started = True
                 model.train(cfg["dqn"]["gradient_steps"], cfg["dqn"]["batch_size"])
                 loss = model.last_loss
                 rl_vector = model.parameters_to_vector().to(device)
