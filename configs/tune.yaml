@@ -1,7 +1,8 @@
 # Optuna study settings (python -m erl_sb3.tune); every other key=value is a train override.
 study: null               # required: the study's name (a rerun with the same name resumes it)
 n_trials: 40              # global cap of COMPLETE trials, shared by every worker of the study
-seeds: [0, 1]             # each trial trains once per seed; objective = mean final best G
+seeds: [0, 1]             # each trial trains once per seed; its value is the mean of the seeds' scores
+objective: final          # a run's score: final (its final best G) or mean (its best-so-far G averaged over generations)
 space: null               # tuning/<space>.yaml or a YAML path; null: the reward plugin's declared ranges
 storage: null             # null: sqlite file <runs_dir>/<study>/study.db; "journal"; or an RDB URL
 pruner: median            # median, halving or none

@@ -1,8 +1,8 @@
 """Optuna studies over reward (and EA/DQN) parameters: ``python -m erl_sb3.tune reward=l1 study=NAME``.
 
 Keys of ``configs/tune.yaml`` (study, n_trials, seeds, space, storage, pruner, ...) set the study;
-every other ``key=value`` is a train override. The objective is the best G a run reached,
-averaged over ``seeds``; intermediate values (step = seed index x generations + generation) feed the
+every other ``key=value`` is a train override. The objective is the best G a run reached
+(``objective=final``) or its best-so-far curve's mean (``objective=mean``), averaged over ``seeds``; intermediate values (step = seed index x generations + generation) feed the
 pruner. Storage: an embedded SQLite file ``<runs_dir>/<study>/study.db`` by default (heartbeats, so
 a killed worker's trial is retried), ``storage=journal`` for Optuna's journal file, or any RDB URL
 (``postgresql://user:pw@host/db``) for many workers on many machines.
@@ -143,8 +143,13 @@ def wait_for_slot(study: optuna.Study, trial: optuna.Trial, cap: int) -> bool:
         time.sleep(0.5)
 
 
+OBJECTIVES = ("final", "mean")
+
+
 class Objective:
-    """Mean final best G over the seeds of one trial's train runs."""
+    """Mean over the seeds of one trial's train runs of their final best G (``objective=final``) or
+    of their best-so-far curve's mean over the generations (``objective=mean``: the normalized area
+    under the learning curve, which also rewards reaching a G sooner and is less noisy)."""
 
     def __init__(self, tune: dict[str, Any], train_args: list[str], space: dict[str, dict[str, Any]]) -> None:
         self.tune, self.train_args, self.space = tune, train_args, space
@@ -170,7 +175,7 @@ class Objective:
             run_dir = train(cfg, callback=pruning_callback(trial, i * generations, seed))
             run_dirs.append(str(run_dir))
             trial.set_user_attr("run_dirs", run_dirs)
-            scores.append(_final_best(run_dir))
+            scores.append(run_score(run_dir, self.tune["objective"]))
             trial.set_user_attr("scores", scores)
         return sum(scores) / len(scores)
 
@@ -187,9 +192,10 @@ def pruning_callback(trial: optuna.Trial, offset: int, seed: int):
     return report
 
 
-def _final_best(run_dir: Path) -> float:
-    """The best G the run reached (the report's final best G)."""
-    return float(best_so_far(read_metrics(run_dir / "metrics.csv"))[-1])
+def run_score(run_dir: Path, objective: str) -> float:
+    """A run's score: the best G it reached (the report's final best G), or that curve's mean."""
+    curve = best_so_far(read_metrics(run_dir / "metrics.csv"))
+    return float(curve[-1] if objective == "final" else curve.mean())
 
 
 def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[str], study_dir: Path) -> None:
@@ -202,7 +208,7 @@ def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[st
     for key, value in best.params.items():
         set_key(cfg, key, value)
     cfg.update(name=None, resume=None)
-    header = f"# best of study {tune['study']!r}: trial {best.number}, mean best G {best.value:.3f}\n"
+    header = f"# best of study {tune['study']!r}: trial {best.number}, objective {tune['objective']} {best.value:.3f}\n"
     atomic_write_bytes(study_dir / "best.yaml", (header + to_yaml(cfg)).encode())
     _plots(study, study_dir, complete)
 
@@ -253,6 +259,8 @@ def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, d
     space = load_space(tune["space"], train_cfg)
     if tune["pruner"] not in PRUNERS:
         raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
+    if tune["objective"] not in OBJECTIVES:
+        raise ConfigError(f"objective={tune['objective']!r} is invalid: choose from {list(OBJECTIVES)}")
     return tune, train_args, space
 
 

@@ -6,14 +6,17 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
+import numpy as np
 import optuna
 import pytest
 import yaml
 from optuna.trial import TrialState
 
 from erl_sb3.train import parse_cli
-from erl_sb3.tune import load_space, main, run_study
+from erl_sb3.tune import load_space, main, run_score, run_study
+from erl_sb3.utils.io import read_metrics
 
 TINY = ["generations=2", "ea.population_size=4", "ea.elites=1", "dqn.gradient_steps=5", "dqn.buffer_size=10000",
         "dqn.batch_size=32", "dqn.net_arch=[8]", "scenario.horizon=20", "progress=false"]  # fmt: skip
@@ -47,6 +50,16 @@ def test_tiny_study_end_to_end_and_resume(tmp_path):
     assert states(study).count(TrialState.COMPLETE) == 5
 
 
+def test_objective_mean_scores_the_best_so_far_curve(tmp_path):
+    args = [*TINY, f"runs_dir={tmp_path}", "study=m", "n_trials=1", "seeds=[0]", "reward=l1",
+            "objective=mean", "generations=3"]  # fmt: skip
+    trial = run_study(args).best_trial
+    rows = read_metrics(Path(trial.user_attrs["run_dirs"][0]) / "metrics.csv")
+    curve = np.maximum.accumulate([float(r["best_fitness"]) for r in rows])
+    assert len(curve) == 3 and trial.value == pytest.approx(curve.mean())
+    assert run_score(Path(trial.user_attrs["run_dirs"][0]), "final") == curve[-1]
+
+
 def test_space_defaults_to_the_plugins_declared_ranges():
     cfg = parse_cli(["reward=l2"])
     assert load_space(None, cfg) == {
@@ -63,6 +76,8 @@ def test_bad_space_and_missing_study_name(tmp_path, capsys):
     assert "study=NAME is required" in capsys.readouterr().err
     assert main([f"runs_dir={tmp_path}", "study=x", "reward=none"]) == 2
     assert "declares no tunable parameters" in capsys.readouterr().err
+    assert main([f"runs_dir={tmp_path}", "study=x", "reward=l1", "objective=auc"]) == 2
+    assert "objective='auc' is invalid: choose from ['final', 'mean']" in capsys.readouterr().err
 
 
 def worker(tmp_path, storage, study="w", n_trials=4, extra=()):
