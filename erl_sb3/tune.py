@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 import yaml
 from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
@@ -118,6 +119,46 @@ def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseS
                 raise
             time.sleep(0.5 + attempt * 0.5)
     raise AssertionError("unreachable")
+
+
+class TrialSeededSampler(optuna.samplers.BaseSampler):
+    """TPE whose random stream for trial n is seeded by (``seed``, n). One worker stays reproducible,
+    and workers sharing a study do not repeat each other: with one ``TPESampler(seed)`` per worker,
+    every worker draws the same random start-up trials (Optuna reseeds only its own ``n_jobs``)."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+        self._tpe = optuna.samplers.TPESampler(seed=seed)
+
+    def before_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        trial_seed = int(np.random.SeedSequence([self.seed, trial.number]).generate_state(1)[0])
+        self._tpe = optuna.samplers.TPESampler(seed=trial_seed)
+        self._tpe.before_trial(study, trial)
+
+    def infer_relative_search_space(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> dict:
+        return self._tpe.infer_relative_search_space(study, trial)
+
+    def sample_relative(
+        self, study: optuna.Study, trial: optuna.trial.FrozenTrial, search_space: dict
+    ) -> dict:
+        return self._tpe.sample_relative(study, trial, search_space)
+
+    def sample_independent(
+        self, study: optuna.Study, trial: optuna.trial.FrozenTrial, name: str, distribution: Any
+    ) -> Any:
+        return self._tpe.sample_independent(study, trial, name, distribution)
+
+    def after_trial(
+        self,
+        study: optuna.Study,
+        trial: optuna.trial.FrozenTrial,
+        state: TrialState,
+        values: Sequence[float] | None,
+    ) -> None:
+        self._tpe.after_trial(study, trial, state, values)
+
+    def reseed_rng(self) -> None:
+        self._tpe.reseed_rng()
 
 
 PRUNERS = {
@@ -274,7 +315,7 @@ def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]
     study = optuna.create_study(
         study_name=tune["study"],
         storage=make_storage(tune, study_dir),
-        sampler=optuna.samplers.TPESampler(seed=tune["sampler_seed"]),
+        sampler=TrialSeededSampler(tune["sampler_seed"]),
         pruner=PRUNERS[tune["pruner"]](tune["pruner_warmup"]),
         direction="maximize",
         load_if_exists=True,

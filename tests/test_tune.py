@@ -60,6 +60,15 @@ def test_objective_mean_scores_the_best_so_far_curve(tmp_path):
     assert run_score(Path(trial.user_attrs["run_dirs"][0]), "final") == curve[-1]
 
 
+def test_same_sampler_seed_same_suggestions(tmp_path):
+    def params(study):
+        args = [*TINY, f"runs_dir={tmp_path}", f"study={study}", "n_trials=2", "seeds=[0]", "generations=1"]
+        return [t.params for t in run_study(args).get_trials()]
+
+    first = params("a")
+    assert first == params("b") and first[0] != first[1]
+
+
 def test_space_defaults_to_the_plugins_declared_ranges():
     cfg = parse_cli(["reward=l2"])
     assert load_space(None, cfg) == {
@@ -98,6 +107,8 @@ def two_workers_reach_exactly_the_cap(tmp_path, storage_arg, storage):
     assert len(complete) == 4
     assert not [t for t in trials if t.state in (TrialState.RUNNING, TrialState.FAIL)]
     assert len({t.number for t in complete}) == 4  # none duplicated
+    # Workers do not repeat each other's suggestions (each trial has its own random stream).
+    assert len({tuple(sorted(t.params.items())) for t in complete}) == 4
     assert all("run_dirs" in t.user_attrs for t in complete)  # none lost
 
 
