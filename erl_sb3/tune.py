@@ -2,7 +2,8 @@
 
 Keys of ``configs/tune.yaml`` (study, n_trials, seeds, space, storage, pruner, ...) set the study;
 every other ``key=value`` is a train override. The objective is the best G a run reached
-(``objective=final``) or its best-so-far curve's mean (``objective=mean``), averaged over ``seeds``; intermediate values (step = seed index x generations + generation) feed the
+(``objective=final``) or its best-so-far curve's mean (``objective=mean``), averaged over ``seeds``;
+the score so far after each generation (step = seed index x generations + generation) feeds the
 pruner. Storage: an embedded SQLite file ``<runs_dir>/<study>/study.db`` by default (heartbeats, so
 a killed worker's trial is retried), ``storage=journal`` for Optuna's journal file, or any RDB URL
 (``postgresql://user:pw@host/db``) for many workers on many machines.
@@ -213,7 +214,9 @@ class Objective:
             validate(cfg)
             generations = cfg["generations"]
 
-            run_dir = train(cfg, callback=pruning_callback(trial, i * generations, seed))
+            run_dir = train(
+                cfg, callback=pruning_callback(trial, i * generations, seed, self.tune["objective"])
+            )
             run_dirs.append(str(run_dir))
             trial.set_user_attr("run_dirs", run_dirs)
             scores.append(run_score(run_dir, self.tune["objective"]))
@@ -221,22 +224,30 @@ class Objective:
         return sum(scores) / len(scores)
 
 
-def pruning_callback(trial: optuna.Trial, offset: int, seed: int):
-    """Report each generation's best G at step ``offset + generation``; raise when pruned."""
+def pruning_callback(trial: optuna.Trial, offset: int, seed: int, objective: str):
+    """Report, at step ``offset + generation``, the score the run would get if it ended there (the
+    objective applied to the rows so far); raise when pruned."""
+    rows: list[dict[str, float]] = []
 
     def report(gen: int, row: dict[str, float]) -> None:
-        if not math.isnan(row["best_fitness"]):
-            trial.report(row["best_fitness"], step=offset + gen)
+        rows.append(row)
+        score = curve_score(best_so_far(rows), objective)
+        if not math.isnan(score):
+            trial.report(score, step=offset + gen)
         if trial.should_prune():
             raise optuna.TrialPruned(f"pruned at generation {gen} of seed {seed}")
 
     return report
 
 
+def curve_score(curve: np.ndarray, objective: str) -> float:
+    """The score of a best-so-far curve: its last value (``final``) or its mean (``mean``)."""
+    return float(curve[-1] if objective == "final" else curve.mean())
+
+
 def run_score(run_dir: Path, objective: str) -> float:
     """A run's score: the best G it reached (the report's final best G), or that curve's mean."""
-    curve = best_so_far(read_metrics(run_dir / "metrics.csv"))
-    return float(curve[-1] if objective == "final" else curve.mean())
+    return curve_score(best_so_far(read_metrics(run_dir / "metrics.csv")), objective)
 
 
 def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[str], study_dir: Path) -> None:

@@ -51,12 +51,16 @@ def test_tiny_study_end_to_end_and_resume(tmp_path):
 
 
 def test_objective_mean_scores_the_best_so_far_curve(tmp_path):
-    args = [*TINY, f"runs_dir={tmp_path}", "study=m", "n_trials=1", "seeds=[0]", "reward=l1",
-            "objective=mean", "generations=3"]  # fmt: skip
+    # Seed 5 at this size improves within 3 generations (G 0, 1, 1), so the curve is not flat.
+    args = [*TINY, f"runs_dir={tmp_path}", "study=m", "n_trials=1", "seeds=[5]", "reward=l1",
+            "objective=mean", "generations=3", "scenario.horizon=100", "ea.population_size=8"]  # fmt: skip
     trial = run_study(args).best_trial
     rows = read_metrics(Path(trial.user_attrs["run_dirs"][0]) / "metrics.csv")
     curve = np.maximum.accumulate([float(r["best_fitness"]) for r in rows])
-    assert len(curve) == 3 and trial.value == pytest.approx(curve.mean())
+    assert len(curve) == 3 and curve[0] < curve[-1] and trial.value == pytest.approx(curve.mean())
+    # The pruner sees the score so far: the running mean of the best-so-far curve.
+    running = [curve[: g + 1].mean() for g in range(3)]
+    assert [trial.intermediate_values[g] for g in range(3)] == pytest.approx(running)
     assert run_score(Path(trial.user_attrs["run_dirs"][0]), "final") == curve[-1]
 
 
