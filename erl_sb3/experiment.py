@@ -54,7 +54,11 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
         if "=" not in item:
             raise ConfigError(f"override {item!r} is not key=value (e.g. seeds=3 generations=20)")
         key, raw = item.split("=", 1)
+        if key == "seeds":  # a count or a list, whichever the file had
+            cfg["seeds"] = yaml.safe_load(raw)
+            continue
         set_key(cfg, key.lstrip("+"), yaml.safe_load(raw), add=key.startswith("+"))
+    seeds_of(cfg)  # checks them
     if cfg["executor"] not in ("local", "ray"):
         raise ConfigError(f"executor={cfg['executor']!r} is invalid: choose 'local' or 'ray'")
     if cfg["baseline"] not in cfg["methods"]:
@@ -63,8 +67,20 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
 
 
 def seeds_of(cfg: dict[str, Any]) -> list[int]:
+    """The experiment's seeds: ``seeds: n`` means 0 .. n-1; a list is taken as it is."""
     seeds = cfg["seeds"]
-    return list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
+    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds > 0:
+        return list(range(seeds))
+    ok = (
+        isinstance(seeds, list)
+        and seeds
+        and all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
+    )
+    if not ok or len(set(seeds)) != len(seeds):
+        raise ConfigError(
+            f"seeds={seeds!r} is invalid: give a count (seeds=10) or a list of distinct ints (seeds=[10,11])"
+        )
+    return list(seeds)
 
 
 def make_cells(cfg: dict[str, Any]) -> list[Cell]:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from erl_sb3.experiment import load_experiment, main, run_experiment
+from erl_sb3.experiment import load_experiment, main, make_cells, run_experiment, seeds_of
 from erl_sb3.report import final_table, load_curves, report
 from erl_sb3.train import METRICS
 
@@ -130,8 +130,17 @@ def test_bad_experiment_configs(tmp_path, capsys):
     assert "baseline='nope' is not one of the methods" in capsys.readouterr().err
     assert main(["experiment=paper", "seedz=3"]) == 2
     assert "unknown key 'seedz'" in capsys.readouterr().err
+    for bad in ("seeds=0", "seeds=[1,1]", "seeds=[a]", "seeds=[]"):
+        assert main(["experiment=paper", bad]) == 2
+        assert "is invalid: give a count (seeds=10) or a list of distinct ints" in capsys.readouterr().err
     assert main(["experiment=paper", f"runs_dir={tmp_path}", "methods={a: {reward: l9}}", "baseline=a"]) == 2
     assert "unknown reward 'l9'" in capsys.readouterr().err
+
+
+def test_seeds_as_a_count_or_a_list_on_the_command_line():
+    assert seeds_of(load_experiment(["experiment=paper", "seeds=3"])) == [0, 1, 2]
+    assert seeds_of(load_experiment(["experiment=paper", "seeds=[10,12]"])) == [10, 12]
+    assert [c.seed for c in make_cells(load_experiment(["experiment=paper", "seeds=[7]"]))] == [7] * 7
 
 
 def test_ray_executor_on_a_local_instance(tmp_path):
