@@ -6,7 +6,8 @@ Reads the cells' ``metrics.csv`` (no training), and writes into ``<experiment>/r
   (the paper's Fig. 5);
 * ``final_scores.md`` / ``.csv``: per method the final best G's mean, standard error, IQM with a
   stratified-bootstrap 95% CI, % change of the mean versus the baseline and Welch's t-test p-value
-  versus the baseline;
+  versus the baseline; then the mean of the best-so-far curves (area under the learning curve over
+  the generations) and its Welch p-value;
 * ``trajectory_<method>.png``: each method's best policy (over its seeds), as in Figs. 6-8;
 * with ``evaluate`` in the experiment config: ``heldout.md`` / ``.csv`` and ``heldout.png``, the G
   distribution of every best policy on held-out episodes beside a uniform random policy.
@@ -29,7 +30,14 @@ import yaml
 from scipy import stats
 
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes, best_so_far, pyplot, read_metrics
+from erl_sb3.utils.io import (
+    atomic_save_figure,
+    atomic_write_bytes,
+    best_so_far,
+    curve_score,
+    pyplot,
+    read_metrics,
+)
 
 BOOTSTRAP_RESAMPLES = 2000
 
@@ -68,9 +76,17 @@ def welch_p(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def final_table(curves: dict[str, dict[int, np.ndarray]], baseline: str) -> list[dict[str, Any]]:
-    """One row per method: statistics of the final best G over its seeds."""
-    finals = {m: np.array([c[-1] for _, c in sorted(s.items())]) for m, s in curves.items()}
-    base = finals.get(baseline)
+    """One row per method: statistics of the final best G over its seeds, then the mean over seeds
+    of each curve's mean (the normalized area under the learning curve, ``tune objective=mean``)
+    with its Welch p-value versus the baseline."""
+
+    def per_seed(objective: str) -> dict[str, np.ndarray]:
+        return {
+            m: np.array([curve_score(c, objective) for _, c in sorted(s.items())]) for m, s in curves.items()
+        }
+
+    finals, areas = per_seed("final"), per_seed("mean")
+    base, base_area = finals.get(baseline), areas.get(baseline)
     rows = []
     for method, x in finals.items():
         lo, hi = iqm_ci(x)
@@ -81,6 +97,9 @@ def final_table(curves: dict[str, dict[int, np.ndarray]], baseline: str) -> list
             "change_vs_baseline_pct": float(100 * (x.mean() - base.mean()) / base.mean())
             if base is not None and base.mean() != 0 else float("nan"),
             "welch_p_vs_baseline": welch_p(x, base) if base is not None and method != baseline else float("nan"),
+            "curve_mean": float(areas[method].mean()),
+            "curve_mean_welch_p": welch_p(areas[method], base_area)
+            if base_area is not None and method != baseline else float("nan"),
         })  # fmt: skip
     return rows
 

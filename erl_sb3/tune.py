@@ -32,7 +32,14 @@ from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir
-from erl_sb3.utils.io import atomic_save_figure, atomic_write_bytes, best_so_far, pyplot, read_metrics
+from erl_sb3.utils.io import (
+    atomic_save_figure,
+    atomic_write_bytes,
+    best_so_far,
+    curve_score,
+    pyplot,
+    read_metrics,
+)
 
 SPEC_KEYS = {"low", "high", "log", "type", "choices", "step"}
 
@@ -238,11 +245,6 @@ def pruning_callback(trial: optuna.Trial, offset: int, seed: int, objective: str
             raise optuna.TrialPruned(f"pruned at generation {gen} of seed {seed}")
 
     return report
-
-
-def curve_score(curve: np.ndarray, objective: str) -> float:
-    """The score of a best-so-far curve: its last value (``final``) or its mean (``mean``)."""
-    return float(curve[-1] if objective == "final" else curve.mean())
 
 
 def run_score(run_dir: Path, objective: str) -> float:

@@ -61,6 +61,12 @@ def test_report_statistics_equal_direct_computations(tmp_path):
     assert rows["merl_l1"]["welch_p_vs_baseline"] == pytest.approx(2 * stats.t.sf(abs(t), df))
     assert rows["merl_l1"]["change_vs_baseline_pct"] == pytest.approx(100 * (a.mean() - b.mean()) / b.mean())
     assert math.isnan(rows["ea_only"]["welch_p_vs_baseline"])
+    # The area under each best-so-far curve [1, v, v]: its mean (1 + 2v) / 3, and Welch's p on those.
+    area = {m: (1 + 2 * np.array(v)) / 3 for m, v in finals.items()}
+    assert rows["merl_l1"]["curve_mean"] == pytest.approx(area["merl_l1"].mean())
+    p_area = stats.ttest_ind(area["merl_l1"], area["ea_only"], equal_var=False).pvalue
+    assert rows["merl_l1"]["curve_mean_welch_p"] == pytest.approx(p_area)
+    assert math.isnan(rows["ea_only"]["curve_mean_welch_p"])
     out = report(tmp_path)
     assert (out / "training_curves.png").read_bytes()[:4] == b"\x89PNG"
     md = (out / "final_scores.md").read_text()

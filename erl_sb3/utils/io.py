@@ -72,6 +72,12 @@ def best_so_far(rows: list[dict[str, str]]) -> np.ndarray:
     return np.maximum.accumulate(np.array([float(r["best_fitness"]) for r in rows]))
 
 
+def curve_score(curve: np.ndarray, objective: str = "final") -> float:
+    """One number for a best-so-far curve: its last value (``final``: the best G reached) or its
+    mean over the generations (``mean``: the normalized area under the learning curve)."""
+    return float(curve[-1] if objective == "final" else curve.mean())
+
+
 class MetricsCSV:
     """Per-generation metrics, one row per generation, flushed as written.
 
