@@ -7,16 +7,20 @@ import csv
 import io
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import torch
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically: readers see the old file or the new one, never a part."""
+@contextmanager
+def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
+    """A binary file to write that appears at ``path`` only once the block ends without error:
+    readers see the old file or the new one, never a part (temp file in the same folder, fsync,
+    rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -25,14 +29,20 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (``atomic_open``)."""
+    with atomic_open(path) as f:
+        f.write(data)
+    return Path(path)
 
 
 def pyplot() -> Any:
@@ -47,17 +57,21 @@ def pyplot() -> Any:
 
 def atomic_save_figure(fig: Any, path: str | Path) -> Path:
     """Write a matplotlib figure as PNG atomically, then close it."""
-    plt = pyplot()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    return atomic_write_bytes(path, buffer.getvalue())
+    try:
+        with atomic_open(path) as f:
+            fig.savefig(f, format="png")
+    finally:
+        pyplot().close(fig)
+    return Path(path)
 
 
 def atomic_torch_save(obj: Any, path: str | Path) -> Path:
-    buffer = io.BytesIO()
-    torch.save(obj, buffer)
-    return atomic_write_bytes(path, buffer.getvalue())
+    """``torch.save`` written atomically. Pickle protocol 4, not torch's default 2: protocol 2 stores a
+    ``bytes`` object (a checkpoint's pickled replay buffer) as latin-1 text, about 25% larger and 4x slower
+    to write and to read."""
+    with atomic_open(path) as f:
+        torch.save(obj, f, pickle_protocol=4)
+    return Path(path)
 
 
 def read_metrics(path: str | Path) -> list[dict[str, str]]:
