@@ -43,7 +43,7 @@ from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.sim.render import save_trajectory, trajectory_arrays
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.io import MetricsCSV, atomic_torch_save, atomic_write_bytes
+from erl_sb3.utils.io import MetricsCSV, atomic_open, atomic_torch_save, atomic_write_bytes
 
 METRICS = [
     "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "champion_tasks",
@@ -111,9 +111,8 @@ def initial_population(model: MultiHeadDQN, k: int) -> torch.Tensor:
 def save_policy(model: MultiHeadDQN, vector: torch.Tensor, path: Path) -> None:
     """``vector`` as an SB3 zip that ``MultiHeadDQN.load`` opens (written atomically)."""
     model.vector_to_parameters(vector)
-    buffer = io.BytesIO()
-    model.save(buffer, exclude=["replay_buffer"])
-    atomic_write_bytes(path, buffer.getvalue())
+    with atomic_open(path) as f:
+        model.save(f, exclude=["replay_buffer"])
 
 
 def draw_policy(evaluator: PopulationEvaluator, vector: torch.Tensor, path: Path, seed: int) -> float:

@@ -33,6 +33,7 @@ from erl_sb3.train import train, validate
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir
 from erl_sb3.utils.io import (
+    CURVE_SCORES,
     atomic_save_figure,
     atomic_write_bytes,
     best_so_far,
@@ -192,9 +193,6 @@ def wait_for_slot(study: optuna.Study, trial: optuna.Trial, cap: int) -> bool:
         time.sleep(0.5)
 
 
-OBJECTIVES = ("final", "mean")
-
-
 class Objective:
     """Mean over the seeds of one trial's train runs of their final best G (``objective=final``) or
     of their best-so-far curve's mean over the generations (``objective=mean``: the normalized area
@@ -313,8 +311,8 @@ def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, d
     space = load_space(tune["space"], train_cfg)
     if tune["pruner"] not in PRUNERS:
         raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
-    if tune["objective"] not in OBJECTIVES:
-        raise ConfigError(f"objective={tune['objective']!r} is invalid: choose from {list(OBJECTIVES)}")
+    if tune["objective"] not in CURVE_SCORES:
+        raise ConfigError(f"objective={tune['objective']!r} is invalid: choose from {list(CURVE_SCORES)}")
     return tune, train_args, space
 
 

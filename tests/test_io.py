@@ -1,11 +1,13 @@
-"""Run files are written atomically: a failed write leaves the old file and no temp file behind."""
+"""Run files are written atomically (a failed write leaves the old file and no temp file behind), and
+a best-so-far curve is scored by one rule."""
 
 import pickle
 
+import numpy as np
 import pytest
 import torch
 
-from erl_sb3.utils.io import atomic_torch_save, atomic_write_bytes
+from erl_sb3.utils.io import atomic_torch_save, atomic_write_bytes, curve_score
 
 
 class Unpicklable:
@@ -34,3 +36,11 @@ def test_write_bytes_replaces(tmp_path):
     path = atomic_write_bytes(tmp_path / "sub" / "x.bin", b"old")
     atomic_write_bytes(path, pickle.dumps([1, 2]))
     assert pickle.loads(path.read_bytes()) == [1, 2]
+
+
+def test_curve_score():
+    curve = np.array([4.0, 6.0, 6.0, 8.0])
+    assert curve_score(curve) == 8.0
+    assert curve_score(curve, "mean") == 6.0
+    with pytest.raises(ValueError, match=r"objective='area' is invalid: choose from \['final', 'mean'\]"):
+        curve_score(curve, "area")

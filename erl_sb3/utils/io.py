@@ -86,10 +86,18 @@ def best_so_far(rows: list[dict[str, str]]) -> np.ndarray:
     return np.maximum.accumulate(np.array([float(r["best_fitness"]) for r in rows]))
 
 
+CURVE_SCORES = {
+    "final": lambda curve: curve[-1],  # the best G reached
+    "mean": lambda curve: curve.mean(),  # the normalized area under the learning curve
+}
+
+
 def curve_score(curve: np.ndarray, objective: str = "final") -> float:
-    """One number for a best-so-far curve: its last value (``final``: the best G reached) or its
-    mean over the generations (``mean``: the normalized area under the learning curve)."""
-    return float(curve[-1] if objective == "final" else curve.mean())
+    """One number for a best-so-far curve: ``CURVE_SCORES[objective]`` (``final``: its last value,
+    the best G reached; ``mean``: its mean over the generations)."""
+    if objective not in CURVE_SCORES:
+        raise ValueError(f"objective={objective!r} is invalid: choose from {list(CURVE_SCORES)}")
+    return float(CURVE_SCORES[objective](curve))
 
 
 class MetricsCSV:
