@@ -26,7 +26,7 @@ ea:
   reset_prob: 0.05
   weight_limit: 1000000.0
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
-  rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL)
+  rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); or module:Class (a Learner)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)

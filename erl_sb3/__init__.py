@@ -4,6 +4,7 @@ import gymnasium as gym
 
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.envs import MOPBSEnv
+from erl_sb3.merl import MERL
 from erl_sb3.sim import MOPBSSimulator, MOPBSState, Scenario, make_scenario
 
 __version__ = "0.1.0"
@@ -12,4 +13,13 @@ ENV_ID = "erl_sb3/MOPBS-v0"
 if ENV_ID not in gym.registry:
     gym.register(ENV_ID, entry_point="erl_sb3.envs.mopbs_env:MOPBSEnv")
 
-__all__ = ["ENV_ID", "MOPBSEnv", "MultiHeadDQN", "MOPBSSimulator", "MOPBSState", "Scenario", "make_scenario"]
+__all__ = [
+    "ENV_ID",
+    "MERL",
+    "MOPBSEnv",
+    "MultiHeadDQN",
+    "MOPBSSimulator",
+    "MOPBSState",
+    "Scenario",
+    "make_scenario",
+]

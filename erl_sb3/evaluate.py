@@ -17,8 +17,8 @@ from erl_sb3.config import compose, to_yaml
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.train import draw_policy, resolve_device
 from erl_sb3.utils.cli import run_cli
+from erl_sb3.utils.runs import draw_policy, resolve_device
 
 
 def policy_path(target: str | Path) -> Path:

@@ -120,7 +120,8 @@ def cell_status(cell: Cell, generations: int) -> str:
 
 def run_cell(cell: Cell, generations: int) -> tuple[str, int, str]:
     """Train one cell into its run directory (resuming a stopped MERL cell); returns its status."""
-    from erl_sb3.train import CHECKPOINT, parse_cli, train
+    from erl_sb3.train import parse_cli, train
+    from erl_sb3.utils.runs import CHECKPOINT
 
     status = cell_status(cell, generations)
     if status == "done":

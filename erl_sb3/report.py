@@ -196,7 +196,7 @@ def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
 
 def report(exp_dir: str | Path) -> Path:
     """Write the report of the experiment in ``exp_dir``; returns the report folder."""
-    from erl_sb3.train import draw_policy
+    from erl_sb3.utils.runs import draw_policy
 
     exp_dir = Path(exp_dir)
     cfg_path = exp_dir / "experiment.yaml"

@@ -25,6 +25,7 @@ from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
 from erl_sb3.sim import MOPBSSimulator, make_scenario
 from erl_sb3.utils.io import MetricsCSV
+from erl_sb3.utils.runs import METRICS, draw_policy, make_model, resolve_device, save_policy
 
 RL_ONLY_KEYS = ["steps_per_generation", "learning_starts", "train_freq", "gradient_steps",
                 "exploration_fraction", "exploration_final_eps"]  # fmt: skip
@@ -63,8 +64,6 @@ class GenerationCallback(BaseCallback):
 
 def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     """Train the RL-only baseline for ``cfg['generations']`` generations into ``run_dir``."""
-    from erl_sb3.train import METRICS, draw_policy, make_model, resolve_device, save_policy
-
     r = cfg["rl_only"]
     device = resolve_device(cfg["device"])
     if cfg["threads"]:
@@ -88,9 +87,9 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
         model.learn(cfg["generations"] * r["steps_per_generation"], callback=callback,
                     log_interval=None, progress_bar=cfg["progress"])  # fmt: skip
     finally:
-        metrics.close()
         model.logger.close()
-    save_policy(model, callback.best_vector, run_dir / "best_policy.zip")
+    model.vector_to_parameters(callback.best_vector)
+    save_policy(model, run_dir / "best_policy.zip")
     draw_policy(evaluator, callback.best_vector, run_dir / "trajectory.png", cfg["seed"])
     print(f"best G {callback.best_fitness:.2f}; run directory: {run_dir}", file=sys.stderr)
     return run_dir

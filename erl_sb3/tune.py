@@ -28,6 +28,7 @@ from optuna.storages.journal import JournalFileBackend, JournalStorage
 from optuna.trial import TrialState
 
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
+from erl_sb3.merl import MERL, MERLCallback
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
 from erl_sb3.utils.cli import run_cli
@@ -219,9 +220,10 @@ class Objective:
             validate(cfg)
             generations = cfg["generations"]
 
-            run_dir = train(
-                cfg, callback=pruning_callback(trial, i * generations, seed, self.tune["objective"])
-            )
+            pruning = PruningCallback(trial, i * generations, self.tune["objective"])
+            run_dir = train(cfg, callback=pruning)
+            if pruning.pruned_at is not None:
+                raise optuna.TrialPruned(f"pruned at generation {pruning.pruned_at} of seed {seed}")
             run_dirs.append(str(run_dir))
             trial.set_user_attr("run_dirs", run_dirs)
             scores.append(run_score(run_dir, self.tune["objective"]))
@@ -229,20 +231,24 @@ class Objective:
         return sum(scores) / len(scores)
 
 
-def pruning_callback(trial: optuna.Trial, offset: int, seed: int, objective: str):
-    """Report, at step ``offset + generation``, the score the run would get if it ended there (the
-    objective applied to the rows so far); raise when pruned."""
-    rows: list[dict[str, float]] = []
+class PruningCallback(MERLCallback):
+    """Reports, at step ``offset + generation``, the score the run would get if it ended there (the
+    objective applied to the rows so far), and stops the run when the pruner says so."""
 
-    def report(gen: int, row: dict[str, float]) -> None:
-        rows.append(row)
-        score = curve_score(best_so_far(rows), objective)
+    def __init__(self, trial: optuna.Trial, offset: int, objective: str) -> None:
+        self.trial, self.offset, self.objective = trial, offset, objective
+        self.rows: list[dict[str, float]] = []
+        self.pruned_at: int | None = None
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        self.rows.append(row)
+        score = curve_score(best_so_far(self.rows), self.objective)
         if not math.isnan(score):
-            trial.report(score, step=offset + gen)
-        if trial.should_prune():
-            raise optuna.TrialPruned(f"pruned at generation {gen} of seed {seed}")
-
-    return report
+            self.trial.report(score, step=self.offset + row["generation"])
+        if self.trial.should_prune():
+            self.pruned_at = row["generation"]
+            return False
+        return True
 
 
 def run_score(run_dir: Path, objective: str) -> float:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import difflib
-import importlib
 from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
 from erl_sb3.rewards.base import FunctionReward, RewardFunction
+
+from erl_sb3.utils.imports import import_object
 
 GROUP = "erl_sb3.rewards"
 
@@ -41,11 +42,10 @@ def _dist_name(ep: EntryPoint) -> str:
 def load_reward_class(name: str) -> type[RewardFunction]:
     """The plugin class registered as ``name``, or ``package.module:Class``."""
     if ":" in name:
-        module, _, attr = name.partition(":")
         try:
-            cls = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as e:
-            raise RewardPluginError(f"cannot load reward {name!r}: {e}") from e
+            cls = import_object(name)
+        except ImportError as e:
+            raise RewardPluginError(f"reward: {e}") from e
         return _check_class(name, cls)
     eps = _entry_points()
     if name not in eps:

@@ -18,8 +18,8 @@ from erl_sb3.ea import (
     selection_fitness,
     tournament_select,
 )
+from erl_sb3.merl import initial_population
 from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.train import initial_population
 
 
 def gen(seed=0):
@@ -99,7 +99,7 @@ def test_ea_config_errors_name_the_value():
         EAConfig(elites=10)
     with pytest.raises(ValueError, match="ea.rl_slot='best'"):
         EAConfig(rl_slot="best")
-    with pytest.raises(ValueError, match="ea.rl_learner='keep' is invalid: must be 'clone'"):
+    with pytest.raises(ValueError, match="ea.rl_learner='keep' is invalid: must be one of 'clone'"):
         EAConfig(rl_learner="keep")
 
 

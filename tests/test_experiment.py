@@ -9,7 +9,7 @@ from scipy import stats
 
 from erl_sb3.experiment import load_experiment, main, make_cells, run_experiment, seeds_of
 from erl_sb3.report import final_table, load_curves, report
-from erl_sb3.train import METRICS
+from erl_sb3.utils.runs import METRICS
 
 TINY = {"ea.population_size": 4, "ea.elites": 1, "dqn.gradient_steps": 5, "dqn.buffer_size": 10000, "dqn.batch_size": 32,
         "dqn.net_arch": [8], "scenario.horizon": 20}  # fmt: skip

@@ -19,7 +19,7 @@ def test_wheel_ships_configs_tuning_and_reward_entry_points(tmp_path):
         entry_points = z.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
     for path in ("erl_sb3/configs/train.yaml", "erl_sb3/configs/scenario/paper.yaml",
                  "erl_sb3/configs/reward/l1.yaml", "erl_sb3/configs/experiment/paper.yaml",
-                 "erl_sb3/tuning/l1.yaml", "erl_sb3/rewards/builtin.py"):  # fmt: skip
+                 "erl_sb3/tuning/l1.yaml", "erl_sb3/rewards/builtin.py", "erl_sb3/merl/merl.py"):  # fmt: skip
         assert path in names, path
     assert "[erl_sb3.rewards]" in entry_points
     for name in ("l1", "l2", "none", "global", "difference"):

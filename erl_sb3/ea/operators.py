@@ -32,7 +32,7 @@ class EAConfig:
     weight_limit: float = 1e6
     rl_every: int = 1
     rl_slot: str = "child"
-    rl_learner: str = "clone"
+    rl_learner: str = "clone"  # a name in erl_sb3.merl.LEARNERS or module:Class
     epsilon: float = 0.0
     reach_bonus: float = 0.0
     reevaluate: bool = False
@@ -56,12 +56,12 @@ class EAConfig:
                 "rl_slot",
                 "must be 'child' (the RL copy takes a child's slot) or 'worst' (it replaces the worst)",
             )
-        if self.rl_learner not in ("clone", "persistent"):
-            bad(
-                "rl_learner",
-                "must be 'clone' (loaded with the champion every generation) or 'persistent' "
-                "(loaded once, then trains on across generations)",
-            )
+        from erl_sb3.merl.learners import LEARNERS, learner_choices  # the learners live with MERL
+
+        if not isinstance(self.rl_learner, str) or (
+            self.rl_learner not in LEARNERS and ":" not in self.rl_learner
+        ):
+            bad("rl_learner", learner_choices())
         for key in (
             "crossover_prob",
             "mutation_prob",

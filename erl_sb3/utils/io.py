@@ -118,18 +118,14 @@ class MetricsCSV:
         writer.writeheader()
         writer.writerows(rows)
         atomic_write_bytes(self.path, text.getvalue().encode())
-        self.file = open(self.path, "a", newline="")  # noqa: SIM115 - held open for the run
-        self.writer = csv.DictWriter(self.file, fieldnames=fields)
 
     def write(self, row: Mapping[str, Any], logger: Any = None) -> None:
-        """Append ``row``; with an SB3 ``logger``, also record it as ``merl/<key>`` at its generation."""
-        self.writer.writerow(row)
-        self.file.flush()
+        """Append ``row`` (opened and closed per row: nothing is held open when a run stops); with an
+        SB3 ``logger``, also record it as ``merl/<key>`` at its generation."""
+        with open(self.path, "a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.fields).writerow(row)
         if logger is not None:
             for key, value in row.items():
                 if key != "generation":
                     logger.record(f"merl/{key}", value)
             logger.dump(step=row["generation"])
-
-    def close(self) -> None:
-        self.file.close()

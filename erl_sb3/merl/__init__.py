@@ -1,0 +1,28 @@
+"""MERL as an object: the EA wrapper around MultiHeadDQN, its callbacks and its pluggable learners."""
+
+from erl_sb3.merl.callbacks import (
+    CallbackList,
+    CheckpointCallback,
+    FunctionCallback,
+    MERLCallback,
+    MetricsCallback,
+    StopOnSignal,
+)
+from erl_sb3.merl.learners import LEARNERS, CloneLearner, Learner, PersistentLearner, make_learner
+from erl_sb3.merl.merl import MERL, initial_population
+
+__all__ = [
+    "LEARNERS",
+    "MERL",
+    "CallbackList",
+    "CheckpointCallback",
+    "CloneLearner",
+    "FunctionCallback",
+    "Learner",
+    "MERLCallback",
+    "MetricsCallback",
+    "PersistentLearner",
+    "StopOnSignal",
+    "initial_population",
+    "make_learner",
+]

@@ -1,0 +1,151 @@
+"""Callbacks for :meth:`MERL.learn`, in the style of SB3's ``BaseCallback``.
+
+``on_generation_end(merl, row)`` runs after every generation with its metrics row; returning
+``False`` stops training after that generation (``on_training_end`` still runs). The run
+directory's writers (metrics and TensorBoard, checkpoints and the best policy) and the stop on
+SIGINT/SIGTERM are callbacks like any other, so the loop itself knows none of them.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+from tqdm import tqdm
+
+from erl_sb3.utils.io import MetricsCSV
+from erl_sb3.utils.runs import METRICS, draw_policy, save_policy
+
+if TYPE_CHECKING:
+    from erl_sb3.merl.merl import MERL
+
+
+class MERLCallback:
+    """Base class: override any of the three hooks."""
+
+    def on_training_start(self, merl: MERL) -> None:
+        """Before the first generation of a ``learn`` call."""
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool | None:
+        """After each generation; ``False`` stops training."""
+        return True
+
+    def on_training_end(self, merl: MERL) -> None:
+        """After the last generation of a ``learn`` call, or the one a callback stopped at."""
+
+
+class CallbackList(MERLCallback):
+    """Several callbacks in order. Every one sees every generation; training stops if any says so.
+    Also accepts None, one callback, or a plain function ``fn(merl, row) -> bool | None``."""
+
+    def __init__(
+        self, callbacks: MERLCallback | Callable | Iterable[MERLCallback | Callable] | None = None
+    ) -> None:
+        if callbacks is None:
+            callbacks = []
+        elif isinstance(callbacks, MERLCallback) or callable(callbacks):
+            callbacks = [callbacks]
+        self.callbacks = [c if isinstance(c, MERLCallback) else FunctionCallback(c) for c in callbacks]
+
+    def on_training_start(self, merl: MERL) -> None:
+        for c in self.callbacks:
+            c.on_training_start(merl)
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        go_on = True
+        for c in self.callbacks:
+            go_on = c.on_generation_end(merl, row) is not False and go_on
+        return go_on
+
+    def on_training_end(self, merl: MERL) -> None:
+        for c in self.callbacks:
+            c.on_training_end(merl)
+
+
+class FunctionCallback(MERLCallback):
+    """A plain function ``fn(merl, row) -> bool | None`` as a callback."""
+
+    def __init__(self, fn: Callable[[MERL, dict[str, float]], bool | None]) -> None:
+        self.fn = fn
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool | None:
+        return self.fn(merl, row)
+
+
+class MetricsCallback(MERLCallback):
+    """Appends each row to ``run_dir/metrics.csv`` and logs it to TensorBoard (``run_dir/tb``) through
+    the model's SB3 logger as ``merl/<column>``. On resume the rows past the checkpoint are dropped
+    first, so the file matches an uninterrupted run."""
+
+    def __init__(self, run_dir: str | Path) -> None:
+        self.run_dir = Path(run_dir)
+
+    def on_training_start(self, merl: MERL) -> None:
+        self.metrics = MetricsCSV(self.run_dir / "metrics.csv", METRICS, keep_before=merl.num_generations)
+        merl.model.set_logger(Logger(str(self.run_dir), [TensorBoardOutputFormat(str(self.run_dir / "tb"))]))
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        self.metrics.write(row, merl.model.logger)
+        return True
+
+    def on_training_end(self, merl: MERL) -> None:
+        merl.model.logger.close()
+
+
+class CheckpointCallback(MERLCallback):
+    """``merl.save(run_dir)`` every ``every`` generations and at the end; at the end also the best
+    policy as ``best_policy.zip`` and a picture of one of its episodes, ``trajectory.png``."""
+
+    def __init__(self, run_dir: str | Path, every: int = 10, seed: int = 0, verbose: bool = True) -> None:
+        self.run_dir, self.every, self.seed, self.verbose = Path(run_dir), every, seed, verbose
+        self.saved_at: int | None = None
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        if merl.num_generations % self.every == 0:
+            self._save(merl)
+        return True
+
+    def on_training_end(self, merl: MERL) -> None:
+        if self.saved_at != merl.num_generations:
+            self._save(merl)
+        save_policy(merl.best_policy(), self.run_dir / "best_policy.zip")
+        g = draw_policy(merl.evaluator, merl.best_vector, self.run_dir / "trajectory.png", self.seed)
+        if self.verbose:
+            best = float(merl.best_scores[0])
+            tqdm.write(f"best G {best:.2f} (drawn episode: G {g:.0f}); run directory: {self.run_dir}")
+
+    def _save(self, merl: MERL) -> None:
+        merl.save(self.run_dir)
+        self.saved_at = merl.num_generations
+
+
+class StopOnSignal(MERLCallback):
+    """SIGINT/SIGTERM stop training after the current generation (so its checkpoint is written);
+    a second signal stops at once (every run file is written atomically). Call :meth:`restore`
+    when done, also after an error, to put the previous handlers back."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def on_training_start(self, merl: MERL) -> None:
+        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signum
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        return self.signal is None
+
+    def on_training_end(self, merl: MERL) -> None:
+        self.restore()
+
+    def restore(self) -> None:
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+        self._old = {}

@@ -1,0 +1,87 @@
+"""The RL half of MERL behind one small interface: a :class:`Learner` turns the generation's champion
+into a migrant, the vector that joins the next population.
+
+Built-ins: ``clone`` (paper Algorithm 1: the DQN starts from the champion every generation) and
+``persistent`` (ERL: the DQN starts from the first champion and trains on across generations).
+A config names one of these or a class of its own as ``package.module:Class``.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING, Any
+
+import torch
+
+from erl_sb3.utils.imports import import_object
+
+if TYPE_CHECKING:
+    from erl_sb3.merl.merl import MERL
+
+
+class Learner(abc.ABC):
+    """How the RL half turns a champion into a migrant.
+
+    ``migrate`` runs on the generations that migrate, after the population's rollouts are in
+    ``merl.model.replay_buffer``. It returns a flat parameter vector of ``merl.model.q_net``'s
+    shape; MERL then evaluates it, stores its rollout and lets it compete in the next generation.
+    A learner is pickled into the run's checkpoint, so keep its state small and picklable (the
+    DQN's weights and buffer are checkpointed already).
+    """
+
+    @abc.abstractmethod
+    def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
+        """The migrant's parameter vector, given the champion's ``champion`` (D,)."""
+
+
+class CloneLearner(Learner):
+    """Paper Algorithm 1: load the champion into the DQN, take ``model.gradient_steps`` TD steps on
+    batches of ``model.batch_size``, and return the trained copy."""
+
+    def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
+        merl.model.vector_to_parameters(champion)
+        merl.model.train(merl.model.gradient_steps, merl.model.batch_size)
+        return merl.model.parameters_to_vector()
+
+
+class PersistentLearner(Learner):
+    """ERL's learner: the DQN is loaded with a champion only while it has taken no gradient step (the
+    first migration), then keeps its own weights and trains on across generations."""
+
+    def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
+        if merl.model._n_updates == 0:
+            merl.model.vector_to_parameters(champion)
+        merl.model.train(merl.model.gradient_steps, merl.model.batch_size)
+        return merl.model.parameters_to_vector()
+
+
+#: The learners a config names by a short name, with what each does.
+LEARNERS: dict[str, tuple[type[Learner], str]] = {
+    "clone": (CloneLearner, "loaded with the champion every generation"),
+    "persistent": (PersistentLearner, "loaded once, then trains on across generations"),
+}
+
+LearnerSpec = str | Learner | type[Learner]
+
+
+def learner_choices() -> str:
+    """The valid values of ``ea.rl_learner``, for error messages."""
+    names = ", ".join(f"{name!r} ({doc})" for name, (_, doc) in LEARNERS.items())
+    return f"must be one of {names} or 'package.module:Class' naming a Learner subclass"
+
+
+def make_learner(spec: LearnerSpec) -> Learner:
+    """A learner from a name in :data:`LEARNERS`, ``module:Class``, a Learner class or an instance."""
+    if isinstance(spec, Learner):
+        return spec
+    obj: Any = spec
+    if isinstance(spec, str):
+        if spec in LEARNERS:
+            obj = LEARNERS[spec][0]
+        elif ":" in spec:
+            obj = import_object(spec)
+        else:
+            raise ValueError(f"ea.rl_learner={spec!r} is invalid: {learner_choices()}")
+    if not (isinstance(obj, type) and issubclass(obj, Learner)):
+        raise TypeError(f"ea.rl_learner={spec!r} is {obj!r}, not a Learner subclass ({learner_choices()})")
+    return obj()

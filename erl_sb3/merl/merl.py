@@ -1,0 +1,328 @@
+"""MERL: the EA wrapper around a :class:`MultiHeadDQN` (paper Algorithm 1, and learners beyond it).
+
+One generation, in order: evaluate the unevaluated members in one batched simulation (their
+transitions go into the DQN's replay buffer) -> pick the champion -> the learner turns it into a
+migrant, which is evaluated -> next population = elites + migrant + children (tournament
+selection, crossover, mutation). A reward without a dense signal (``none``) runs EA-only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import math
+import pickle
+import random
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.utils import get_device
+from tqdm import tqdm
+
+from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.ea import (
+    EAConfig,
+    PopulationEvaluator,
+    elite_indices,
+    next_generation,
+    row_ids,
+    selection_fitness,
+)
+from erl_sb3.envs import MOPBSEnv
+from erl_sb3.merl.callbacks import CallbackList, MERLCallback
+from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
+from erl_sb3.rewards import RewardFunction, make_reward
+from erl_sb3.rewards.registry import RewardSpec
+from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.utils.io import atomic_torch_save
+from erl_sb3.utils.runs import CHECKPOINT
+
+#: The checkpoint layout :meth:`MERL.save` writes. Format 1 (erl_sb3 before MERL was an object)
+#: lacks the MERL settings: the CLI resumes it from the run's config.yaml.
+CHECKPOINT_FORMAT = 2
+
+
+def initial_population(model: MultiHeadDQN, k: int) -> torch.Tensor:
+    """(k, D) freshly initialized networks (PyTorch's default layer init, global seeded RNG)."""
+    vectors = []
+    for _ in range(k):
+        for layer in model.q_net.modules():
+            if hasattr(layer, "reset_parameters"):
+                layer.reset_parameters()
+        vectors.append(model.parameters_to_vector())
+    return torch.stack(vectors)
+
+
+@contextmanager
+def preserved_rng() -> Iterator[None]:
+    """Leave torch's, NumPy's and Python's global generators as they were (SB3's ``load`` reseeds
+    them), so that asking for the best policy mid-run does not change the run."""
+    states = torch.get_rng_state(), np.random.get_state(), random.getstate()  # noqa: NPY002
+    try:
+        yield
+    finally:
+        torch.set_rng_state(states[0])
+        np.random.set_state(states[1])  # noqa: NPY002
+        random.setstate(states[2])
+
+
+class MERL:
+    """Evolves a population of ``model``'s flat parameter vectors, with ``model`` as the RL half.
+
+    :param model: the learner; its Q-network's shape is every member's shape, and its
+        ``gradient_steps`` and ``batch_size`` are what the built-in learners train with.
+    :param env: a :class:`MOPBSEnv` (its scenario and reward), a scenario (name, mapping or
+        :class:`Scenario`), or None for the model's own env.
+    :param ea: the EA's settings.
+    :param reward: labels the rollouts' transitions; None takes the env's (a scenario given as
+        such takes the model env's). A reward without a dense signal runs EA-only.
+    :param learner: ``clone``, ``persistent``, ``module:Class``, a Learner class or instance;
+        None takes ``ea.rl_learner``.
+    :param seed: seeds the EA's generator (episodes, selection, variation); None: the model's seed.
+    """
+
+    def __init__(
+        self,
+        model: MultiHeadDQN,
+        env: MOPBSEnv | Scenario | str | dict[str, Any] | None = None,
+        ea: EAConfig | None = None,
+        reward: RewardSpec = None,
+        learner: LearnerSpec | None = None,
+        seed: int | None = None,
+    ) -> None:
+        self.model = model
+        self.ea = ea if ea is not None else EAConfig()
+        self.scenario, env_reward = _scenario_and_reward(model, env)
+        self.reward: RewardFunction = make_reward(reward) if reward is not None else env_reward
+        self.learner: Learner = make_learner(learner if learner is not None else self.ea.rl_learner)
+        self.seed = seed if seed is not None else (model.seed or 0)
+        self.device = model.device
+        self.sim = MOPBSSimulator(self.scenario, device=self.device)
+        self.evaluator = PopulationEvaluator(self.sim, model.q_net, self.reward)
+        self.rows = row_ids(model.q_net)
+        self.generator = torch.Generator().manual_seed(self.seed)
+        k = self.ea.population_size
+        self.population = initial_population(model, k).to(self.device)
+        self.scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks done, agents alive, reach
+        # The best member ever (by selection fitness) and its scores; none yet: G = -inf, reach 0.
+        self.best_vector = self.population[0].clone()
+        self.best_scores = torch.tensor([-math.inf, 0.0, 0.0, 0.0])
+        self.num_generations = 0  # generations done
+        self.env_steps = 0  # every simulated episode-step: population and migrant rollouts
+        self.wall_time = 0.0  # seconds spent in learn(), over every call and resume
+        self._t0 = time.perf_counter()
+
+    # --- the loop ------------------------------------------------------------------------------
+    def learn(
+        self,
+        generations: int,
+        callback: MERLCallback | list[MERLCallback] | None = None,
+        progress_bar: bool = False,
+    ) -> MERL:
+        """Run ``generations`` more generations; a callback returning False stops after its generation."""
+        callback = CallbackList(callback)
+        end = self.num_generations + generations
+        bar = tqdm(total=end, initial=self.num_generations, desc="MERL", unit="gen",
+                   disable=not progress_bar, file=sys.stderr)  # fmt: skip
+        self._t0 = time.perf_counter() - self.wall_time
+        callback.on_training_start(self)
+        try:
+            while self.num_generations < end:
+                row = self.generation()
+                bar.update()
+                bar.set_postfix(best=f"{float(self.best_scores[0]):.2f}", rl=f"{row['rl_fitness']:.2f}")
+                if callback.on_generation_end(self, row) is False:
+                    break
+        finally:
+            bar.close()
+        callback.on_training_end(self)
+        return self
+
+    def generation(self) -> dict[str, float]:
+        """One generation; returns its metrics row (the columns of ``metrics.csv``)."""
+        t_gen = time.perf_counter()
+        self.evaluate_population()
+        champ = self.champion()
+        fitness, champ_scores = self.scores[:, 0], self.scores[champ]
+        stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
+                 "median_fitness": float(fitness.median()), "champion_tasks": float(champ_scores[1]),
+                 "champion_alive": float(champ_scores[2])}  # fmt: skip
+        rl_vector, rl_scores, loss = self.learner_step(self.population[champ])
+        self.population, self.scores = next_generation(
+            self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator
+        )
+        self.wall_time = time.perf_counter() - self._t0
+        row = {
+            "generation": self.num_generations, **stats, "rl_fitness": float(rl_scores[0]),
+            "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.env_steps,
+            "generation_seconds": time.perf_counter() - t_gen, "wall_time": self.wall_time,
+        }  # fmt: skip
+        self.num_generations += 1
+        return row
+
+    def evaluate_population(self) -> None:
+        """Score every unevaluated member (all of them with ``ea.reevaluate``) in one batched
+        simulation; with a dense reward its transitions go into the replay buffer."""
+        todo = (self.scores[:, 0].isnan() | self.ea.reevaluate).nonzero().squeeze(1)
+        ev = self.evaluator.evaluate(
+            self.population[todo.to(self.device)], self.ea.episodes, self.generator, self.ea.epsilon,
+            collect=self.reward.dense,
+        )  # fmt: skip
+        self.scores[todo] = ev.scores
+        self.env_steps += ev.env_steps
+        if ev.transitions is not None:
+            self.model.replay_buffer.extend_batch(*ev.transitions)
+
+    def champion(self) -> int:
+        """The index of the generation's best member (by selection fitness); it may become the best ever."""
+        champ = int(elite_indices(selection_fitness(self.scores, self.ea), 1)[0])
+        self._offer_best(self.population[champ], self.scores[champ])
+        return champ
+
+    def migrates(self) -> bool:
+        """Whether this generation trains the learner: a dense reward, every ``ea.rl_every``-th
+        generation, and data in the buffer."""
+        every = self.ea.rl_every
+        return (
+            self.reward.dense
+            and every > 0
+            and self.num_generations % every == 0
+            and self.model.replay_buffer.n_transitions > 0
+        )
+
+    def learner_step(self, champion: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor, float]:
+        """(migrant vector or None, its scores (4,), the learner's loss): the learner's migrant,
+        evaluated on its own episodes, its transitions stored."""
+        if not self.migrates():
+            return None, torch.full((4,), math.nan), math.nan
+        vector = self.learner.migrate(self, champion).to(self.device)
+        ev = self.evaluator.evaluate(
+            vector[None], self.ea.episodes, self.generator, self.ea.epsilon, collect=True
+        )
+        self.env_steps += ev.env_steps
+        self.model.replay_buffer.extend_batch(*ev.transitions)
+        self._offer_best(vector, ev.scores[0])
+        return vector, ev.scores[0], getattr(self.model, "last_loss", math.nan)
+
+    def _offer_best(self, vector: torch.Tensor, scores: torch.Tensor) -> None:
+        both = selection_fitness(torch.stack([scores, self.best_scores]), self.ea)
+        if bool(both[0] > both[1]):
+            self.best_vector, self.best_scores = vector.clone(), scores.clone()
+
+    # --- results --------------------------------------------------------------------------------
+    def best_policy(self) -> MultiHeadDQN:
+        """A new MultiHeadDQN holding the best member found so far (the learner is left as it is)."""
+        model_zip = io.BytesIO()
+        self.model.save(model_zip, exclude=["replay_buffer"])
+        model_zip.seek(0)
+        with preserved_rng():
+            policy = MultiHeadDQN.load(model_zip, device=self.device)
+        policy.vector_to_parameters(self.best_vector)
+        return policy
+
+    # --- checkpoints ----------------------------------------------------------------------------
+    def save(self, run_dir: str | Path) -> Path:
+        """Write ``run_dir/checkpoint.pt`` atomically: everything :meth:`load` needs to go on
+        exactly as if the run had not stopped. Returns its path."""
+        model_zip = io.BytesIO()
+        self.model.save(model_zip, exclude=["replay_buffer"])
+        state = {
+            "format": CHECKPOINT_FORMAT, "generation": self.num_generations, "population": self.population.cpu(),
+            "scores": self.scores, "best_vector": self.best_vector.cpu(), "best_scores": self.best_scores,
+            "env_steps": self.env_steps, "wall_time": self.wall_time, "generator": self.generator.get_state(),
+            "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
+            "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer),
+            "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
+                         "reward": _picklable(self.reward), "learner": _picklable(self.learner), "seed": self.seed},
+        }  # fmt: skip
+        return atomic_torch_save(state, Path(run_dir) / CHECKPOINT)
+
+    @classmethod
+    def load(
+        cls,
+        run_dir: str | Path,
+        device: str = "auto",
+        reward: RewardSpec = None,
+        learner: LearnerSpec | None = None,
+    ) -> MERL:
+        """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. A reward or
+        learner that could not be pickled must be given again."""
+        path = Path(run_dir) / CHECKPOINT
+        ckpt = _read_checkpoint(path, get_device(device))
+        settings = ckpt.get("settings")
+        if settings is None:
+            raise ValueError(
+                f"{path} has checkpoint format 1 (erl_sb3 before MERL.save), which does not hold the MERL "
+                f"settings: resume it with `python -m erl_sb3.train resume={Path(run_dir)}`"
+            )
+        reward = reward if reward is not None else settings["reward"]
+        learner = learner if learner is not None else settings["learner"]
+        for name, value in (("reward", reward), ("learner", learner)):
+            if value is None:
+                raise ValueError(f"{path}: its {name} could not be pickled; pass MERL.load(..., {name}=...)")
+        model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), device=device)  # restore() resets the RNGs
+        scenario = make_scenario(settings["scenario"])
+        merl = cls(model, scenario, EAConfig(**settings["ea"]), reward, learner, settings["seed"])
+        merl.restore(ckpt)
+        return merl
+
+    def restore(self, checkpoint: str | Path | dict[str, Any]) -> None:
+        """Continue from a checkpoint (a path or its loaded dict; format 1 or 2) of a run with this
+        MERL's settings: the DQN, its buffer, the population, the counters and every generator."""
+        ckpt = checkpoint if isinstance(checkpoint, dict) else _read_checkpoint(Path(checkpoint), self.device)
+        built = self.model
+        self.model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=built.get_env(), device=self.device)
+        # A format-1 zip has SB3's default gradient_steps (1): the learner's is this MERL's setting.
+        self.model.gradient_steps = built.gradient_steps
+        self.model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
+        self.evaluator = PopulationEvaluator(self.sim, self.model.q_net, self.reward)
+        self.population, self.scores = ckpt["population"].to(self.device), ckpt["scores"]
+        self.best_vector, self.best_scores = ckpt["best_vector"].to(self.device), ckpt["best_scores"]
+        self.num_generations, self.env_steps, self.wall_time = (
+            ckpt["generation"],
+            ckpt["env_steps"],
+            ckpt["wall_time"],
+        )
+        self.generator.set_state(ckpt["generator"])
+        torch.set_rng_state(ckpt["torch_rng"])
+        np.random.set_state(ckpt["numpy_rng"])  # noqa: NPY002 - SB3 draws from the global generator
+
+
+def _scenario_and_reward(model: MultiHeadDQN, env: Any) -> tuple[Scenario, RewardFunction]:
+    """The scenario MERL simulates and the reward of the env it came from."""
+    if isinstance(env, MOPBSEnv):
+        return env.scenario, env.reward_fn
+    vec_env = model.get_env()
+    own = vec_env.get_attr("reward_fn")[0] if vec_env is not None else make_reward("none")
+    if env is None:
+        if vec_env is None:
+            raise ValueError("the model has no env: give MERL an env (a MOPBSEnv or a scenario)")
+        return vec_env.get_attr("scenario")[0], own
+    return make_scenario(env), own
+
+
+def _picklable(obj: Any) -> Any:
+    """``obj`` if it pickles (a plugin instance does; a lambda reward does not), else None."""
+    try:
+        pickle.dumps(obj)
+    except (pickle.PicklingError, AttributeError, TypeError):
+        return None
+    return obj
+
+
+def _read_checkpoint(path: Path, device: Any) -> dict[str, Any]:
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no checkpoint there")
+    ckpt = torch.load(path, weights_only=False, map_location=device)
+    if ckpt.get("format", 1) > CHECKPOINT_FORMAT:
+        raise ValueError(
+            f"{path} has checkpoint format {ckpt['format']}, newer than this erl_sb3 reads "
+            f"({CHECKPOINT_FORMAT}): upgrade erl_sb3"
+        )
+    return ckpt

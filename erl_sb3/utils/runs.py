@@ -1,0 +1,82 @@
+"""What every run directory needs, for MERL and the RL-only baseline alike: the device, the learner
+built from the ``dqn`` config, the metrics columns, the best policy's zip and its picture."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from erl_sb3.config import ConfigError, check_keys
+from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.ea import PopulationEvaluator
+from erl_sb3.envs import MOPBSEnv
+from erl_sb3.rewards import RewardFunction
+from erl_sb3.sim import Scenario
+from erl_sb3.sim.render import save_trajectory, trajectory_arrays
+from erl_sb3.utils.io import atomic_open
+
+#: The columns of a run's ``metrics.csv``, one row per generation.
+METRICS = [
+    "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "champion_tasks",
+    "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
+]  # fmt: skip
+DQN_KEYS = [
+    "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
+    "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk",
+]  # fmt: skip
+CHECKPOINT = "checkpoint.pt"
+
+
+def resolve_device(device: str) -> str:
+    """``auto`` -> cuda when present, else cpu; a CUDA device that is not there is an error."""
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        torch.device(device)
+    except (RuntimeError, TypeError) as e:
+        raise ConfigError(f"device={device!r} is invalid: use cpu, cuda, cuda:N or auto") from e
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device={device!r}: no CUDA device is available here (use cpu or auto)")
+    return device
+
+
+def make_model(
+    cfg: dict[str, Any],
+    scenario: Scenario,
+    reward: RewardFunction,
+    device: str,
+    env: MOPBSEnv | None = None,
+    **extra: Any,
+) -> MultiHeadDQN:
+    """The MultiHeadDQN learner for ``cfg['dqn']`` on the scenario's spaces. MERL drives it by
+    ``train(gradient_steps, batch_size)`` alone (no exploration, no warm-up); ``extra`` replaces any
+    argument (the RL-only baseline sets its exploration, train frequency and ``train_trunk`` there)."""
+    d = cfg["dqn"]
+    check_keys("dqn", d, DQN_KEYS)
+    kwargs = dict(
+        learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
+        gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
+        target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"], loss=d["loss"],
+        train_trunk=d["train_trunk"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
+        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"]},
+        seed=cfg["seed"], device=device,
+    )  # fmt: skip
+    env = env if env is not None else MOPBSEnv(scenario=scenario, reward=reward)
+    model = MultiHeadDQN("MlpPolicy", env, **{**kwargs, **extra})
+    model.mopbs_scenario = scenario.to_dict()  # saved in every zip, so a policy knows its scenario
+    return model
+
+
+def save_policy(model: MultiHeadDQN, path: Path) -> None:
+    """``model`` as an SB3 zip without its replay buffer, written atomically."""
+    with atomic_open(path) as f:
+        model.save(f, exclude=["replay_buffer"])
+
+
+def draw_policy(evaluator: PopulationEvaluator, vector: torch.Tensor, path: Path, seed: int) -> float:
+    """Trajectory PNG of one greedy episode of ``vector``; returns its G."""
+    ev = evaluator.evaluate(vector[None], 1, torch.Generator().manual_seed(seed), keep_history=True)
+    save_trajectory(path, evaluator.sim.scenario, **trajectory_arrays(ev.history))
+    return float(ev.fitness[0])

@@ -1,0 +1,176 @@
+"""MERL as a Python object: the recorded metrics of the CLI, save/load resume, callbacks, learners."""
+
+import csv
+import re
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
+from erl_sb3.ea import EAConfig
+from erl_sb3.merl import CloneLearner, Learner, MERLCallback, make_learner
+from erl_sb3.train import main
+
+DATA = Path(__file__).parent / "data"
+WALL = {"generation_seconds", "wall_time"}
+#: The settings under which tests/data/regression/*.csv were recorded, with the trainer as it was
+#: before MERL became an object (commit 2bf4205).
+RECORDED = [
+    "scenario=paper", "ea.population_size=6", "ea.elites=1", "dqn.buffer_size=20000", "dqn.gradient_steps=10",
+    "dqn.batch_size=32", "dqn.net_arch=[16]", "scenario.horizon=30", "progress=false", "checkpoint_every=2",
+    "generations=5", "seed=3",
+]  # fmt: skip
+RECORDED_RUNS = {
+    "clone_l2": ["reward=l2", "ea.rl_learner=clone", "ea.reach_bonus=0.5"],
+    "persistent_difference": ["reward=difference", "ea.rl_learner=persistent", "ea.reach_bonus=0.5"],
+    "clone_none": ["reward=none", "ea.rl_learner=clone", "ea.reach_bonus=0.5"],
+    "persistent_l1_worst": ["reward=l1", "ea.rl_slot=worst", "ea.rl_learner=persistent"],
+}
+
+
+def metrics(path):
+    with open(path, newline="") as f:
+        return [{k: v for k, v in row.items() if k not in WALL} for row in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("name", sorted(RECORDED_RUNS))
+def test_cli_metrics_equal_those_recorded_before_the_change(tmp_path, name):
+    assert main([*RECORDED, *RECORDED_RUNS[name], f"runs_dir={tmp_path}", f"name={name}"]) == 0
+    assert metrics(tmp_path / name / "metrics.csv") == metrics(DATA / "regression" / f"{name}.csv")
+
+
+def test_a_format_1_checkpoint_resumes_from_the_cli_and_ends_as_recorded(tmp_path):
+    run_dir = tmp_path / "old"
+    shutil.copytree(DATA / "checkpoint_v1", run_dir)
+    assert torch.load(run_dir / "checkpoint.pt", weights_only=False).get("format") is None
+    with pytest.raises(ValueError, match="checkpoint format 1 .* resume it with `python -m erl_sb3.train"):
+        MERL.load(run_dir)
+    assert main([f"resume={run_dir}", "generations=4"]) == 0
+    assert metrics(run_dir / "metrics.csv") == metrics(DATA / "checkpoint_v1" / "straight_metrics.csv")
+
+
+def small_merl(reward="l2", learner=None, seed=1, k=8):
+    env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward=reward)
+    model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": [16]}, gradient_steps=5, batch_size=32,
+                         buffer_size=5000, learning_starts=0, seed=seed)  # fmt: skip
+    return MERL(model, env, ea=EAConfig(population_size=k, elites=2, reach_bonus=0.5), learner=learner)
+
+
+def rows_of(callback_rows):
+    return [{k: v for k, v in r.items() if k not in WALL} for r in callback_rows]
+
+
+class Recorder(MERLCallback):
+    def __init__(self):
+        self.rows, self.started, self.ended = [], 0, 0
+
+    def on_training_start(self, merl):
+        self.started += 1
+
+    def on_generation_end(self, merl, row):
+        self.rows.append(row)
+
+    def on_training_end(self, merl):
+        self.ended += 1
+
+
+@pytest.mark.parametrize("learner", ["clone", "persistent"])
+def test_save_load_resumes_exactly(tmp_path, learner):
+    straight = Recorder()
+    small_merl(learner=learner).learn(4, callback=straight)
+    first, second = Recorder(), Recorder()
+    merl = small_merl(learner=learner).learn(2, callback=first)
+    merl.save(tmp_path)
+    del merl
+    resumed = MERL.load(tmp_path, device="cpu")
+    assert resumed.num_generations == 2 and isinstance(resumed.learner, type(make_learner(learner)))
+    resumed.learn(2, callback=second)
+    assert rows_of(first.rows + second.rows) == rows_of(straight.rows)
+    assert [r["generation"] for r in second.rows] == [2, 3]
+
+
+def test_a_callback_stops_the_run_and_training_end_still_runs():
+    recorder = Recorder()
+    merl = small_merl().learn(10, callback=[recorder, lambda merl, row: row["generation"] < 2])
+    assert merl.num_generations == 3 and len(recorder.rows) == 3
+    assert recorder.started == recorder.ended == 1
+
+
+def test_best_policy_is_a_new_model_with_the_best_vector_and_leaves_the_run_alone():
+    merl = small_merl(learner="persistent").learn(2)
+    learner_weights = merl.model.parameters_to_vector()
+    rng = torch.get_rng_state()
+    policy = merl.best_policy()
+    assert policy is not merl.model
+    assert torch.equal(policy.parameters_to_vector(), merl.best_vector)
+    assert torch.equal(merl.model.parameters_to_vector(), learner_weights)
+    assert torch.equal(torch.get_rng_state(), rng)
+    g = merl.evaluator.evaluate(merl.best_vector[None], 1, torch.Generator().manual_seed(0)).fitness
+    assert float(g[0]) == float(merl.best_scores[0])  # the paper scenario is deterministic
+
+
+class TwiceLearner(Learner):
+    """Clone the champion and take twice the model's gradient steps."""
+
+    def migrate(self, merl, champion):
+        merl.model.vector_to_parameters(champion)
+        merl.model.train(2 * merl.model.gradient_steps, merl.model.batch_size)
+        return merl.model.parameters_to_vector()
+
+
+def test_a_learner_instance_or_class_is_used():
+    merl = small_merl(learner=TwiceLearner).learn(3)
+    assert merl.model._n_updates == 3 * 2 * 5
+    assert small_merl(learner=CloneLearner()).learn(3).model._n_updates == 3 * 5
+    assert small_merl(reward="none").learn(2).model._n_updates == 0  # EA-only: no migration
+
+
+def readme_blocks(section):
+    """The ```python blocks of the README section headed ``section``."""
+    text = (Path(__file__).parent.parent / "README.md").read_text()
+    body = text.split(f"\n{section}\n", 1)[1].split("\n### ", 1)[0]
+    return re.findall(r"```python\n(.*?)```", body, flags=re.S)
+
+
+def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    example, _ = readme_blocks("### MERL from Python")
+    namespace = {}
+    exec(compile(example, "README.md", "exec"), namespace)
+    merl = namespace["merl"]
+    assert merl.num_generations >= 11 and merl.env_steps > 0
+    assert (
+        MultiHeadDQN.load(tmp_path / "runs/py/best_policy.zip").parameters_to_vector().equal(merl.best_vector)
+    )
+
+
+def test_the_readme_learner_runs_from_the_cli(tmp_path, monkeypatch):
+    _, learner = readme_blocks("### MERL from Python")
+    (tmp_path / "my_learners.py").write_text(learner)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    args = [*RECORDED[:-2], "generations=3", "reward=l2", f"runs_dir={tmp_path}", "name=mine"]
+    try:
+        assert main([*args, "ea.rl_learner=my_learners:ReplayRatioLearner"]) == 0
+        resumed = MERL.load(tmp_path / "mine", device="cpu")
+    finally:
+        sys.modules.pop("my_learners", None)
+    assert type(resumed.learner).__name__ == "ReplayRatioLearner"
+    assert 0 < resumed.learner.seen < resumed.env_steps  # pickled with the checkpoint, state and all
+    assert resumed.model._n_updates >= 3
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("keep", "ea.rl_learner='keep' is invalid: must be one of 'clone'"),
+        ("no_such_module:Learner", "cannot load 'no_such_module:Learner'"),
+        ("erl_sb3.merl:MERL", "not a Learner subclass"),
+    ],
+)
+def test_bad_learner_is_a_clear_error_before_anything_is_written(tmp_path, capsys, spec, message):
+    assert main([f"runs_dir={tmp_path}", f"ea.rl_learner={spec}"]) == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
