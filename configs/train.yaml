@@ -31,6 +31,7 @@ ea:
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
+  hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
 dqn:
   net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])
   head_arch: []

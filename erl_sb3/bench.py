@@ -23,11 +23,11 @@ import numpy as np
 import torch
 
 from erl_sb3.dqn import MultiAgentReplayBuffer, MultiHeadDQN
+from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
 from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.sim.core import action_directions
 from erl_sb3.utils.cli import run_cli
 
 
@@ -48,59 +48,6 @@ def bench_buffer(n: int = 1_000_000) -> dict[str, float]:
                          rng.random((chunk, 4)) < 0.1, rng.random((chunk, 4)) < 0.9)  # fmt: skip
     del obs
     return {"transitions": n, "array_MiB": buf.nbytes / 2**20, "rss_growth_MiB": _rss_mib() - before}
-
-
-def homing_vector(
-    model: MultiHeadDQN, target: torch.Tensor, switch: dict[int, tuple[int, torch.Tensor]] | None = None
-) -> torch.Tensor:
-    """A hand-built parameter vector whose greedy policy walks each agent towards ``target[i]``
-    (N, 2; in observation units) and then circles there, so every episode lasts the whole horizon.
-
-    Head i scores action a by move_a . (target_i - pos_i), which is linear in the agent's position.
-    A trunk passes each position through as ReLU pairs (x = relu(x) - relu(-x)); with no trunk
-    (``net_arch=[]``) the heads read the observation directly, and ``switch = {i: (k, second)}``
-    moves agent i's target to ``second`` once task flag k is observed set (another linear term).
-    """
-    q = model.q_net
-    n = len(q.heads)
-    layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
-    if len(q.heads[0]) != 1 + q.heading:
-        raise ValueError("homing_vector needs linear heads")
-    if layers and (
-        switch
-        or layers[0].out_features < 4 * n
-        or any(m.out_features != layers[0].out_features for m in layers)
-    ):
-        raise ValueError("homing_vector needs equal trunk widths >= 4 * n_agents, and no trunk for a switch")
-    # (column of the head's input, sign) that carries coordinate d of agent i.
-    columns = (
-        (lambda i, d: [(4 * i + 2 * d, 1.0), (4 * i + 2 * d + 1, -1.0)])
-        if layers
-        else (lambda i, d: [(3 * i + d, 1.0)])
-    )
-    with torch.no_grad():
-        for p in q.parameters():
-            p.zero_()
-        if layers:
-            width = layers[0].out_features
-            for i in range(n):
-                for d in range(2):
-                    for col, sign in columns(i, d):
-                        layers[0].weight[col, 3 * i + d] = sign
-            for layer in layers[1:]:
-                layer.weight.copy_(torch.eye(width))
-        # What a head outputs for a heading h: the 8 move values, or h itself (heading heads).
-        moves = torch.eye(2) if q.heading else action_directions().float()
-        for i, head in enumerate(q.heads):
-            lin = head[0]
-            for d in range(2):
-                for col, sign in columns(i, d):
-                    lin.weight[:, col] = -sign * moves[:, d]
-            lin.bias.copy_(moves @ target[i])
-            if switch and i in switch:
-                flag, second = switch[i]
-                lin.weight[:, 3 * n + flag] = moves @ (torch.as_tensor(second) - target[i])
-    return model.parameters_to_vector()
 
 
 PAPER_TRUNK = [64, 64]

@@ -28,9 +28,10 @@ from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics
+from erl_sb3.utils.stats import ALTERNATIVES
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
-                   "baseline", "evaluate", "progress"]  # fmt: skip
+                   "baseline", "evaluate", "progress", "primary"]  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +40,7 @@ class Cell:
     seed: int
     overrides: tuple[str, ...]  # train overrides, in order
     run_dir: str
+    generations: int  # the experiment's, or the method's own (equal env steps at another population)
 
 
 def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
@@ -63,7 +65,41 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
         raise ConfigError(f"executor={cfg['executor']!r} is invalid: choose 'local' or 'ray'")
     if cfg["baseline"] not in cfg["methods"]:
         raise ConfigError(f"baseline={cfg['baseline']!r} is not one of the methods {sorted(cfg['methods'])}")
+    check_primary(cfg)
     return cfg
+
+
+PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps")
+PRIMARY_TESTS = ("mannwhitney", "welch")
+
+
+def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
+    """The experiment's pre-registered test with its defaults filled in, or None; a bad key or value
+    is a ConfigError naming what is valid. ``methods`` defaults to every method but the baseline."""
+    primary = cfg.get("primary")
+    if primary is None:
+        return None
+    if not isinstance(primary, dict):
+        raise ConfigError(f"primary={primary!r} is invalid: give a mapping {{metric, test, ...}} or null")
+    check_keys("primary", primary, ["metric", "steps", "test", "alternative", "alpha", "methods"])
+    others = [m for m in cfg["methods"] if m != cfg["baseline"]]
+    p = {"steps": None, "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
+         **primary}  # fmt: skip
+    checks = [
+        ("metric", p.get("metric") in PRIMARY_METRICS, f"choose from {list(PRIMARY_METRICS)}"),
+        ("test", p["test"] in PRIMARY_TESTS, f"choose from {list(PRIMARY_TESTS)}"),
+        ("alternative", p["alternative"] in ALTERNATIVES, f"choose from {list(ALTERNATIVES)}"),
+        ("alpha", isinstance(p["alpha"], float) and 0 < p["alpha"] < 1, "a number in (0, 1)"),
+        ("methods", isinstance(p["methods"], list) and p["methods"] and set(p["methods"]) <= set(others),
+         f"a non-empty list of methods other than the baseline: {others}"),
+        ("steps", (p["metric"] != "g_at_steps") == (p["steps"] is None) and (p["steps"] is None or (
+            isinstance(p["steps"], int | float) and not isinstance(p["steps"], bool) and p["steps"] > 0)),
+         "a positive number of env steps with metric=g_at_steps, and only then"),
+    ]  # fmt: skip
+    for key, ok, valid in checks:
+        if not ok:
+            raise ConfigError(f"primary.{key}={p.get(key)!r} is invalid: {valid}")
+    return p
 
 
 def seeds_of(cfg: dict[str, Any]) -> list[int]:
@@ -90,13 +126,15 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
     root = Path(cfg["runs_dir"]) / cfg["name"]
     cells = []
     for method, settings in cfg["methods"].items():
-        overrides = [f"{k}={_yaml_value(v)}" for k, v in {**cfg["train"], **(settings or {})}.items()]
+        settings = {**cfg["train"], **(settings or {})}
+        generations = settings.pop("generations", cfg["generations"])
+        overrides = [f"{k}={_yaml_value(v)}" for k, v in settings.items()]
         for seed in seeds_of(cfg):
             run_dir = root / method / f"seed_{seed}"
-            args = (*overrides, f"seed={seed}", f"generations={cfg['generations']}", "progress=false",
+            args = (*overrides, f"seed={seed}", f"generations={generations}", "progress=false",
                     f"runs_dir={root / method}", f"name=seed_{seed}")  # fmt: skip
             validate(compose(args))
-            cells.append(Cell(method, seed, args, str(run_dir)))
+            cells.append(Cell(method, seed, args, str(run_dir), generations))
     return cells
 
 
@@ -108,28 +146,28 @@ def _yaml_value(value: Any) -> str:
     )
 
 
-def cell_status(cell: Cell, generations: int) -> str:
+def cell_status(cell: Cell) -> str:
     """``done`` (every generation written and the best policy saved), ``stopped`` or ``new``."""
     run_dir = Path(cell.run_dir)
     metrics = run_dir / "metrics.csv"
     if not metrics.exists():
         return "new"
     rows = len(read_metrics(metrics))
-    return "done" if rows >= generations and (run_dir / "best_policy.zip").exists() else "stopped"
+    return "done" if rows >= cell.generations and (run_dir / "best_policy.zip").exists() else "stopped"
 
 
-def run_cell(cell: Cell, generations: int) -> tuple[str, int, str]:
+def run_cell(cell: Cell) -> tuple[str, int, str]:
     """Train one cell into its run directory (resuming a stopped MERL cell); returns its status."""
     from erl_sb3.train import parse_cli, train
     from erl_sb3.utils.runs import CHECKPOINT
 
-    status = cell_status(cell, generations)
+    status = cell_status(cell)
     if status == "done":
         return cell.method, cell.seed, "skipped"
     run_dir = Path(cell.run_dir)
     cfg = parse_cli(list(cell.overrides))
     if status == "stopped" and cfg["algorithm"] == "merl" and (run_dir / CHECKPOINT).exists():
-        cfg = parse_cli([f"resume={run_dir}", f"generations={generations}", "progress=false"])
+        cfg = parse_cli([f"resume={run_dir}", f"generations={cell.generations}", "progress=false"])
         status = "resumed"
     else:
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -148,9 +186,7 @@ def _unpack(files: dict[str, bytes], root: Path) -> None:
         atomic_write_bytes(root / rel, data)
 
 
-def run_cell_remote(
-    cell: Cell, generations: int, files: dict[str, bytes]
-) -> tuple[tuple[str, int, str], dict]:
+def run_cell_remote(cell: Cell, files: dict[str, bytes]) -> tuple[tuple[str, int, str], dict]:
     """A Ray task: run the cell in a scratch folder on whichever machine, ship the folder back."""
     with tempfile.TemporaryDirectory() as scratch:
         local = Path(scratch) / "cell"
@@ -160,7 +196,7 @@ def run_cell_remote(
         moved = dataclasses.replace(cell, run_dir=str(local), overrides=overrides)
         if files:  # a resumed checkpoint remembers where it was written: point its config here
             _fix_paths(local)
-        result = run_cell(moved, generations)
+        result = run_cell(moved)
         return result, _pack(local)
 
 
@@ -170,20 +206,19 @@ def run_experiment(cfg: dict[str, Any]) -> list[tuple[str, int, str]]:
     root = Path(cfg["runs_dir"]) / cfg["name"]
     root.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(root / "experiment.yaml", to_yaml(cfg).encode())
-    generations = cfg["generations"]
-    todo = [c for c in cells if cell_status(c, generations) != "done"]
+    todo = [c for c in cells if cell_status(c) != "done"]
     results = [(c.method, c.seed, "skipped") for c in cells if c not in todo]
     bar = tqdm(total=len(cells), initial=len(results), desc=cfg["name"], unit="cell",
                disable=not cfg["progress"], file=sys.stderr)  # fmt: skip
     try:
         if cfg["executor"] == "ray":
-            results += _run_ray(todo, generations, bar)
+            results += _run_ray(todo, bar)
         else:
             workers = cfg["workers"] or os.cpu_count() or 1
             with ProcessPoolExecutor(
                 max_workers=min(workers, max(len(todo), 1)), mp_context=get_context("spawn")
             ) as pool:
-                futures = [pool.submit(run_cell, c, generations) for c in todo]
+                futures = [pool.submit(run_cell, c) for c in todo]
                 for future in as_completed(futures):
                     results.append(future.result())
                     bar.update()
@@ -192,7 +227,7 @@ def run_experiment(cfg: dict[str, Any]) -> list[tuple[str, int, str]]:
     return results
 
 
-def _run_ray(cells: list[Cell], generations: int, bar: tqdm) -> list[tuple[str, int, str]]:
+def _run_ray(cells: list[Cell], bar: tqdm) -> list[tuple[str, int, str]]:
     try:
         import ray
     except ImportError as e:
@@ -203,8 +238,8 @@ def _run_ray(cells: list[Cell], generations: int, bar: tqdm) -> list[tuple[str, 
     pending = {}
     for cell in cells:
         local = Path(cell.run_dir)
-        files = _pack(local) if cell_status(cell, generations) == "stopped" else {}
-        pending[task.remote(cell, generations, files)] = cell
+        files = _pack(local) if cell_status(cell) == "stopped" else {}
+        pending[task.remote(cell, files)] = cell
     results = []
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)

@@ -53,7 +53,7 @@ class GenerationCallback(BaseCallback):
         now = time.perf_counter()
         row = {
             "generation": gen, "best_fitness": self.best_fitness, "mean_fitness": g, "median_fitness": g,
-            "rl_fitness": g, "champion_tasks": float(ev.tasks[0]), "champion_alive": float(ev.agents_alive[0]),
+            "rl_fitness": g, "rl_fate": "", "champion_tasks": float(ev.tasks[0]), "champion_alive": float(ev.agents_alive[0]),
             "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.num_timesteps,
             "generation_seconds": now - self.t_gen, "wall_time": now - self.t0,
         }  # fmt: skip

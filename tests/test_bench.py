@@ -2,8 +2,9 @@
 
 import torch
 
-from erl_sb3.bench import bench_naive, homing_vector
+from erl_sb3.bench import bench_naive
 from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.sim import MOPBSSimulator, make_scenario

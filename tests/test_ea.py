@@ -7,7 +7,7 @@ import torch
 from erl_sb3.rewards import make_reward
 
 from erl_sb3 import MOPBSEnv, MultiHeadDQN
-from erl_sb3.bench import homing_vector
+from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import (
     EAConfig,
     PopulationEvaluator,
@@ -83,15 +83,30 @@ def test_elites_survive_unchanged_and_children_fill_the_rest():
     scores = torch.tensor([[1.0], [5.0], [3.0], [0.0], [5.0], [2.0]])
     ids = torch.arange(30)
     rl = torch.full((30,), 7.0)
-    new, new_scores = next_generation(pop, scores, rl, torch.tensor([4.0]), cfg, ids, gen())
+    new, new_scores, fate, at = next_generation(pop, scores, rl, torch.tensor([4.0]), cfg, ids, gen())
+    assert fate == "" and at == 2  # nothing judged yet; the migrant sits after the elites
     assert new.shape == (6, 30)
     assert torch.equal(new[0], pop[1]) and torch.equal(new[1], pop[4])  # ties: lower index first
     assert torch.equal(new[2], rl) and new_scores[2].item() == 4.0
     assert new_scores[:2, 0].tolist() == [5.0, 5.0] and new_scores[3:].isnan().all()
     worst = EAConfig(population_size=6, elites=2, rl_slot="worst")
-    new, new_scores = next_generation(pop, scores, rl, torch.tensor([9.0]), worst, ids, gen())
+    new, new_scores, fate, at = next_generation(pop, scores, rl, torch.tensor([9.0]), worst, ids, gen())
     assert torch.equal(new[0], rl)  # it replaced member 3 and is now the best elite
     assert new_scores[2:].isnan().all()
+    assert fate == "elite" and at is None  # judged in the same selection
+
+
+def test_a_migrants_fate_is_elite_selected_or_discarded():
+    pop, ids = torch.randn(6, 30), torch.arange(30)
+    g = torch.tensor([[5.0], [1.0], [2.0], [3.0], [0.0], [4.0]])
+
+    def fate(judge, scores=g, tournament=2):
+        c = EAConfig(population_size=6, elites=1, tournament_size=tournament)
+        return next_generation(pop, scores, None, None, c, ids, gen(), judge=judge).fate
+
+    assert fate(0) == "elite"
+    assert fate(4, tournament=6) == "discarded"  # the worst never wins a tournament of everyone
+    assert fate(5, tournament=6) == "selected"  # the second best wins every tournament the best is not in
 
 
 def test_ea_config_errors_name_the_value():

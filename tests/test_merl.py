@@ -31,15 +31,22 @@ RECORDED_RUNS = {
 }
 
 
-def metrics(path):
+def metrics(path, like=None):
+    """The rows of a metrics.csv without the wall-time columns; with ``like``, only that file's columns
+    (the recorded files predate the ``rl_fate`` column)."""
     with open(path, newline="") as f:
-        return [{k: v for k, v in row.items() if k not in WALL} for row in csv.DictReader(f)]
+        rows = [{k: v for k, v in row.items() if k not in WALL} for row in csv.DictReader(f)]
+    if like is not None:
+        keep = metrics(like)[0].keys()
+        rows = [{k: r[k] for k in keep} for r in rows]
+    return rows
 
 
 @pytest.mark.parametrize("name", sorted(RECORDED_RUNS))
 def test_cli_metrics_equal_those_recorded_before_the_change(tmp_path, name):
     assert main([*RECORDED, *RECORDED_RUNS[name], f"runs_dir={tmp_path}", f"name={name}"]) == 0
-    assert metrics(tmp_path / name / "metrics.csv") == metrics(DATA / "regression" / f"{name}.csv")
+    recorded = DATA / "regression" / f"{name}.csv"
+    assert metrics(tmp_path / name / "metrics.csv", like=recorded) == metrics(recorded)
 
 
 def test_a_format_1_checkpoint_resumes_from_the_cli_and_ends_as_recorded(tmp_path):
@@ -49,7 +56,8 @@ def test_a_format_1_checkpoint_resumes_from_the_cli_and_ends_as_recorded(tmp_pat
     with pytest.raises(ValueError, match="checkpoint format 1 .* resume it with `python -m erl_sb3.train"):
         MERL.load(run_dir)
     assert main([f"resume={run_dir}", "generations=4"]) == 0
-    assert metrics(run_dir / "metrics.csv") == metrics(DATA / "checkpoint_v1" / "straight_metrics.csv")
+    recorded = DATA / "checkpoint_v1" / "straight_metrics.csv"
+    assert metrics(run_dir / "metrics.csv", like=recorded) == metrics(recorded)
 
 
 def small_merl(reward="l2", learner=None, seed=1, k=8):
@@ -174,3 +182,34 @@ def test_bad_learner_is_a_clear_error_before_anything_is_written(tmp_path, capsy
     assert main([f"runs_dir={tmp_path}", f"ea.rl_learner={spec}"]) == 2
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+class ChampionLearner(Learner):
+    """Sends the champion itself: its migrant must score exactly the champion's G."""
+
+    def migrate(self, merl, champion):
+        return champion.clone()
+
+
+@pytest.mark.parametrize("slot", ["child", "worst"])
+def test_the_migrant_meets_the_populations_episodes_and_its_fate_is_logged(slot):
+    env = MOPBSEnv(scenario="random", reward="l2")
+    model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": []}, buffer_size=5000, seed=2)
+    ea = EAConfig(population_size=12, elites=2, episodes=3, reevaluate=True, rl_slot=slot)
+    recorder = Recorder()
+    MERL(model, env, ea=ea, learner=ChampionLearner()).learn(6, callback=recorder)
+    assert [r["rl_fitness"] for r in recorder.rows] == [r["best_fitness"] for r in recorder.rows]
+    assert len({r["best_fitness"] for r in recorder.rows}) > 1  # random episodes: G varies
+    fates = [r["rl_fate"] for r in recorder.rows]
+    # A child-slot migrant meets selection one generation after it joined; a worst-slot one at once.
+    assert fates[0] == ("" if slot == "child" else "elite")
+    assert all(f in ("elite", "selected", "discarded") for f in fates[1:])
+
+
+def test_fates_resume_exactly(tmp_path):
+    merl = small_merl(k=6).learn(3)
+    merl.save(tmp_path)
+    straight, resumed = Recorder(), Recorder()
+    merl.learn(3, callback=straight)
+    MERL.load(tmp_path, device="cpu").learn(3, callback=resumed)
+    assert rows_of(straight.rows) == rows_of(resumed.rows)

@@ -17,4 +17,5 @@ methods:
   merl_difference: {reward: difference}
   ea_only_paper: {reward: none, scenario: paper, ea.population_size: 10, ea.elites: 1, ea.tournament_size: 3,
                   ea.mutation_strength: 0.1, ea.reach_bonus: 0.0, dqn.net_arch: [64, 64]}
+primary: null             # a pre-registered test (see configs/experiment/budget.yaml)
 evaluate: null

@@ -13,4 +13,5 @@ methods:
   merl_l1: {reward: l1}
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
+primary: null             # a pre-registered test (see configs/experiment/budget.yaml)
 evaluate: null

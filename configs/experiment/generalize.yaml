@@ -19,4 +19,5 @@ methods:
   ea_only: {reward: none}
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
+primary: null             # a pre-registered test (see configs/experiment/budget.yaml)
 evaluate: {scenario: random_nearest, episodes: 100, seed: 1000003}

@@ -12,4 +12,5 @@ methods:
   ea_only: {reward: none}
   merl_l1: {reward: l1}
   merl_difference: {reward: difference}
+primary: null             # a pre-registered test (see configs/experiment/budget.yaml)
 evaluate: null

@@ -2,7 +2,9 @@
 
 from erl_sb3.ea.evaluation import Evaluation, PopulationEvaluator, Transitions
 from erl_sb3.ea.operators import (
+    FATES,
     EAConfig,
+    NextGeneration,
     breed,
     crossover,
     elite_indices,
@@ -14,7 +16,9 @@ from erl_sb3.ea.operators import (
 )
 
 __all__ = [
+    "FATES",
     "EAConfig",
+    "NextGeneration",
     "Evaluation",
     "PopulationEvaluator",
     "Transitions",

@@ -112,6 +112,10 @@ class PopulationEvaluator:
             return self._apply(rest, self._apply([fused], latent).view(k, e, len(self.net.heads), -1))
         return torch.stack([self._apply(h, latent) for h in heads], dim=2)
 
+    def draw_tasks(self, episodes: int, generator: torch.Generator) -> torch.Tensor:
+        """(E, K, 2) task positions of ``episodes`` new episodes (fixed ones draw nothing)."""
+        return self.sim.reset(episodes, generator=generator).tasks
+
     @torch.no_grad()
     def evaluate(
         self,
@@ -121,15 +125,19 @@ class PopulationEvaluator:
         epsilon: float = 0.0,
         collect: bool = False,
         keep_history: bool = False,
+        tasks: torch.Tensor | None = None,
     ) -> Evaluation:
-        """Roll every policy of ``pop`` (k, D) for ``episodes`` episodes in one batch."""
+        """Roll every policy of ``pop`` (k, D) for ``episodes`` episodes in one batch. The episodes'
+        task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`)."""
         sim, k = self.sim, pop.shape[0]
         if collect and self.reward is None:
             raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
         layers = self.stacked_layers(pop.to(sim.device, torch.float32))
-        first = sim.reset(episodes, generator=generator)
-        tasks = first.tasks.repeat(k, 1, 1)  # the same E task draws for every policy
-        state = sim.reset(k * episodes)._replace(tasks=tasks)
+        if tasks is None:
+            tasks = self.draw_tasks(episodes, generator)
+        tasks = tasks.repeat(k, 1, 1)  # the same E task draws for every policy
+        # seed=0: the positions drawn here are replaced, and no fresh seed touches torch's global RNG.
+        state = sim.reset(k * episodes, seed=0)._replace(tasks=tasks)
         history = [state]
         obs = [sim.observe(state)]
         actions_t, rewards_t = [], []

@@ -9,6 +9,7 @@ from the ``generator`` passed in, so a run is reproducible and resumable.
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import torch
 from torch import nn
@@ -36,6 +37,7 @@ class EAConfig:
     epsilon: float = 0.0
     reach_bonus: float = 0.0
     reevaluate: bool = False
+    hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
 
     def __post_init__(self) -> None:
         def bad(key: str, valid: str) -> None:
@@ -49,6 +51,8 @@ class EAConfig:
             bad("elites", f"must be in [0, population_size={self.population_size})")
         if self.tournament_size < 1:
             bad("tournament_size", "must be >= 1")
+        if not 0 <= self.hold_position <= self.population_size:
+            bad("hold_position", f"must be in [0, population_size={self.population_size}]")
         if self.rl_every < 0:
             bad("rl_every", "must be >= 0 (0 never migrates)")
         if self.rl_slot not in ("child", "worst"):
@@ -135,17 +139,18 @@ def breed(
     cfg: EAConfig,
     rows: torch.Tensor,
     generator: torch.Generator,
-) -> torch.Tensor:
-    """(n, D) children: two tournament-selected parents, row-wise crossover (with
-    ``crossover_prob``, else a copy of the first parent), then mutation."""
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(n, D) children and the (2n,) indices of their parents: two tournament-selected parents
+    each, row-wise crossover (with ``crossover_prob``, else a copy of the first parent), then
+    mutation."""
     if n == 0:
-        return pop[:0].clone()
+        return pop[:0].clone(), torch.zeros(0, dtype=torch.long)
     first = tournament_select(fitness, n, cfg.tournament_size, generator)
     second = tournament_select(fitness, n, cfg.tournament_size, generator)
     a, b = pop[first.to(pop.device)], pop[second.to(pop.device)]
     crossed = torch.rand(n, 1, generator=generator) < cfg.crossover_prob
     children = torch.where(crossed.to(pop.device), crossover(a, b, rows, generator), a)
-    return mutate(children, cfg, generator)
+    return mutate(children, cfg, generator), torch.cat([first, second])
 
 
 def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
@@ -165,6 +170,17 @@ def elite_indices(fitness: torch.Tensor, n: int) -> torch.Tensor:
     return torch.sort(fitness, descending=True, stable=True).indices[:n]
 
 
+#: What became of a migrant at the selection after it joined, as ERL logs it.
+FATES = ("elite", "selected", "discarded")
+
+
+class NextGeneration(NamedTuple):
+    population: torch.Tensor  # (k, D)
+    scores: torch.Tensor  # (k, S): NaN rows for the unevaluated children
+    fate: str  # of the member at ``judge``: one of FATES, or "" when none was judged
+    migrant_index: int | None  # where the migrant of this call sits in ``population`` (rl_slot=child)
+
+
 def next_generation(
     pop: torch.Tensor,
     scores: torch.Tensor,
@@ -173,26 +189,38 @@ def next_generation(
     cfg: EAConfig,
     rows: torch.Tensor,
     generator: torch.Generator,
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """The next population and its known scores (NaN rows for the unevaluated children).
+    judge: int | None = None,
+) -> NextGeneration:
+    """The next population and its known scores, and the fate of an earlier migrant.
 
     ``scores`` (k, S) holds each evaluated member's scores, G first; selection ranks them by
     :func:`selection_fitness`. The RL copy (if any) either takes a child's slot
-    (``rl_slot="child"``: elites + RL copy + children) or first replaces the worst member, so it
-    competes for elite and parent places (``"worst"``).
+    (``rl_slot="child"``: elites + RL copy + children; it meets selection in the next call, where
+    its index is passed as ``judge``) or first replaces the worst member, so it competes for elite
+    and parent places in this very selection (``"worst"``: it is the one judged). The judged member
+    is an ``elite``, else ``selected`` if a tournament picked it as a parent, else ``discarded``.
     """
     k = pop.shape[0]
     if rl_vector is not None and cfg.rl_slot == "worst":
         worst = int(selection_fitness(scores, cfg).argmin())
         pop, scores = pop.clone(), scores.clone()
         pop[worst], scores[worst] = rl_vector, rl_scores
-        rl_vector = None
+        rl_vector, judge = None, worst
     fitness = selection_fitness(scores, cfg)
     elites = elite_indices(fitness, cfg.elites)
     migrants = [] if rl_vector is None else [rl_vector.reshape(1, -1)]
     n_children = k - cfg.elites - len(migrants)
-    children = breed(pop, fitness, n_children, cfg, rows, generator)
+    children, parents = breed(pop, fitness, n_children, cfg, rows, generator)
     new_pop = torch.cat([pop[elites.to(pop.device)], *migrants, children])
     unknown = torch.full((n_children, scores.shape[1]), float("nan"))
     new_scores = torch.cat([scores[elites], *([rl_scores.reshape(1, -1)] if migrants else []), unknown])
-    return new_pop, new_scores
+    fate = ""
+    if judge is not None:
+        fate = (
+            "elite"
+            if bool((elites == judge).any())
+            else "selected"
+            if bool((parents == judge).any())
+            else "discarded"
+        )
+    return NextGeneration(new_pop, new_scores, fate, cfg.elites if migrants else None)

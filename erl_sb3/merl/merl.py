@@ -26,6 +26,7 @@ from stable_baselines3.common.utils import get_device
 from tqdm import tqdm
 
 from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import (
     EAConfig,
     PopulationEvaluator,
@@ -109,10 +110,15 @@ class MERL:
         self.generator = torch.Generator().manual_seed(self.seed)
         k = self.ea.population_size
         self.population = initial_population(model, k).to(self.device)
+        if self.ea.hold_position:
+            base = torch.zeros(self.scenario.n_agents, 2)  # observation units: relative to the base
+            self.population[: self.ea.hold_position] = homing_vector(model, base).to(self.device)
         self.scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks done, agents alive, reach
         # The best member ever (by selection fitness) and its scores; none yet: G = -inf, reach 0.
         self.best_vector = self.population[0].clone()
         self.best_scores = torch.tensor([-math.inf, 0.0, 0.0, 0.0])
+        # The latest migrant's index while it waits for its first selection (rl_slot=child).
+        self.migrant_index: int | None = None
         self.num_generations = 0  # generations done
         self.env_steps = 0  # every simulated episode-step: population and migrant rollouts
         self.wall_time = 0.0  # seconds spent in learn(), over every call and resume
@@ -154,12 +160,13 @@ class MERL:
                  "median_fitness": float(fitness.median()), "champion_tasks": float(champ_scores[1]),
                  "champion_alive": float(champ_scores[2])}  # fmt: skip
         rl_vector, rl_scores, loss = self.learner_step(self.population[champ])
-        self.population, self.scores = next_generation(
-            self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator
-        )
+        self.population, self.scores, fate, self.migrant_index = next_generation(
+            self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
+            judge=self.migrant_index,
+        )  # fmt: skip
         self.wall_time = time.perf_counter() - self._t0
         row = {
-            "generation": self.num_generations, **stats, "rl_fitness": float(rl_scores[0]),
+            "generation": self.num_generations, **stats, "rl_fitness": float(rl_scores[0]), "rl_fate": fate,
             "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.env_steps,
             "generation_seconds": time.perf_counter() - t_gen, "wall_time": self.wall_time,
         }  # fmt: skip
@@ -170,9 +177,10 @@ class MERL:
         """Score every unevaluated member (all of them with ``ea.reevaluate``) in one batched
         simulation; with a dense reward its transitions go into the replay buffer."""
         todo = (self.scores[:, 0].isnan() | self.ea.reevaluate).nonzero().squeeze(1)
+        self.episode_tasks = self.evaluator.draw_tasks(self.ea.episodes, self.generator)
         ev = self.evaluator.evaluate(
             self.population[todo.to(self.device)], self.ea.episodes, self.generator, self.ea.epsilon,
-            collect=self.reward.dense,
+            collect=self.reward.dense, tasks=self.episode_tasks,
         )  # fmt: skip
         self.scores[todo] = ev.scores
         self.env_steps += ev.env_steps
@@ -198,17 +206,22 @@ class MERL:
 
     def learner_step(self, champion: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor, float]:
         """(migrant vector or None, its scores (4,), the learner's loss): the learner's migrant,
-        evaluated on its own episodes, its transitions stored."""
+        evaluated on this generation's episodes (those the population met), its transitions stored."""
         if not self.migrates():
             return None, torch.full((4,), math.nan), math.nan
         vector = self.learner.migrate(self, champion).to(self.device)
-        ev = self.evaluator.evaluate(
-            vector[None], self.ea.episodes, self.generator, self.ea.epsilon, collect=True
-        )
+        ev = self.evaluator.evaluate(vector[None], self.ea.episodes, self.generator, self.ea.epsilon,
+                                     collect=True, tasks=self.episode_tasks)  # fmt: skip
         self.env_steps += ev.env_steps
         self.model.replay_buffer.extend_batch(*ev.transitions)
         self._offer_best(vector, ev.scores[0])
         return vector, ev.scores[0], getattr(self.model, "last_loss", math.nan)
+
+    def _format_1_migrant_index(self) -> int | None:
+        """Where the last generation's migrant sits, for a checkpoint that did not record it."""
+        g = self.num_generations - 1
+        migrated = g >= 0 and self.reward.dense and self.ea.rl_every > 0 and g % self.ea.rl_every == 0
+        return self.ea.elites if migrated and self.ea.rl_slot == "child" else None
 
     def _offer_best(self, vector: torch.Tensor, scores: torch.Tensor) -> None:
         both = selection_fitness(torch.stack([scores, self.best_scores]), self.ea)
@@ -238,6 +251,7 @@ class MERL:
             "env_steps": self.env_steps, "wall_time": self.wall_time, "generator": self.generator.get_state(),
             "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
             "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer),
+            "migrant_index": self.migrant_index,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
                          "reward": _picklable(self.reward), "learner": _picklable(self.learner), "seed": self.seed},
         }  # fmt: skip
@@ -289,6 +303,7 @@ class MERL:
             ckpt["env_steps"],
             ckpt["wall_time"],
         )
+        self.migrant_index = ckpt.get("migrant_index", self._format_1_migrant_index())
         self.generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
         np.random.set_state(ckpt["numpy_rng"])  # noqa: NPY002 - SB3 draws from the global generator

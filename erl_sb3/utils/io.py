@@ -86,6 +86,15 @@ def best_so_far(rows: list[dict[str, str]]) -> np.ndarray:
     return np.maximum.accumulate(np.array([float(r["best_fitness"]) for r in rows]))
 
 
+def g_at_steps(rows: list[dict[str, str]], steps: float) -> float:
+    """The best G a run reached within ``steps`` env steps (the best-so-far G of its last row at or
+    below that cost); a run that ended before it keeps its final value (it spent less); NaN when its
+    first generation already cost more."""
+    env_steps = np.array([float(r["env_steps"]) for r in rows])
+    i = int(np.searchsorted(env_steps, steps, side="right"))
+    return float(best_so_far(rows)[i - 1]) if i > 0 else float("nan")
+
+
 CURVE_SCORES = {
     "final": lambda curve: curve[-1],  # the best G reached
     "mean": lambda curve: curve.mean(),  # the normalized area under the learning curve

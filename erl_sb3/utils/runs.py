@@ -19,7 +19,7 @@ from erl_sb3.utils.io import atomic_open
 
 #: The columns of a run's ``metrics.csv``, one row per generation.
 METRICS = [
-    "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "champion_tasks",
+    "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "rl_fate", "champion_tasks",
     "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
 ]  # fmt: skip
 DQN_KEYS = [
