@@ -8,6 +8,12 @@ Reads the cells' ``metrics.csv`` (no training), and writes into ``<experiment>/r
   stratified-bootstrap 95% CI, % change of the mean versus the baseline and Welch's t-test p-value
   versus the baseline; then the mean of the best-so-far curves (area under the learning curve over
   the generations) and its Welch p-value;
+* ``env_step_curves.png``: best G against env steps (the cost every method is compared at): each
+  seed on a common grid, the mean over seeds and its 95% bootstrap band;
+* ``summary.md``: the experiment's pre-registered test first (``primary`` in its config;
+  ``primary.csv``), then every other comparison, labelled exploratory (``comparisons.csv``: mean
+  difference with Welch's CI, P(X > Y) with a bootstrap CI, Mann-Whitney p, Holm-adjusted), the best
+  G within fixed env-step budgets (``budgets.csv``) and the migrants' fates (``migrant_fates.csv``);
 * ``trajectory_<method>.png``: each method's best policy (over its seeds), as in Figs. 6-8;
 * with ``evaluate`` in the experiment config: ``heldout.md`` / ``.csv`` and ``heldout.png``, the G
   distribution of every best policy on held-out episodes beside a uniform random policy.
@@ -27,52 +33,53 @@ from typing import Any
 import numpy as np
 import torch
 import yaml
-from scipy import stats
 
+from erl_sb3.ea.operators import FATES
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import (
     atomic_save_figure,
     atomic_write_bytes,
     best_so_far,
     curve_score,
+    g_at_steps,
     pyplot,
     read_metrics,
 )
+from erl_sb3.utils.stats import (
+    BOOTSTRAP_RESAMPLES,
+    holm,
+    iqm,
+    iqm_ci,
+    mannwhitney_p,
+    mean_difference_ci,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    welch_p,
+)
 
-BOOTSTRAP_RESAMPLES = 2000
+FIXED_BUDGETS = (1e5, 1e6, 1e7)
+GRID_POINTS = 200
+
+
+def load_runs(exp_dir: Path) -> dict[str, dict[int, list[dict[str, str]]]]:
+    """{method: {seed: metrics rows}} from every cell with a metrics.csv that has a row."""
+    runs: dict[str, dict[int, list[dict[str, str]]]] = {}
+    for metrics in sorted(exp_dir.glob("*/seed_*/metrics.csv")):
+        rows = read_metrics(metrics)
+        if rows:
+            seed = int(metrics.parent.name.removeprefix("seed_"))
+            runs.setdefault(metrics.parent.parent.name, {})[seed] = rows
+    return runs
+
+
+def curves_of(runs: dict[str, dict[int, list[dict[str, str]]]]) -> dict[str, dict[int, np.ndarray]]:
+    """{method: {seed: best-so-far G per generation}}."""
+    return {m: {s: best_so_far(rows) for s, rows in seeds.items()} for m, seeds in runs.items()}
 
 
 def load_curves(exp_dir: Path) -> dict[str, dict[int, np.ndarray]]:
     """{method: {seed: best-so-far G per generation}} from every cell with a metrics.csv."""
-    curves: dict[str, dict[int, np.ndarray]] = {}
-    for metrics in sorted(exp_dir.glob("*/seed_*/metrics.csv")):
-        best = best_so_far(read_metrics(metrics))
-        if len(best):
-            seed = int(metrics.parent.name.removeprefix("seed_"))
-            curves.setdefault(metrics.parent.parent.name, {})[seed] = best
-    return curves
-
-
-def iqm(x: np.ndarray) -> float:
-    """Interquartile mean: the mean of the middle 50% (scipy's 25%-trimmed mean)."""
-    return float(stats.trim_mean(x, 0.25))
-
-
-def iqm_ci(x: np.ndarray, seed: int = 0) -> tuple[float, float]:
-    """95% percentile-bootstrap CI of the IQM. The bootstrap is stratified by task: with one
-    scenario per experiment there is one stratum, so runs are resampled with replacement."""
-    if len(x) < 2 or np.all(x == x[0]):
-        return float(iqm(x)), float(iqm(x))
-    res = stats.bootstrap((x,), iqm, n_resamples=BOOTSTRAP_RESAMPLES, method="percentile",
-                          rng=np.random.default_rng(seed), vectorized=False)  # fmt: skip
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
-def welch_p(x: np.ndarray, y: np.ndarray) -> float:
-    """Two-sided Welch's t-test p-value (NaN when it is undefined: fewer than 2 runs or no variance)."""
-    if len(x) < 2 or len(y) < 2 or (np.var(x) == 0 and np.var(y) == 0):
-        return float("nan")
-    return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+    return curves_of(load_runs(exp_dir))
 
 
 def final_table(curves: dict[str, dict[int, np.ndarray]], baseline: str) -> list[dict[str, Any]]:
@@ -110,12 +117,7 @@ def _write_table(rows: list[dict[str, Any]], out: Path, title: str) -> None:
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_bytes(out.with_suffix(".csv"), text.getvalue().encode())
-    cols = list(rows[0])
-    lines = [f"# {title}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in rows:
-        lines.append(
-            "| " + " | ".join(f"{v:.3g}" if isinstance(v, float) else str(v) for v in r.values()) + " |"
-        )
+    lines = [f"# {title}", "", *_markdown(rows)]
     atomic_write_bytes(out.with_suffix(".md"), ("\n".join(lines) + "\n").encode())
 
 
@@ -194,6 +196,182 @@ def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
     return sim.global_reward(final).numpy()
 
 
+Runs = dict[str, dict[int, list[dict[str, str]]]]
+
+
+def run_metric(rows: list[dict[str, str]], metric: str, steps: float | None = None) -> float:
+    """One run's score: ``final`` best G, ``curve_mean`` (mean of the best-so-far curve over the
+    generations) or ``g_at_steps`` (the best G within ``steps`` env steps)."""
+    if metric == "g_at_steps":
+        return g_at_steps(rows, steps)
+    return curve_score(best_so_far(rows), {"final": "final", "curve_mean": "mean"}[metric])
+
+
+def per_seed(runs: Runs, metric: str, steps: float | None = None) -> dict[str, np.ndarray]:
+    """{method: its runs' scores, in seed order}."""
+    return {
+        m: np.array([run_metric(r, metric, steps) for _, r in sorted(s.items())]) for m, s in runs.items()
+    }
+
+
+def final_env_steps(rows: list[dict[str, str]]) -> float:
+    return float(rows[-1]["env_steps"])
+
+
+def step_grid_curves(seeds: dict[int, list[dict[str, str]]], grid: np.ndarray) -> np.ndarray:
+    """(seeds, len(grid)) best G within each grid budget, every seed on the same env-step grid."""
+    return np.array([[g_at_steps(rows, b) for b in grid] for _, rows in sorted(seeds.items())])
+
+
+def bootstrap_mean_band(values: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """95% percentile-bootstrap band of the mean over seeds (axis 0), at every grid point."""
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(len(values), size=(BOOTSTRAP_RESAMPLES, len(values)))
+    means = values[idx].mean(axis=1)
+    return np.quantile(means, 0.025, axis=0), np.quantile(means, 0.975, axis=0)
+
+
+def plot_step_curves(runs: Runs, out: Path, title: str) -> None:
+    """Best G against env steps: each seed (thin), the mean over seeds and its bootstrap 95% band.
+    A method's grid spans the env steps where every one of its seeds has a result (from the costliest
+    first generation to the shortest run's end), so every point averages every seed."""
+    fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
+    for method, seeds in runs.items():
+        start = max(float(r[0]["env_steps"]) for r in seeds.values())
+        end = min(final_env_steps(r) for r in seeds.values())
+        grid = np.linspace(start, max(start, end), GRID_POINTS)
+        values = step_grid_curves(seeds, grid)
+        (line,) = ax.plot(grid, values.mean(0), label=f"{method} (n={len(values)})")
+        ax.plot(grid, values.T, color=line.get_color(), alpha=0.15, lw=0.7)
+        if len(values) > 1:
+            ax.fill_between(grid, *bootstrap_mean_band(values), color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("best G (mean, 95% bootstrap CI)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_save_figure(fig, out)
+
+
+def budgets_of(runs: Runs, primary: dict[str, Any] | None) -> list[float]:
+    """The budgets the report tabulates: 1e5, 1e6, 1e7 up to the longest run, the pre-registered
+    one, and the largest that every run reaches."""
+    ends = [final_env_steps(r) for seeds in runs.values() for r in seeds.values()]
+    found = {b for b in FIXED_BUDGETS if b <= max(ends)} | {min(ends)}
+    if primary is not None and primary["steps"] is not None:
+        found.add(float(primary["steps"]))
+    return sorted(found)
+
+
+def budget_table(runs: Runs, budgets: list[float]) -> list[dict[str, Any]]:
+    """Per method and budget: how many runs reached it, and the mean, s.e. and IQM of the best G
+    within it (a run that ended earlier counts with its final G: it spent less)."""
+    rows = []
+    for budget in budgets:
+        for method, x in per_seed(runs, "g_at_steps", budget).items():
+            reached = sum(final_env_steps(r) >= budget for r in runs[method].values())
+            x = x[~np.isnan(x)]
+            rows.append({
+                "env_steps": f"{budget:.3g}", "method": method, "runs": len(x), "runs_reaching": reached,
+                "mean": float(x.mean()) if len(x) else float("nan"),
+                "se": float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else float("nan"),
+                "iqm": iqm(x) if len(x) else float("nan"),
+            })  # fmt: skip
+    return rows
+
+
+def compare(x: np.ndarray, y: np.ndarray, test: str, alternative: str) -> dict[str, float]:
+    """Every effect size and test of ``x`` against the baseline's ``y``."""
+    diff, lo, hi = mean_difference_ci(x, y)
+    p_lo, p_hi = probability_of_improvement_ci(x, y)
+    p = mannwhitney_p(x, y, alternative) if test == "mannwhitney" else welch_p(x, y, alternative)
+    return {"mean": float(x.mean()), "baseline_mean": float(y.mean()), "mean_diff": diff, "diff_ci_low": lo,
+            "diff_ci_high": hi, "p_improvement": probability_of_improvement(x, y), "p_improvement_ci_low": p_lo,
+            "p_improvement_ci_high": p_hi, "p": p}  # fmt: skip
+
+
+def comparison_table(
+    values: dict[str, np.ndarray], baseline: str, methods: list[str], test: str, alternative: str
+) -> list[dict[str, Any]]:
+    """``methods`` against ``baseline``: effect sizes, the test's p and its Holm-adjusted p (the
+    methods are one family of comparisons with one baseline)."""
+    rows = [{"method": m, "runs": len(values[m]), **compare(values[m], values[baseline], test, alternative)}
+            for m in methods]  # fmt: skip
+    for row, adjusted in zip(rows, holm([r["p"] for r in rows]), strict=True):
+        row["p_holm"] = adjusted
+    return rows
+
+
+def migrant_fates(runs: Runs) -> list[dict[str, Any]]:
+    """Per method, over its seeds: how often a migrant was judged, and how often it became an elite,
+    a parent (selected) or was discarded (ERL's bookkeeping)."""
+    rows = []
+    for method, seeds in runs.items():
+        fates = [r.get("rl_fate") or "" for rows_ in seeds.values() for r in rows_]
+        judged = [f for f in fates if f]
+        if judged:
+            rows.append({"method": method, "judged": len(judged),
+                         **{f: judged.count(f) for f in FATES}})  # fmt: skip
+    return rows
+
+
+def _markdown(rows: list[dict[str, Any]]) -> list[str]:
+    cols = list(rows[0])
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(f"{v:.3g}" if isinstance(v, float) else str(v) for v in r.values()) + " |"
+              for r in rows]  # fmt: skip
+    return lines
+
+
+def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
+    """``summary.md``: the pre-registered test first (if the experiment declared one), then every other
+    comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV."""
+    from erl_sb3.experiment import check_primary
+
+    baseline = cfg.get("baseline", "ea_only")
+    primary = check_primary(cfg) if cfg.get("methods") else None
+    others = [m for m in runs if m != baseline]
+    lines = [f"# {cfg.get('name', out.parent.name)}: summary (baseline {baseline})", ""]
+    if primary is not None:
+        steps = primary["steps"]
+        missing = [m for m in [baseline, *primary["methods"]] if m not in runs]
+        lines += ["## Pre-registered test", "",
+                  f"Declared in the experiment config before the runs: {primary['metric']}"
+                  + (f" at {steps:.3g} env steps" if steps else "")
+                  + f", one {primary['test']} test per method ({primary['alternative']}) against {baseline}, "
+                  f"Holm-corrected over {len(primary['methods'])} comparisons, alpha {primary['alpha']}.", ""]  # fmt: skip
+        if missing:
+            lines += [f"Not computed: no runs of {missing}.", ""]
+        else:
+            values = per_seed(runs, primary["metric"], steps)
+            rows = comparison_table(
+                values, baseline, primary["methods"], primary["test"], primary["alternative"]
+            )
+            for r in rows:
+                r["significant"] = bool(r["p_holm"] < primary["alpha"])
+            _write_table(rows, out / "primary", "pre-registered test")
+            lines += [*_markdown(rows), ""]
+    lines += ["## Exploratory comparisons (not pre-registered)", "",
+              f"Final best G against {baseline}: two-sided Mann-Whitney U, Holm-corrected over these "
+              "comparisons; P(X > Y) is the probability of improvement with a 95% bootstrap CI; the CI on "
+              "the mean difference is Welch's.", ""]  # fmt: skip
+    if baseline in runs and others:
+        rows = comparison_table(per_seed(runs, "final"), baseline, others, "mannwhitney", "two-sided")
+        _write_table(rows, out / "comparisons", "exploratory comparisons")
+        lines += [*_markdown(rows), ""]
+    budgets = budget_table(runs, budgets_of(runs, primary))
+    _write_table(budgets, out / "budgets", "best G within each env-step budget")
+    lines += ["## Best G within each env-step budget", "", *_markdown(budgets), ""]
+    fates = migrant_fates(runs)
+    if fates:
+        _write_table(fates, out / "migrant_fates", "migrant fates")
+        lines += ["## Migrant fates (at the selection after each migration)", "", *_markdown(fates), ""]
+    text = "\n".join(lines)
+    atomic_write_bytes(out / "summary.md", text.encode())
+    return text
+
+
 def report(exp_dir: str | Path) -> Path:
     """Write the report of the experiment in ``exp_dir``; returns the report folder."""
     from erl_sb3.utils.runs import draw_policy
@@ -201,7 +379,8 @@ def report(exp_dir: str | Path) -> Path:
     exp_dir = Path(exp_dir)
     cfg_path = exp_dir / "experiment.yaml"
     cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
-    curves = load_curves(exp_dir)
+    runs = load_runs(exp_dir)
+    curves = curves_of(runs)
     if not curves:
         raise FileNotFoundError(f"{exp_dir}: no <method>/seed_<s>/metrics.csv found")
     baseline = cfg.get("baseline", "ea_only")
@@ -209,6 +388,8 @@ def report(exp_dir: str | Path) -> Path:
     out.mkdir(exist_ok=True)
     name = cfg.get("name", exp_dir.name)
     plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation")
+    plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps")
+    summary(runs, cfg, out)
     _write_table(
         final_table(curves, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"
     )
@@ -243,6 +424,7 @@ def _parse(argv: list[str]) -> Path:
 
 def _run(exp_dir: Path) -> None:
     out = report(exp_dir)
+    print((out / "summary.md").read_text())
     print((out / "final_scores.md").read_text())
     print(f"report written to {out}")
 

@@ -213,3 +213,13 @@ def test_fates_resume_exactly(tmp_path):
     merl.learn(3, callback=straight)
     MERL.load(tmp_path, device="cpu").learn(3, callback=resumed)
     assert rows_of(straight.rows) == rows_of(resumed.rows)
+
+
+def test_tensorboard_steps_are_env_steps(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    assert main([*RECORDED[:-2], "generations=3", "reward=l2", f"runs_dir={tmp_path}", "name=tb"]) == 0
+    events = EventAccumulator(str(tmp_path / "tb" / "tb")).Reload()
+    steps = [e.step for e in events.Scalars("merl/best_fitness")]
+    assert steps == [int(r["env_steps"]) for r in metrics(tmp_path / "tb" / "metrics.csv")]
+    assert steps == sorted(steps) and steps[0] > 0

@@ -130,11 +130,12 @@ class MetricsCSV:
 
     def write(self, row: Mapping[str, Any], logger: Any = None) -> None:
         """Append ``row`` (opened and closed per row: nothing is held open when a run stops); with an
-        SB3 ``logger``, also record it as ``merl/<key>`` at its generation."""
+        SB3 ``logger``, also record it as ``merl/<key>`` with the run's env steps as the step (cost,
+        not generations, is what methods are compared at)."""
         with open(self.path, "a", newline="") as f:
             csv.DictWriter(f, fieldnames=self.fields).writerow(row)
         if logger is not None:
             for key, value in row.items():
-                if key != "generation":
+                if key != "env_steps":
                     logger.record(f"merl/{key}", value)
-            logger.dump(step=row["generation"])
+            logger.dump(step=int(row["env_steps"]))

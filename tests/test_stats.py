@@ -1,0 +1,145 @@
+"""The comparison statistics against SciPy or hand-computed cases; the env-step budget rule; the
+pre-registered test's parsing and its place at the top of the report."""
+
+import csv
+import math
+import re
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from erl_sb3.config import ConfigError
+from erl_sb3.experiment import check_primary, load_experiment
+from erl_sb3.report import report, step_grid_curves
+from erl_sb3.utils.io import g_at_steps
+from erl_sb3.utils.runs import METRICS
+from erl_sb3.utils.stats import (
+    holm,
+    mannwhitney_p,
+    mean_difference_ci,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+)
+
+X = np.array([4.0, 6.0, 5.0, 5.0, 7.0, 6.0])
+Y = np.array([3.0, 4.0, 4.0, 2.0, 5.0, 5.0])
+
+
+def test_mann_whitney_is_scipys_with_ties():
+    for alternative in ("greater", "less", "two-sided"):
+        assert mannwhitney_p(X, Y, alternative) == stats.mannwhitneyu(X, Y, alternative=alternative).pvalue
+    assert math.isnan(mannwhitney_p(np.ones(3), np.ones(4)))  # every score equal: no test
+
+
+def test_probability_of_improvement_by_hand_and_as_u_over_nm():
+    # x = [1, 2], y = [1, 3]: pairs (1,1) tie, (1,3) loss, (2,1) win, (2,3) loss -> (0.5 + 1) / 4
+    assert probability_of_improvement(np.array([1.0, 2.0]), np.array([1.0, 3.0])) == 0.375
+    u = stats.mannwhitneyu(X, Y).statistic
+    assert probability_of_improvement(X, Y) == pytest.approx(u / (len(X) * len(Y)))
+    lo, hi = probability_of_improvement_ci(X, Y)
+    assert 0 <= lo <= probability_of_improvement(X, Y) <= hi <= 1
+    assert probability_of_improvement_ci(X, Y) == (lo, hi)  # seeded
+    assert probability_of_improvement_ci(np.full(4, 8.0), np.full(5, 6.0)) == (1.0, 1.0)
+
+
+def test_mean_difference_ci_is_welchs_interval():
+    diff, lo, hi = mean_difference_ci(X, Y)
+    assert diff == pytest.approx(X.mean() - Y.mean())
+    va, vb = X.var(ddof=1) / len(X), Y.var(ddof=1) / len(Y)
+    df = (va + vb) ** 2 / (va**2 / (len(X) - 1) + vb**2 / (len(Y) - 1))
+    half = stats.t.ppf(0.975, df) * math.sqrt(va + vb)
+    assert (lo, hi) == pytest.approx((diff - half, diff + half))
+
+
+def test_holm_by_hand():
+    # sorted 0.01, 0.03, 0.04 (m = 3): 3 * 0.01 = 0.03, max(0.03, 2 * 0.03) = 0.06, max(0.06, 0.04) = 0.06
+    assert holm([0.04, 0.01, 0.03]) == pytest.approx([0.06, 0.03, 0.06])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])  # capped at 1
+    adjusted = holm([0.02, float("nan"), 0.01])
+    assert (
+        adjusted[0] == pytest.approx(0.02) and math.isnan(adjusted[1]) and adjusted[2] == pytest.approx(0.02)
+    )
+
+
+def rows(env_steps, best):
+    return [{"env_steps": str(s), "best_fitness": str(b)} for s, b in zip(env_steps, best, strict=True)]
+
+
+def test_g_at_steps_is_the_best_so_far_within_the_budget():
+    r = rows([100, 250, 400], [2.0, 4.0, 3.0])
+    assert math.isnan(g_at_steps(r, 99))  # nothing finished within 99 steps
+    assert [g_at_steps(r, s) for s in (100, 249, 250, 399, 400, 10_000)] == [2.0, 2.0, 4.0, 4.0, 4.0, 4.0]
+    grid = step_grid_curves({0: r, 1: rows([50, 300], [1.0, 5.0])}, np.array([100.0, 300.0, 500.0]))
+    assert grid.tolist() == [[2.0, 4.0, 4.0], [1.0, 5.0, 5.0]]
+
+
+def test_primary_parsing_fills_defaults_and_refuses_bad_values():
+    cfg = load_experiment(["experiment=budget"])
+    primary = check_primary(cfg)
+    assert (
+        primary["metric"] == "g_at_steps" and primary["steps"] == 500000 and primary["test"] == "mannwhitney"
+    )
+    short = load_experiment(["experiment=budget", "primary={metric: final}"])
+    assert check_primary(short)["methods"] == [m for m in short["methods"] if m != "ea_only"]
+    assert check_primary(load_experiment(["experiment=paper"])) is None
+    for bad, message in [
+        ("primary={metric: auc}", "primary.metric='auc' is invalid"),
+        ("primary={metric: g_at_steps}", "primary.steps=None is invalid"),
+        ("primary={metric: final, steps: 100}", "primary.steps=100 is invalid"),
+        ("primary={metric: final, methods: [ea_only]}", "primary.methods=['ea_only'] is invalid"),
+        ("primary={metric: final, alpha: 1.5}", "primary.alpha=1.5 is invalid"),
+        ("primary={metric: final, test: ttest}", "primary.test='ttest' is invalid"),
+        ("primary={metric: final, tails: 1}", "unknown key 'tails' in primary"),
+    ]:
+        with pytest.raises((ConfigError, KeyError), match=re.escape(message)):
+            load_experiment(["experiment=budget", bad])
+
+
+def write_cell(root, method, seed, env_steps, best, fates):
+    d = root / method / f"seed_{seed}"
+    d.mkdir(parents=True)
+    with open(d / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=METRICS)
+        w.writeheader()
+        for g, (s, b, fate) in enumerate(zip(env_steps, best, fates, strict=True)):
+            w.writerow(
+                {k: 0 for k in METRICS}
+                | {"generation": g, "env_steps": s, "best_fitness": b, "rl_fate": fate}
+            )
+
+
+def test_report_states_the_pre_registered_test_first(tmp_path):
+    ea, merl = [3.0, 4.0, 4.0, 2.0, 5.0, 4.0], [5.0, 6.0, 5.0, 5.0, 7.0, 6.0]
+    for seed, (a, b) in enumerate(zip(ea, merl, strict=True)):
+        write_cell(tmp_path, "ea_only", seed, [1000, 2000], [1.0, a], ["", ""])
+        # MERL reaches its final G only at 3000 env steps: within 2000 it has 2.
+        write_cell(tmp_path, "merl", seed, [1000, 3000], [2.0, b], ["", "elite" if seed % 2 else "discarded"])
+    (tmp_path / "experiment.yaml").write_text(
+        "name: fixture\nbaseline: ea_only\nmethods: {ea_only: {}, merl: {}}\n"
+        "primary: {metric: g_at_steps, steps: 2000, test: mannwhitney, alternative: greater, alpha: 0.05}\n"
+    )
+    out = report(tmp_path)
+    text = (out / "summary.md").read_text()
+    assert text.index("## Pre-registered test") < text.index(
+        "## Exploratory comparisons (not pre-registered)"
+    )
+    with open(out / "primary.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    # Within 2000 steps MERL has G = 2 on every seed, below EA-only: not significant, as declared.
+    assert float(row["mean"]) == 2.0 and row["significant"] == "False"
+    assert float(row["p"]) == pytest.approx(stats.mannwhitneyu([2.0] * 6, ea, alternative="greater").pvalue)
+    with open(out / "comparisons.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert float(row["p"]) == pytest.approx(stats.mannwhitneyu(merl, ea).pvalue)
+    assert float(row["p_improvement"]) == pytest.approx(
+        probability_of_improvement(np.array(merl), np.array(ea))
+    )
+    with open(out / "migrant_fates.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert (row["judged"], row["elite"], row["selected"], row["discarded"]) == ("6", "3", "0", "3")
+    with open(out / "budgets.csv") as f:
+        budgets = {(r["env_steps"], r["method"]): r for r in csv.DictReader(f)}
+    assert float(budgets[("2e+03", "merl")]["mean"]) == 2.0  # the largest budget every run reaches
+    assert budgets[("2e+03", "merl")]["runs_reaching"] == "6"
+    assert (out / "env_step_curves.png").read_bytes()[:4] == b"\x89PNG"
