@@ -215,3 +215,14 @@ def yaml_load(text):
     import yaml
 
     return yaml.safe_load(text)
+
+
+def test_training_stopped_pickles_back_from_a_worker():
+    import pickle
+
+    from erl_sb3.train import TrainingStopped
+
+    err = pickle.loads(pickle.dumps(TrainingStopped(Path("runs/x"), 4, 15)))
+    assert isinstance(err, KeyboardInterrupt)
+    assert (err.run_dir, err.generation, err.signum) == (Path("runs/x"), 4, 15)
+    assert "resume=runs/x" in str(err)
