@@ -13,11 +13,12 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
+import signal
 import sys
 import tempfile
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
+from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
@@ -27,11 +28,15 @@ from tqdm import tqdm
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_path, load_mapping
-from erl_sb3.utils.io import atomic_write_bytes, read_metrics
+from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
 from erl_sb3.utils.stats import ALTERNATIVES
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
-                   "baseline", "evaluate", "progress", "primary"]  # fmt: skip
+                   "baseline", "evaluate", "progress", "primary", "retrain"]  # fmt: skip
+#: Train keys that may differ between a cell's run and a rerun of its experiment (how far and how it
+#: runs, not what it is).
+RUN_ONLY_KEYS = {"generations", "progress", "resume", "name", "runs_dir", "threads", "checkpoint_every",
+                 "device", "print_config"}  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,6 +55,7 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     path = Path(name) if name.endswith((".yaml", ".yml")) else config_path("experiment", name)
     cfg = load_mapping(path, "experiment")
     check_keys(f"experiment {name}", cfg, EXPERIMENT_KEYS)
+    cfg.setdefault("retrain", False)  # retrain=true: train again the cells whose settings changed
     for item in argv:
         if item.startswith("experiment="):
             continue
@@ -146,32 +152,90 @@ def _yaml_value(value: Any) -> str:
     )
 
 
+def run_finished(run_dir: Path, generations: int) -> bool:
+    """Whether a run wrote all ``generations`` rows and its best policy."""
+    metrics = run_dir / "metrics.csv"
+    return (
+        metrics.exists()
+        and len(read_metrics(metrics)) >= generations
+        and (run_dir / "best_policy.zip").exists()
+    )
+
+
 def cell_status(cell: Cell) -> str:
     """``done`` (every generation written and the best policy saved), ``stopped`` or ``new``."""
     run_dir = Path(cell.run_dir)
-    metrics = run_dir / "metrics.csv"
-    if not metrics.exists():
+    if not (run_dir / "metrics.csv").exists():
         return "new"
-    rows = len(read_metrics(metrics))
-    return "done" if rows >= cell.generations and (run_dir / "best_policy.zip").exists() else "stopped"
+    return "done" if run_finished(run_dir, cell.generations) else "stopped"
+
+
+def changed_settings(cell: Cell) -> dict[str, tuple[Any, Any]]:
+    """{dotted key: (what the cell was trained with, what the experiment now says)} for every
+    setting that differs, run-only keys aside; empty for a cell that has not run."""
+    saved = Path(cell.run_dir) / "config.yaml"
+    if not saved.exists():
+        return {}
+    old, new = _dotted(yaml.safe_load(saved.read_text())), _dotted(compose(cell.overrides))
+    # A key the cell's config lacks did not exist when it ran: not a change of its settings.
+    return {
+        k: (old[k], v)
+        for k, v in new.items()
+        if k.split(".")[0] not in RUN_ONLY_KEYS and k in old and old[k] != v
+    }
+
+
+def _dotted(cfg: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for key, value in cfg.items():
+        if isinstance(value, dict) and value:
+            out.update(_dotted(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def check_cells(cfg: dict[str, Any], cells: list[Cell]) -> list[Cell]:
+    """The cells whose settings changed since they ran. Without ``retrain`` they are refused,
+    naming each cell and key, so that a report never labels old runs with new settings."""
+    changed = {c: d for c in cells if (d := changed_settings(c))}
+    if changed and not cfg["retrain"]:
+        listing = "; ".join(
+            f"{c.method}/seed_{c.seed}: " + ", ".join(f"{k} {a!r} -> {b!r}" for k, (a, b) in d.items())
+            for c, d in list(changed.items())[:5]
+        )
+        more = f" (and {len(changed) - 5} more)" if len(changed) > 5 else ""
+        raise ConfigError(
+            f"{len(changed)} cells of {cfg['name']!r} ran with other settings: {listing}{more}. "
+            "Rerun with retrain=true to train them again, or give the experiment another name="
+        )
+    return list(changed)
+
+
+def plan_cell(cell: Cell) -> str:
+    """What running the cell will do: ``skipped`` (done), ``resumed`` (stopped, with a checkpoint)
+    or ``ran`` (from the start: new, or stopped before its first checkpoint, or RL-only)."""
+    from erl_sb3.utils.runs import CHECKPOINT
+
+    status = cell_status(cell)
+    if status == "done":
+        return "skipped"
+    return "resumed" if status == "stopped" and (Path(cell.run_dir) / CHECKPOINT).exists() else "ran"
 
 
 def run_cell(cell: Cell) -> tuple[str, int, str]:
     """Train one cell into its run directory (resuming a stopped MERL cell); returns its status."""
     from erl_sb3.train import parse_cli, train
-    from erl_sb3.utils.runs import CHECKPOINT
 
-    status = cell_status(cell)
-    if status == "done":
-        return cell.method, cell.seed, "skipped"
+    status = plan_cell(cell)
+    if status == "skipped":
+        return cell.method, cell.seed, status
     run_dir = Path(cell.run_dir)
-    cfg = parse_cli(list(cell.overrides))
-    if status == "stopped" and cfg["algorithm"] == "merl" and (run_dir / CHECKPOINT).exists():
+    if status == "resumed":
         cfg = parse_cli([f"resume={run_dir}", f"generations={cell.generations}", "progress=false"])
-        status = "resumed"
     else:
         shutil.rmtree(run_dir, ignore_errors=True)
-        status = "ran"
+        cfg = parse_cli(list(cell.overrides))
     cfg["threads"] = cfg["threads"] or 1  # one core per cell: the cells are the parallelism
     train(cfg)
     return cell.method, cell.seed, status
@@ -200,30 +264,121 @@ def run_cell_remote(cell: Cell, files: dict[str, bytes]) -> tuple[tuple[str, int
         return result, _pack(local)
 
 
+class ExperimentStopped(KeyboardInterrupt):
+    """The driver was stopped by a signal; every running cell wrote its checkpoint first."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"experiment stopped by signal {signum}; rerun to resume")
+        self.exit_status = 128 + signum  # the shell's convention: 130 for SIGINT, 143 for SIGTERM
+
+    def __reduce__(self) -> tuple[type, tuple[int]]:
+        return type(self), (self.exit_status - 128,)
+
+
 def run_experiment(cfg: dict[str, Any]) -> list[tuple[str, int, str]]:
-    """Run every cell of the experiment; returns (method, seed, status) per cell."""
+    """Run every cell of the experiment; returns (method, seed, status) per cell, the status one of
+    ``skipped``, ``ran``, ``resumed`` or ``failed``. One driver at a time per experiment folder."""
     cells = make_cells(cfg)
     root = Path(cfg["runs_dir"]) / cfg["name"]
-    root.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(root / "experiment.yaml", to_yaml(cfg).encode())
-    todo = [c for c in cells if cell_status(c) != "done"]
-    results = [(c.method, c.seed, "skipped") for c in cells if c not in todo]
-    bar = tqdm(total=len(cells), initial=len(results), desc=cfg["name"], unit="cell",
-               disable=not cfg["progress"], file=sys.stderr)  # fmt: skip
+    with run_lock(root):
+        for cell in check_cells(cfg, cells):  # retrain=true: these start again
+            shutil.rmtree(cell.run_dir)
+        atomic_write_bytes(root / "experiment.yaml", to_yaml(cfg).encode())
+        todo = [c for c in cells if cell_status(c) != "done"]
+        results = [(c.method, c.seed, "skipped") for c in cells if c not in todo]
+        bar = tqdm(total=len(cells), initial=len(results), desc=cfg["name"], unit="cell",
+                   disable=not cfg["progress"], file=sys.stderr)  # fmt: skip
+        try:
+            if cfg["executor"] == "ray":
+                results += _run_ray(todo, bar)
+            else:
+                results += _run_local(todo, cfg["workers"] or os.cpu_count() or 1, bar)
+        finally:
+            bar.close()
+    return results
+
+
+#: A cell process's exit status after a signal stopped it (checkpoint written).
+STOPPED_EXIT = 3
+
+
+def _cell_main(cell: Cell, driver: int) -> None:
+    """One cell in its own process. It sits in a process group of its own, so that a Ctrl-C reaches
+    the driver alone, which then tells every cell once; on Linux the kernel sends it SIGTERM if the
+    driver dies (PR_SET_PDEATHSIG), so no cell outlives its driver."""
+    from erl_sb3.train import TrainingStopped
+
+    os.setpgrp()
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    if os.getppid() != driver:  # the driver died before the line above
+        sys.exit(STOPPED_EXIT)
     try:
-        if cfg["executor"] == "ray":
-            results += _run_ray(todo, bar)
-        else:
-            workers = cfg["workers"] or os.cpu_count() or 1
-            with ProcessPoolExecutor(
-                max_workers=min(workers, max(len(todo), 1)), mp_context=get_context("spawn")
-            ) as pool:
-                futures = [pool.submit(run_cell, c) for c in todo]
-                for future in as_completed(futures):
-                    results.append(future.result())
-                    bar.update()
+        run_cell(cell)
+    except TrainingStopped:
+        sys.exit(STOPPED_EXIT)
+
+
+class _DriverStop:
+    """The driver's SIGINT/SIGTERM: the first stops new cells and tells each running cell once to
+    checkpoint and stop; a second stops them at once (every run file is written atomically)."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self.now = False
+        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.now = self.signal is not None
+        self.signal = self.signal or signum
+
+    def restore(self) -> None:
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+
+
+def _run_local(cells: list[Cell], workers: int, bar: tqdm) -> list[tuple[str, int, str]]:
+    """At most ``workers`` cells at a time, each in a fresh process; a cell whose process fails or is
+    killed is reported ``failed`` and the others go on."""
+    ctx = get_context("spawn")
+    pending, running, results = list(cells), {}, []
+    stop = _DriverStop()
+    told = False
+    try:
+        while running or (pending and stop.signal is None):
+            while pending and len(running) < workers and stop.signal is None:
+                cell = pending.pop(0)
+                proc = ctx.Process(
+                    target=_cell_main, args=(cell, os.getpid()), name=f"{cell.method}/seed_{cell.seed}"
+                )
+                planned = plan_cell(cell)
+                proc.start()
+                running[proc.sentinel] = (proc, cell, planned)
+            if stop.signal is not None and not told:
+                for proc, _, _ in running.values():
+                    os.kill(proc.pid, signal.SIGTERM)
+                told = True
+            if stop.now:
+                break
+            for sentinel in wait(list(running), timeout=0.2):
+                proc, cell, planned = running.pop(sentinel)
+                proc.join()
+                status = {0: planned, STOPPED_EXIT: "stopped"}.get(proc.exitcode, "failed")
+                if status == "failed":
+                    tqdm.write(
+                        f"cell {proc.name} failed (exit status {proc.exitcode}); the other cells go on"
+                    )
+                results.append((cell.method, cell.seed, status))
+                bar.update()
     finally:
-        bar.close()
+        stop.restore()
+        for proc, _, _ in running.values():  # only after a second signal or an error in this loop
+            proc.kill()
+            proc.join()
+    if stop.signal is not None:
+        raise ExperimentStopped(stop.signal)
     return results
 
 
@@ -262,14 +417,19 @@ def _fix_paths(run_dir: Path) -> None:
 
 def _parse(argv: list[str]) -> dict[str, Any]:
     cfg = load_experiment(argv)
-    make_cells(cfg)  # validates every cell's train config
+    check_cells(cfg, make_cells(cfg))  # validates every cell's train config and what it ran with
     return cfg
 
 
-def _run(cfg: dict[str, Any]) -> None:
+def _run(cfg: dict[str, Any]) -> int:
     results = run_experiment(cfg)
-    counts = {s: sum(r[2] == s for r in results) for s in ("ran", "resumed", "skipped")}
+    counts = {s: sum(r[2] == s for r in results) for s in ("ran", "resumed", "skipped", "failed")}
     print(f"{len(results)} cells: {counts}; results in {Path(cfg['runs_dir']) / cfg['name']}")
+    failed = [f"{m}/seed_{s}" for m, s, status in results if status == "failed"]
+    if failed:
+        print(f"failed cells (rerun to retry them): {failed}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

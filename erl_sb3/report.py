@@ -72,6 +72,24 @@ def load_runs(exp_dir: Path) -> dict[str, dict[int, list[dict[str, str]]]]:
     return runs
 
 
+def unfinished_cells(exp_dir: Path, runs: dict[str, dict[int, Any]], cfg: dict[str, Any]) -> list[str]:
+    """``method/seed_<s>`` of every cell that has not written all its generations and its best
+    policy, as the experiment config (``experiment.yaml``) sets them; none without one."""
+    from erl_sb3.experiment import run_finished
+
+    if "generations" not in cfg:
+        return []
+    methods = cfg.get("methods") or {}
+    return [
+        f"{m}/seed_{s}"
+        for m, seeds in runs.items()
+        for s in seeds
+        if not run_finished(
+            exp_dir / m / f"seed_{s}", (methods.get(m) or {}).get("generations", cfg["generations"])
+        )
+    ]
+
+
 def curves_of(runs: dict[str, dict[int, list[dict[str, str]]]]) -> dict[str, dict[int, np.ndarray]]:
     """{method: {seed: best-so-far G per generation}}."""
     return {m: {s: best_so_far(rows) for s, rows in seeds.items()} for m, seeds in runs.items()}
@@ -333,6 +351,13 @@ def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
     primary = check_primary(cfg) if cfg.get("methods") else None
     others = [m for m in runs if m != baseline]
     lines = [f"# {cfg.get('name', out.parent.name)}: summary (baseline {baseline})", ""]
+    if cfg.get("unfinished"):
+        how = (
+            "included, as they stand"
+            if cfg["include_unfinished"]
+            else "left out (include_unfinished=true counts them)"
+        )
+        lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
     if primary is not None:
         steps = primary["steps"]
         missing = [m for m in [baseline, *primary["methods"]] if m not in runs]
@@ -372,21 +397,32 @@ def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
     return text
 
 
-def report(exp_dir: str | Path) -> Path:
-    """Write the report of the experiment in ``exp_dir``; returns the report folder."""
+def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
+    """Write the report of the experiment in ``exp_dir``; returns the report folder. Unfinished
+    cells are left out of every figure and statistic (and named in ``summary.md``) unless
+    ``include_unfinished``."""
     from erl_sb3.utils.runs import draw_policy
 
     exp_dir = Path(exp_dir)
     cfg_path = exp_dir / "experiment.yaml"
     cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
     runs = load_runs(exp_dir)
+    unfinished = unfinished_cells(exp_dir, runs, cfg)
+    if unfinished and not include_unfinished:
+        for cell in unfinished:
+            method, seed = cell.split("/seed_")
+            del runs[method][int(seed)]
+        runs = {m: seeds for m, seeds in runs.items() if seeds}
     curves = curves_of(runs)
     if not curves:
-        raise FileNotFoundError(f"{exp_dir}: no <method>/seed_<s>/metrics.csv found")
+        raise FileNotFoundError(
+            f"{exp_dir}: no finished <method>/seed_<s> cell (include_unfinished=true shows the rest)"
+        )
     baseline = cfg.get("baseline", "ea_only")
     out = exp_dir / "report"
     out.mkdir(exist_ok=True)
     name = cfg.get("name", exp_dir.name)
+    cfg = {**cfg, "unfinished": unfinished, "include_unfinished": include_unfinished}
     plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation")
     plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps")
     summary(runs, cfg, out)
@@ -414,17 +450,21 @@ def report(exp_dir: str | Path) -> Path:
     return out
 
 
-def _parse(argv: list[str]) -> Path:
-    if len(argv) != 1:
-        raise ValueError("usage: python -m erl_sb3.report runs/<experiment>")
-    if not load_curves(Path(argv[0])):
-        raise FileNotFoundError(f"{argv[0]}: no <method>/seed_<s>/metrics.csv found")
-    return Path(argv[0])
+def _parse(argv: list[str]) -> tuple[Path, bool]:
+    options = {"include_unfinished=true": True, "include_unfinished=false": False}
+    flags = [a for a in argv if a in options]
+    dirs = [a for a in argv if a not in options]
+    if len(dirs) != 1:
+        raise ValueError("usage: python -m erl_sb3.report runs/<experiment> [include_unfinished=true]")
+    if not load_curves(Path(dirs[0])):
+        raise FileNotFoundError(f"{dirs[0]}: no <method>/seed_<s>/metrics.csv found")
+    return Path(dirs[0]), any(options[f] for f in flags)
 
 
-def _run(exp_dir: Path) -> None:
-    out = report(exp_dir)
-    print((out / "summary.md").read_text())
+def _run(parsed: tuple[Path, bool]) -> None:
+    exp_dir, include_unfinished = parsed
+    out = report(exp_dir, include_unfinished)
+    print((out / "summary.md").read_text())  # its first lines name any unfinished cells
     print((out / "final_scores.md").read_text())
     print(f"report written to {out}")
 

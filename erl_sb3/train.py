@@ -25,11 +25,12 @@ from erl_sb3.config import ConfigError, check_keys, compose, to_yaml
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
 from erl_sb3.merl.learners import make_learner
+from erl_sb3.merl.merl import read_checkpoint
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.io import atomic_write_bytes
+from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.runs import CHECKPOINT, DQN_KEYS, make_model, resolve_device
 
 RESUME_KEYS = {"resume", "generations", "progress", "checkpoint_every", "device", "print_config"}
@@ -51,15 +52,30 @@ class TrainingStopped(KeyboardInterrupt):
 
 
 def run_directory(cfg: dict[str, Any]) -> Path:
+    """The run's directory; a new run never takes one that already holds a run's files."""
     if cfg.get("resume"):
         return Path(cfg["resume"])
     name = cfg["name"] or f"{cfg['reward']['name']}-seed{cfg['seed']}-{datetime.now():%Y%m%d-%H%M%S-%f}"
     run_dir = Path(cfg["runs_dir"]) / name
-    if (run_dir / CHECKPOINT).exists():
+    if (run_dir / CHECKPOINT).exists() or (run_dir / "metrics.csv").exists():
         raise FileExistsError(
             f"{run_dir} already holds a run: continue it with resume={run_dir}, or pick another name"
         )
     return run_dir
+
+
+def resume_checkpoint(cfg: dict[str, Any]) -> dict[str, Any] | None:
+    """The checkpoint a ``resume=`` run continues from, read and checked before anything is written;
+    None for a new run. A run directory without one is refused: resuming would start it over."""
+    if not cfg.get("resume"):
+        return None
+    path = Path(cfg["resume"]) / CHECKPOINT
+    if not path.exists():
+        raise FileNotFoundError(
+            f"resume={cfg['resume']}: there is no {CHECKPOINT} to continue from (its metrics.csv and "
+            "best_policy.zip would be overwritten): rerun under a new name, or restore the checkpoint"
+        )
+    return read_checkpoint(path, resolve_device(cfg["device"]))
 
 
 def build(cfg: dict[str, Any]) -> MERL:
@@ -80,15 +96,20 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
     ``fn(merl, row)``) runs after each generation's row is written; returning False stops the run
     there, with its checkpoint and best policy written."""
     run_dir = run_directory(cfg)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
-    if cfg["algorithm"] == "dqn":
-        return train_dqn(cfg, run_dir)
+    ckpt = resume_checkpoint(cfg)
+    with run_lock(run_dir):
+        atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
+        if cfg["algorithm"] == "dqn":
+            return train_dqn(cfg, run_dir)
+        return _train_merl(cfg, run_dir, ckpt, callback)
+
+
+def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None, callback: Any) -> Path:
     if cfg["threads"]:
         torch.set_num_threads(cfg["threads"])
     merl = build(cfg)
-    if (run_dir / CHECKPOINT).exists():
-        merl.restore(run_dir / CHECKPOINT)
+    if ckpt is not None:
+        merl.restore(ckpt)
     stop = StopOnSignal()
     callbacks = [MetricsCallback(run_dir), CallbackList(callback),
                  CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"]), stop]  # fmt: skip
@@ -149,8 +170,12 @@ def validate(cfg: dict[str, Any]) -> None:
 def _parse(argv: list[str]) -> dict[str, Any]:
     cfg = parse_cli(argv)
     validate(cfg)
-    if not cfg.get("resume") and not cfg["print_config"]:
-        run_directory(cfg)  # refuses to overwrite an existing run
+    if not cfg["print_config"]:
+        run_dir = run_directory(cfg)  # refuses to overwrite an existing run
+        resume_checkpoint(cfg)  # refuses a missing or damaged checkpoint
+        if run_dir.exists():
+            with run_lock(run_dir):  # refuses a run that another process writes
+                pass
     return cfg
 
 

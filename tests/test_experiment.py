@@ -2,13 +2,21 @@
 
 import csv
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from scipy import stats
 
 from erl_sb3.experiment import load_experiment, main, make_cells, run_experiment, seeds_of
 from erl_sb3.report import final_table, load_curves, report
+from erl_sb3.utils.io import read_metrics
 from erl_sb3.utils.runs import METRICS
 
 TINY = {"ea.population_size": 4, "ea.elites": 1, "dqn.gradient_steps": 5, "dqn.buffer_size": 10000, "dqn.batch_size": 32,
@@ -165,3 +173,149 @@ def test_ray_executor_on_a_local_instance(tmp_path):
             local_rows = (local / "paper" / method / f"seed_{seed}" / "metrics.csv").read_text().splitlines()
             # The same numbers wherever a cell ran (the last two columns are wall times).
             assert [r.rsplit(",", 2)[0] for r in ray_rows] == [r.rsplit(",", 2)[0] for r in local_rows]
+
+
+def _driver(tmp_path, *extra):
+    """An experiment driver in a session of its own (so a Ctrl-C can go to its process group)."""
+    train = "train={" + ", ".join(f"{k}: {v}" for k, v in TINY.items()) + ", checkpoint_every: 100000}"
+    args = ["experiment=paper", "seeds=2", "generations=100000", f"runs_dir={tmp_path}", "workers=2",
+            "progress=false", train, METHODS, *extra]  # fmt: skip
+    return subprocess.Popen([sys.executable, "-m", "erl_sb3.experiment", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+
+
+def _wait_for_rows(root, cells, rows, timeout=240):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        counts = [
+            len(read_metrics(p)) if p.exists() else 0 for p in (root / c / "metrics.csv" for c in cells)
+        ]
+        if min(counts) >= rows:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"cells did not reach {rows} rows: {counts}")
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}").exists() and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
+
+
+CELLS = ["ea_only/seed_0", "ea_only/seed_1", "merl_l1/seed_0", "merl_l1/seed_1"]
+
+
+@pytest.mark.parametrize(("how", "status"), [("ctrl-c", 130), ("sigterm", 143)])
+def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(tmp_path, how, status):
+    root = tmp_path / "paper"
+    driver = _driver(tmp_path)
+    _wait_for_rows(root, CELLS[:2], 2)  # two cells run at a time: the first two
+    pids = [int((root / c / ".lock").read_text()) for c in CELLS[:2]]
+    t0 = time.time()
+    if how == "ctrl-c":
+        os.killpg(driver.pid, signal.SIGINT)  # what a terminal sends to the foreground group
+    else:
+        driver.send_signal(signal.SIGTERM)  # what kill or a batch scheduler sends the driver
+    out, err = driver.communicate(timeout=120)
+    assert driver.returncode == status, err
+    assert time.time() - t0 < 60
+    assert (
+        err.strip().splitlines()[-1]
+        == "experiment stopped: the running cells wrote checkpoints; rerun to resume"
+    )
+    assert "Traceback" not in err
+    time.sleep(0.5)
+    assert not [p for p in pids if _alive(p)]  # no cell outlives the driver
+    for c in CELLS[:2]:
+        ckpt = torch.load(root / c / "checkpoint.pt", weights_only=False)
+        assert ckpt["generation"] == len(read_metrics(root / c / "metrics.csv")) >= 2
+    assert not (root / CELLS[2] / "metrics.csv").exists()  # no new cell started after the signal
+
+
+def test_cells_die_with_a_killed_driver(tmp_path):
+    root = tmp_path / "paper"
+    driver = _driver(tmp_path)
+    _wait_for_rows(root, CELLS[:2], 2)
+    pids = [int((root / c / ".lock").read_text()) for c in CELLS[:2]]
+    driver.kill()
+    driver.communicate(timeout=60)
+    deadline = time.time() + 60
+    while time.time() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.2)
+    assert not [p for p in pids if _alive(p)]
+    for c in CELLS[:2]:  # they were told (SIGTERM) and checkpointed on the way out
+        assert torch.load(root / c / "checkpoint.pt", weights_only=False)["generation"] >= 2
+
+
+def test_a_failing_cell_fails_alone(tmp_path, monkeypatch, capsys):
+    (tmp_path / "broken_reward.py").write_text(BROKEN_REWARD)
+    monkeypatch.syspath_prepend(str(tmp_path))  # spawned cells get the driver's sys.path
+    methods = "methods={ea_only: {reward: none}, broken: {reward: 'broken_reward:Broken'}}"
+    assert main(["experiment=paper", "seeds=1", "generations=2", f"runs_dir={tmp_path}", "workers=2",
+                 "progress=false", "train={" + ", ".join(f"{k}: {v}" for k, v in TINY.items()) + "}",
+                 methods]) == 1  # fmt: skip
+    captured = capsys.readouterr()
+    assert "failed cells (rerun to retry them): ['broken/seed_0']" in captured.err
+    assert "'failed': 1" in captured.out and "'ran': 1" in captured.out
+    assert (tmp_path / "paper" / "ea_only" / "seed_0" / "best_policy.zip").exists()
+
+
+BROKEN_REWARD = """
+from erl_sb3.rewards import RewardFunction
+
+
+class Broken(RewardFunction):
+    name = "broken"
+
+    def compute(self, sim, prev, actions, state):
+        raise RuntimeError("this plugin is broken")
+"""
+
+
+def test_a_second_driver_of_one_experiment_is_refused(tmp_path):
+    from erl_sb3.utils.io import run_lock
+
+    with run_lock(tmp_path / "paper"):
+        child = subprocess.run([sys.executable, "-c", "import sys; from erl_sb3.experiment import main; "
+                                f"sys.exit(main(['experiment=paper', 'runs_dir={tmp_path}', 'seeds=1']))"],
+                               capture_output=True, text=True)  # fmt: skip
+    assert child.returncode != 0 and "is being written by another process" in child.stderr
+
+
+def test_a_rerun_with_changed_settings_is_refused_unless_retrain(tmp_path, capsys):
+    run_experiment(tiny_experiment(tmp_path, "seeds=1"))
+    changed = "methods={ea_only: {reward: none, ea.mutation_strength: 0.3}, merl_l1: {reward: l1}}"
+    args = ["experiment=paper", "seeds=1", "generations=2", f"runs_dir={tmp_path}", "workers=2", "progress=false",
+            "train={" + ", ".join(f"{k}: {v}" for k, v in TINY.items()) + "}", changed]  # fmt: skip
+    before = (tmp_path / "paper" / "experiment.yaml").read_bytes()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert (
+        "1 cells of 'paper' ran with other settings: ea_only/seed_0: ea.mutation_strength 0.5 -> 0.3" in err
+    )
+    assert "retrain=true" in err
+    assert (tmp_path / "paper" / "experiment.yaml").read_bytes() == before  # nothing written
+    results = run_experiment(load_experiment([*args, "retrain=true"]))
+    assert sorted(results) == [("ea_only", 0, "ran"), ("merl_l1", 0, "skipped")]
+    assert main(args) == 0  # now every cell matches its settings
+
+
+def test_report_leaves_unfinished_cells_out_unless_asked(tmp_path, capsys):
+    run_experiment(tiny_experiment(tmp_path, "seeds=2", "methods={ea_only: {reward: none}}"))
+    root = tmp_path / "paper"
+    short = root / "ea_only" / "seed_1" / "metrics.csv"
+    rows = short.read_text().splitlines()
+    short.write_text("\n".join(rows[:2]) + "\n")  # cut to 1 of 2 generations
+    report(root)
+    text = (root / "report" / "summary.md").read_text()
+    assert "**1 unfinished cells left out (include_unfinished=true counts them):** ea_only/seed_1" in text
+    with open(root / "report" / "final_scores.csv") as f:
+        assert [r["runs"] for r in csv.DictReader(f)] == ["1"]
+    from erl_sb3.report import main as report_main
+
+    assert report_main([str(root), "include_unfinished=true"]) == 0
+    assert "unfinished cells included, as they stand" in capsys.readouterr().out
+    with open(root / "report" / "final_scores.csv") as f:
+        assert [r["runs"] for r in csv.DictReader(f)] == ["2"]

@@ -226,3 +226,45 @@ def test_training_stopped_pickles_back_from_a_worker():
     assert isinstance(err, KeyboardInterrupt)
     assert (err.run_dir, err.generation, err.signum) == (Path("runs/x"), 4, 15)
     assert "resume=runs/x" in str(err)
+
+
+def test_resume_without_a_checkpoint_is_refused_and_nothing_is_touched(tmp_path, capsys):
+    run_dir = run(tmp_path, "r", "generations=2")
+    (run_dir / "checkpoint.pt").unlink()
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
+    assert main([f"resume={run_dir}", "generations=3"]) == 2
+    assert "there is no checkpoint.pt to continue from" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == before
+    # A new run under that name is refused too: its metrics.csv would be overwritten.
+    assert main([*TINY, f"runs_dir={tmp_path}", "name=r", "generations=1"]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("damage", [b"", b"not a checkpoint", None])
+def test_a_damaged_checkpoint_is_named_and_nothing_is_touched(tmp_path, capsys, damage):
+    run_dir = run(tmp_path, "r", "generations=2")
+    ckpt = run_dir / "checkpoint.pt"
+    data = ckpt.read_bytes()
+    ckpt.write_bytes(data[: len(data) // 2] if damage is None else damage)  # truncated, empty, garbage
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
+    assert main([f"resume={run_dir}", "generations=3"]) == 2
+    err = capsys.readouterr().err
+    assert f"{ckpt} cannot be read" in err and "Traceback" not in err
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == before
+
+
+def test_a_second_writer_of_one_run_directory_is_refused(tmp_path, capsys):
+    from erl_sb3.utils.io import RunLockedError, run_lock
+
+    run_dir = run(tmp_path, "r", "generations=1")
+    with run_lock(run_dir):  # this process writes it now
+        child = subprocess.run([sys.executable, "-m", "erl_sb3.train", f"resume={run_dir}", "generations=2"],
+                               capture_output=True, text=True)  # fmt: skip
+        assert child.returncode == 2 and "is being written by another process" in child.stderr
+        assert f"pid {os.getpid()}" in child.stderr
+    # A lock whose holder died is taken over (the kernel dropped it with the process).
+    subprocess.run([sys.executable, "-c", f"import fcntl, os; f = open({str(run_dir / '.lock')!r}, 'a');"
+                    "fcntl.flock(f, fcntl.LOCK_EX); os._exit(0)"], check=True)  # fmt: skip
+    assert main([f"resume={run_dir}", "generations=2"]) == 0
+    with pytest.raises(RunLockedError), run_lock(run_dir), run_lock(run_dir):
+        pass

@@ -9,6 +9,7 @@ SIGINT/SIGTERM are callbacks like any other, so the loop itself knows none of th
 from __future__ import annotations
 
 import signal
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -135,9 +136,14 @@ class StopOnSignal(MERLCallback):
         self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def _handle(self, signum: int, frame: Any) -> None:
+        now = time.monotonic()
         if self.signal is not None:
+            # The same signal again within a second is one request delivered twice (the kernel's
+            # parent-death signal, which an experiment's cells use, comes so), not a second one.
+            if signum == self.signal and now - self._first < 1.0:
+                return
             raise KeyboardInterrupt
-        self.signal = signum
+        self.signal, self._first = signum, now
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
         return self.signal is None

@@ -268,7 +268,7 @@ class MERL:
         """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. A reward or
         learner that could not be pickled must be given again."""
         path = Path(run_dir) / CHECKPOINT
-        ckpt = _read_checkpoint(path, get_device(device))
+        ckpt = read_checkpoint(path, get_device(device))
         settings = ckpt.get("settings")
         if settings is None:
             raise ValueError(
@@ -289,7 +289,7 @@ class MERL:
     def restore(self, checkpoint: str | Path | dict[str, Any]) -> None:
         """Continue from a checkpoint (a path or its loaded dict; format 1 or 2) of a run with this
         MERL's settings: the DQN, its buffer, the population, the counters and every generator."""
-        ckpt = checkpoint if isinstance(checkpoint, dict) else _read_checkpoint(Path(checkpoint), self.device)
+        ckpt = checkpoint if isinstance(checkpoint, dict) else read_checkpoint(Path(checkpoint), self.device)
         built = self.model
         self.model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=built.get_env(), device=self.device)
         # A format-1 zip has SB3's default gradient_steps (1): the learner's is this MERL's setting.
@@ -331,10 +331,19 @@ def _picklable(obj: Any) -> Any:
     return obj
 
 
-def _read_checkpoint(path: Path, device: Any) -> dict[str, Any]:
+def read_checkpoint(path: Path, device: Any = "cpu") -> dict[str, Any]:
+    """The checkpoint at ``path``; a missing, corrupt or too new file is an error that names it."""
     if not path.exists():
         raise FileNotFoundError(f"{path}: no checkpoint there")
-    ckpt = torch.load(path, weights_only=False, map_location=device)
+    try:
+        ckpt = torch.load(path, weights_only=False, map_location=device)
+    except Exception as e:  # torch raises RuntimeError, pickle UnpicklingError or EOFError, by damage
+        raise ValueError(
+            f"{path} cannot be read ({type(e).__name__}: {e}): it is damaged or not a checkpoint; "
+            "restore it from a copy, or delete the run directory to start again"
+        ) from e
+    if not isinstance(ckpt, dict) or "population" not in ckpt:
+        raise ValueError(f"{path} is not an erl_sb3 checkpoint")
     if ckpt.get("format", 1) > CHECKPOINT_FORMAT:
         raise ValueError(
             f"{path} has checkpoint format {ckpt['format']}, newer than this erl_sb3 reads "

@@ -20,7 +20,8 @@ def run_cli(
 ) -> int:
     """``--help`` prints ``doc``; ``parse(argv)`` checks the input (its user errors exit 2); then
     ``run(parsed)`` does the work, outside that net so that real bugs keep their tracebacks. A
-    stop by SIGINT/SIGTERM (checkpoints written) prints ``stopped`` and exits 0."""
+    stop by SIGINT/SIGTERM (checkpoints written) prints ``stopped`` and exits with the stop's
+    ``exit_status`` (0 for a single run, 128 + the signal for an experiment)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if {"-h", "--help"} & set(argv):
         print(doc)
@@ -34,4 +35,4 @@ def run_cli(
         return run(parsed) or 0
     except KeyboardInterrupt as e:
         print(stopped.format(e), file=sys.stderr)
-        return 0
+        return getattr(e, "exit_status", 0)

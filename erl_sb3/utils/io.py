@@ -38,6 +38,38 @@ def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
         raise
 
 
+class RunLockedError(FileExistsError):
+    """Another live process is writing this run directory."""
+
+
+@contextmanager
+def run_lock(directory: str | Path) -> Iterator[None]:
+    """Hold ``directory/.lock`` while the block runs, so that two processes never write one run. It
+    is an ``flock``: the kernel drops it when its process dies, so a dead writer's lock is simply
+    taken over. A second writer gets :class:`RunLockedError` naming the holder's pid."""
+    import fcntl
+
+    path = Path(directory) / ".lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "unknown"
+            raise RunLockedError(
+                f"{directory} is being written by another process (pid {holder}): wait for it or stop it"
+            ) from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (``atomic_open``)."""
     with atomic_open(path) as f:
