@@ -4,7 +4,7 @@ scenario: paper_flags   # the paper scenario, task completion flags observed (sc
 algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
-name: null            # run directory name under runs_dir; default: <reward>-<scenario>-seed<seed>-<timestamp>
+name: null            # run directory name under runs_dir; default: <reward>-seed<seed>-<timestamp>
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)
 device: cpu           # cpu, cuda, cuda:1, or auto

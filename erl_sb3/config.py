@@ -15,7 +15,14 @@ from typing import Any
 
 import yaml
 
-from erl_sb3.utils.config_files import check_keys, config_dir, config_path, load_mapping, unknown_key_error
+from erl_sb3.utils.config_files import (
+    check_keys,
+    config_dir,
+    config_options,
+    config_path,
+    load_mapping,
+    unknown_key_error,
+)
 
 GROUPS = ("reward", "scenario")
 
@@ -126,6 +133,10 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
         key = key.lstrip("+")
         value = raw if key in GROUPS and ":" in raw else _parse(raw)
         if key in GROUPS and not add:
+            if value in (None, ""):
+                options = ", ".join(config_options(key))
+                plugin = " or module:Class" if key == "reward" else ""
+                raise ConfigError(f"{key}={raw} is empty: give one of {options}, a YAML file{plugin}")
             cfg[key] = value  # selected now, loaded below, before dotted overrides
         else:
             pending.append((key, value, add))

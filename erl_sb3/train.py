@@ -31,7 +31,7 @@ from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
-from erl_sb3.utils.runs import CHECKPOINT, DQN_KEYS, make_model, resolve_device
+from erl_sb3.utils.runs import CHECKPOINT, check_dqn, make_model, resolve_device
 
 RESUME_KEYS = {"resume", "generations", "progress", "checkpoint_every", "device", "print_config"}
 
@@ -150,7 +150,7 @@ def validate(cfg: dict[str, Any]) -> None:
     """Build every configured piece once, so a bad value fails before any file is written."""
     check_keys("config", cfg, compose([]).keys())
     EAConfig(**_checked("ea", cfg["ea"], EAConfig))
-    check_keys("dqn", cfg["dqn"], DQN_KEYS)
+    check_dqn(cfg["dqn"])
     make_learner(cfg["ea"]["rl_learner"])
     if cfg["algorithm"] not in ("merl", "dqn"):
         raise ConfigError(
@@ -162,6 +162,11 @@ def validate(cfg: dict[str, Any]) -> None:
     make_scenario(cfg["scenario"])
     make_reward(cfg["reward"])
     resolve_device(cfg["device"])
+    threads = cfg["threads"]
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise ConfigError(
+            f"threads={threads!r} is invalid: expected null (torch's default) or an integer >= 1"
+        )
     for key in ("generations", "checkpoint_every", "seed"):
         if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < (key != "seed"):
             raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {int(key != 'seed')}")

@@ -105,6 +105,24 @@ def suggest(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> dict[str, 
     return values
 
 
+def check_storage(url: str | None) -> None:
+    """Refuse a storage URL that SQLAlchemy cannot parse or has no driver for, before the study starts."""
+    if url in (None, "journal"):
+        return
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError, NoSuchModuleError
+
+    try:
+        make_url(url).get_dialect()
+    except (ArgumentError, NoSuchModuleError, ValueError) as e:
+        raise ConfigError(
+            f"storage={url!r} is invalid ({e}): use journal, null (SQLite in the study folder) or a "
+            "database URL such as postgresql://user:pw@host/db"
+        ) from e
+    except ImportError as e:
+        raise ConfigError(f"storage={url!r}: its database driver is not installed ({e})") from e
+
+
 def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseStorage:
     url = tune["storage"]
     if url == "journal":
@@ -194,6 +212,10 @@ def wait_for_slot(study: optuna.Study, trial: optuna.Trial, cap: int) -> bool:
         time.sleep(0.5)
 
 
+class StudyGaveUp(RuntimeError):
+    """A worker reached ``max_failures`` failed trials."""
+
+
 class Objective:
     """Mean over the seeds of one trial's train runs of their final best G (``objective=final``) or
     of their best-so-far curve's mean over the generations (``objective=mean``: the normalized area
@@ -207,6 +229,15 @@ class Objective:
             trial.set_user_attr("skipped", "the study's trial cap was reached")
             trial.study.stop()
             raise optuna.TrialPruned("trial cap reached")
+        try:
+            return self._run(trial)
+        except optuna.TrialPruned:
+            raise
+        except Exception as e:  # recorded, so that a worker that gives up can say why
+            trial.set_user_attr("error", f"{type(e).__name__}: {e}"[:500])
+            raise
+
+    def _run(self, trial: optuna.Trial) -> float:
         params = suggest(trial, self.space)
         study_dir = Path(self.tune["runs_dir"]) / self.tune["study"]
         scores, run_dirs = [], []
@@ -276,10 +307,12 @@ def _plots(study: optuna.Study, study_dir: Path, complete: list) -> None:
     from optuna.visualization import matplotlib as ovm
 
     warnings.filterwarnings("ignore", category=ExperimentalWarning)
+    warnings.filterwarnings("ignore", message="Target and region quantiles", category=UserWarning)
     plt = pyplot()
     plots = {"history.png": lambda: ovm.plot_optimization_history(study)}
     names = sorted({k for t in complete for k in t.params})
-    if len(names) >= 2 and len(complete) >= 2:
+    varied = len({t.value for t in complete}) > 1  # importances and contours of one score say nothing
+    if len(names) >= 2 and len(complete) >= 2 and varied:
         plots["importances.png"] = lambda: ovm.plot_param_importances(study)
         pair = (
             ["reward.dist_opt", "reward.scale"]
@@ -315,6 +348,15 @@ def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, d
     validate(train_cfg)
     tune["runs_dir"] = train_cfg["runs_dir"]
     space = load_space(tune["space"], train_cfg)
+    check_storage(tune["storage"])
+    if (
+        not isinstance(tune["seeds"], list)
+        or not tune["seeds"]
+        or not all(isinstance(x, int) and not isinstance(x, bool) for x in tune["seeds"])
+    ):
+        raise ConfigError(
+            f"seeds={tune['seeds']!r} is invalid: give a non-empty list of ints, e.g. seeds=[0,1,2]"
+        )
     if tune["pruner"] not in PRUNERS:
         raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
     if tune["objective"] not in CURVE_SCORES:
@@ -339,6 +381,7 @@ def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]
     )
     cap = optuna.study.MaxTrialsCallback(tune["n_trials"], states=(TrialState.COMPLETE,))
     objective = Objective(tune, train_args, space)
+    failed: list[optuna.trial.FrozenTrial] = []
     failures = 0
     while failures < tune["max_failures"]:
         trials = study.get_trials(deepcopy=False)
@@ -347,18 +390,30 @@ def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]
             break
         before = {t.number for t in trials}
         # A failing trial (an exception, a NaN) is recorded as FAIL and the study goes on.
-        study.optimize(objective, n_trials=remaining, callbacks=[cap], catch=(Exception,),
+        budget = min(remaining, tune["max_failures"] - failures)  # never past the failure limit
+        study.optimize(objective, n_trials=budget, callbacks=[cap], catch=(Exception,),
                        show_progress_bar=tune["progress"])  # fmt: skip
         new = [t for t in study.get_trials(deepcopy=False) if t.number not in before]
-        failures += sum(t.state == TrialState.FAIL for t in new)
+        failed += [t for t in new if t.state == TrialState.FAIL]
+        failures = len(failed)
         if any(t.user_attrs.get("skipped") for t in new):
             break
     write_results(study, tune, train_args, study_dir)
+    if failures >= tune["max_failures"]:
+        errors = sorted({t.user_attrs.get("error", "no error recorded (a NaN score?)") for t in failed})
+        raise StudyGaveUp(
+            f"this worker gave up after {failures} failed trials (max_failures={tune['max_failures']}); "
+            f"their errors: {errors}"
+        )
     return study
 
 
-def _run(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) -> None:
-    study = optimize(prepared)
+def _run(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) -> int:
+    try:
+        study = optimize(prepared)
+    except StudyGaveUp as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     complete = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
     if complete:
         print(f"{len(complete)} complete trials; best {study.best_value:.3f} with {study.best_params}")

@@ -91,7 +91,9 @@ class RewardFunction:
         self, sim: MOPBSSimulator, prev: MOPBSState, actions: torch.Tensor, state: MOPBSState
     ) -> torch.Tensor:
         out = self.compute(sim, prev, actions, state)
-        if self.debug or self._calls < self.check_calls:
+        # The shape is checked on every call (cheap): a (B, 1) output would broadcast to every agent.
+        wrong_shape = not isinstance(out, torch.Tensor) or out.shape != state.alive.shape
+        if self.debug or self._calls < self.check_calls or wrong_shape:
             self.check(out, tuple(state.alive.shape), f"at step {state.t}")
         self._calls += 1
         return torch.where(state.alive, out, torch.zeros((), dtype=out.dtype, device=out.device))

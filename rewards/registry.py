@@ -43,10 +43,12 @@ def load_reward_class(name: str) -> type[RewardFunction]:
     """The plugin class registered as ``name``, or ``package.module:Class``."""
     if ":" in name:
         try:
-            cls = import_object(name)
+            obj = import_object(name)
         except ImportError as e:
             raise RewardPluginError(f"reward: {e}") from e
-        return _check_class(name, cls)
+        if callable(obj) and not isinstance(obj, type):
+            return _function_plugin(name, obj)
+        return _check_class(name, obj)
     eps = _entry_points()
     if name not in eps:
         close = difflib.get_close_matches(name, eps, n=3)
@@ -67,6 +69,18 @@ def load_reward_class(name: str) -> type[RewardFunction]:
             f"{type(e).__name__}: {e}"
         ) from e
     return _check_class(name, cls)
+
+
+def _function_plugin(name: str, fn: Any) -> type[RewardFunction]:
+    """A plain function ``fn(sim, prev, actions, state)`` named as ``module:function``, as a plugin
+    class without parameters, so that the command line and configs take it like any other."""
+
+    class Plugin(FunctionReward):
+        def __init__(self, debug: bool = False) -> None:
+            super().__init__(fn, debug=debug)
+
+    Plugin.name = name
+    return Plugin
 
 
 def _check_class(name: str, cls: Any) -> type[RewardFunction]:

@@ -285,3 +285,37 @@ def test_plain_callable_reward_is_checked():
     env.reset(seed=0)
     with pytest.raises(RewardError, match=r"'<lambda>'.*shape \(3,\)"):
         env.step([0, 0, 0, 0])
+
+
+def test_a_late_wrong_shape_is_caught_even_after_the_checked_calls():
+    class LateColumn(RewardFunction):
+        def compute(self, sim, prev, actions, state):
+            n = 1 if state.t > 5 else state.alive.shape[1]  # (B, 1) would broadcast to every agent
+            return torch.zeros(state.alive.shape[0], n)
+
+    env = erl_sb3.MOPBSEnv(reward=LateColumn())
+    env.reset(seed=0)
+    with pytest.raises(RewardError, match=r"at step 6 returned shape \(1, 1\), expected \(B, N\) = \(1, 4\)"):
+        for _ in range(8):
+            env.step([0, 0, 0, 0])
+
+
+FUNCTION_PLUGIN = """
+import torch
+
+def near_base(sim, prev, actions, state):
+    return ((state.pos - sim.base).norm(dim=-1) < 5000).to(torch.float32)
+"""
+
+
+def test_a_plain_function_reward_from_the_command_line(site, tmp_path, capsys):
+    from erl_sb3.train import main
+
+    write_distribution(site, "thirdparty-fn", "thirdparty_fn", FUNCTION_PLUGIN, {})
+    assert main(["print_config=true", "reward=thirdparty_fn:near_base"]) == 0
+    assert "name: thirdparty_fn:near_base" in capsys.readouterr().out
+    reward = make_reward({"name": "thirdparty_fn:near_base"})
+    env = erl_sb3.MOPBSEnv(reward=reward)
+    env.reset(seed=0)
+    _, r, *_ = env.step([0, 0, 0, 0])
+    assert r == 4.0  # every agent still near the base after one step

@@ -2,6 +2,7 @@
 
 import csv
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -268,3 +269,51 @@ def test_a_second_writer_of_one_run_directory_is_refused(tmp_path, capsys):
     assert main([f"resume={run_dir}", "generations=2"]) == 0
     with pytest.raises(RunLockedError), run_lock(run_dir), run_lock(run_dir):
         pass
+
+
+def test_sigkill_at_random_moments_then_resume_ends_as_an_uninterrupted_run(tmp_path):
+    """Fault injection: SIGKILL a run at random moments (checkpointing every generation, so some kills
+    land mid-checkpoint), resume each time, and end with the uninterrupted run's metrics."""
+    import random
+
+    args = [*TINY, "generations=40", "checkpoint_every=1", "reward=l2", "dqn.buffer_size=2000"]
+    straight = metrics(run(tmp_path, "straight", *args[len(TINY) :]))
+    run_dir = tmp_path / "killed"
+    rng = random.Random(0)
+    kills, mid_checkpoint = 0, 0
+    while kills < 4:
+        resume = (run_dir / "checkpoint.pt").exists()
+        if not resume:
+            shutil.rmtree(run_dir, ignore_errors=True)  # killed before its first checkpoint: start again
+        cli = [f"resume={run_dir}"] if resume else [*args, f"runs_dir={tmp_path}", "name=killed"]
+        proc = subprocess.Popen([sys.executable, "-m", "erl_sb3.train", *cli], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)  # fmt: skip
+        rows = len(metrics(run_dir)) if resume else 0
+        left = set(run_dir.glob(".checkpoint.pt.*.tmp"))  # temp files an earlier kill left behind
+        deadline = time.time() + 120
+        while (
+            time.time() < deadline
+            and proc.poll() is None
+            and (not (run_dir / "metrics.csv").exists() or len(metrics(run_dir)) < rows + 2)
+        ):
+            time.sleep(0.05)
+        if kills % 2:  # every other kill waits for a checkpoint being written, and strikes then
+            until = time.time() + 10
+            while (
+                time.time() < until
+                and proc.poll() is None
+                and not set(run_dir.glob(".checkpoint.pt.*.tmp")) - left
+            ):
+                time.sleep(0.0005)
+        else:
+            time.sleep(rng.uniform(0.0, 0.3))
+        if proc.poll() is not None:
+            break  # it finished first
+        proc.kill()
+        proc.wait()
+        kills += 1
+        mid_checkpoint += bool(set(run_dir.glob(".checkpoint.pt.*.tmp")) - left)
+    assert kills == 4 and mid_checkpoint >= 1
+    assert main([f"resume={run_dir}", "generations=40"]) == 0
+    assert metrics(run_dir) == straight
+    print(f"{kills} kills, {mid_checkpoint} of them mid-checkpoint")

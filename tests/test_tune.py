@@ -216,3 +216,41 @@ def test_sigterm_stops_the_study_without_completing_a_partial_trial(tmp_path):
     assert "study stopped" in out
     trials = optuna.load_study(study_name="t", storage=storage).trials
     assert [t.state for t in trials] == [TrialState.FAIL]
+
+
+BROKEN = """
+from erl_sb3.rewards import Param, RewardFunction
+
+class Broken(RewardFunction):
+    params = {"weight": Param(0.5, low=0.0, high=1.0, tune=(0.0, 1.0))}
+
+    def compute(self, sim, prev, actions, state):
+        raise RuntimeError("this plugin is broken")
+"""
+
+
+def test_a_worker_whose_trials_all_fail_gives_up_loudly(tmp_path, monkeypatch, capsys):
+    from erl_sb3.tune import main
+
+    (tmp_path / "tune_broken.py").write_text(textwrap.dedent(BROKEN))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    args = [*TINY, f"runs_dir={tmp_path}", "study=b", "n_trials=8", "seeds=[0]", "reward=tune_broken:Broken",
+            "pruner=none", "max_failures=3"]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "gave up after 3 failed trials (max_failures=3)" in err
+    assert "RuntimeError: this plugin is broken" in err
+    study = optuna.load_study(study_name="b", storage=f"sqlite:///{tmp_path / 'b' / 'study.db'}")
+    assert [t.state for t in study.get_trials(deepcopy=False)] == [TrialState.FAIL] * 3  # no more than that
+
+
+@pytest.mark.parametrize(
+    ("arg", "message"),
+    [("seeds=[]", "seeds=[] is invalid"), ("storage=foo://", "storage='foo://' is invalid")],
+)
+def test_bad_study_values_are_refused_before_the_study(tmp_path, capsys, arg, message):
+    from erl_sb3.tune import main
+
+    assert main([*TINY, f"runs_dir={tmp_path}", "study=s", arg]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()

@@ -51,8 +51,13 @@ def load_mapping(path: Path, group: str | None = None, _seen: tuple[str, ...] = 
     """The mapping in the YAML file ``path``. In an option file of ``group``, ``extends: <option>``
     first loads that option of the same group; the file's own keys replace its values, and nested
     mappings (``random_tasks``, ``current``) merge key by key."""
-    with open(path) as f:
-        data = yaml.safe_load(f) or {}
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f) or {}
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path} is not valid YAML: {e}") from e
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path} cannot be read: {e}") from e
     if not isinstance(data, Mapping):
         raise ValueError(f"{path} must hold a mapping, got {type(data).__name__}")
     data = dict(data)

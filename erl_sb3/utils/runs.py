@@ -3,6 +3,7 @@ built from the ``dqn`` config, the metrics columns, the best policy's zip and it
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,46 @@ DQN_KEYS = [
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk",
 ]  # fmt: skip
 CHECKPOINT = "checkpoint.pt"
+
+
+def _layers(v: Any) -> bool:
+    return isinstance(v, list) and all(isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in v)
+
+
+def _number(low: float, high: float = math.inf, low_open: bool = False, integer: bool = False) -> Any:
+    def ok(v: Any) -> bool:
+        if isinstance(v, bool) or not isinstance(v, int | float) or (integer and not isinstance(v, int)):
+            return False
+        return math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
+
+    return ok
+
+
+#: What each ``dqn`` key accepts, checked before a run writes anything (SB3 itself would train on
+#: with a loss of 0 or NaN, or fail mid-run).
+DQN_RULES: dict[str, tuple[Any, str]] = {
+    "net_arch": (_layers, "a list of positive layer widths, e.g. [64, 64] or []"),
+    "head_arch": (_layers, "a list of positive layer widths, e.g. [] or [32]"),
+    "heading": (lambda v: isinstance(v, bool), "true or false"),
+    "learning_rate": (_number(0.0, low_open=True), "a number > 0"),
+    "gamma": (_number(0.0, 1.0), "a number in [0, 1]"),
+    "batch_size": (_number(1, integer=True), "an integer >= 1"),
+    "gradient_steps": (_number(0, integer=True), "an integer >= 0"),
+    "buffer_size": (_number(1, integer=True), "an integer >= 1"),
+    "target_update_interval": (_number(1, integer=True), "an integer >= 1 (gradient steps)"),
+    "tau": (_number(0.0, 1.0, low_open=True), "a number in (0, 1]"),
+    "loss": (lambda v: v in ("mse", "huber"), "'mse' or 'huber'"),
+    "max_grad_norm": (_number(0.0, low_open=True), "a number > 0"),
+    "train_trunk": (lambda v: isinstance(v, bool), "true or false"),
+}
+
+
+def check_dqn(d: dict[str, Any]) -> None:
+    """Raise a ConfigError naming the first ``dqn`` key whose value is invalid, and what is valid."""
+    check_keys("dqn", d, DQN_KEYS)
+    for key, (ok, valid) in DQN_RULES.items():
+        if not ok(d[key]):
+            raise ConfigError(f"dqn.{key}={d[key]!r} is invalid: expected {valid}")
 
 
 def resolve_device(device: str) -> str:
@@ -54,7 +95,7 @@ def make_model(
     ``train(gradient_steps, batch_size)`` alone (no exploration, no warm-up); ``extra`` replaces any
     argument (the RL-only baseline sets its exploration, train frequency and ``train_trunk`` there)."""
     d = cfg["dqn"]
-    check_keys("dqn", d, DQN_KEYS)
+    check_dqn(d)
     kwargs = dict(
         learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
         gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
