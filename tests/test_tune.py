@@ -38,8 +38,12 @@ def test_tiny_study_end_to_end_and_resume(tmp_path):
         assert (tmp_path / "s" / d.split("/s/")[-1] / "metrics.csv").exists()
     # 2 generations x 2 seeds of intermediate values for the pruner.
     assert sorted(best.intermediate_values) == [0, 1, 2, 3]
-    for name in ("best.yaml", "history.png", "importances.png", "contour.png"):
+    for name in ("best.yaml", "history.png"):
         assert (tmp_path / "s" / name).exists(), name
+    # Importances and a contour only when the scores differ: of one score they say nothing.
+    varied = len({t.value for t in study.trials if t.state == TrialState.COMPLETE}) > 1
+    for name in ("importances.png", "contour.png"):
+        assert (tmp_path / "s" / name).exists() == varied, name
     cfg = yaml.safe_load((tmp_path / "s" / "best.yaml").read_text())
     assert cfg["reward"]["dist_opt"] == best.params["reward.dist_opt"]
     # best.yaml is a config the trainer takes as it is.
@@ -254,3 +258,19 @@ def test_bad_study_values_are_refused_before_the_study(tmp_path, capsys, arg, me
     assert main([*TINY, f"runs_dir={tmp_path}", "study=s", arg]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("values", [[1.0, 2.0, 3.0, 2.5], [2.0, 2.0, 2.0, 2.0]])
+def test_importances_and_contour_only_for_scores_that_differ(tmp_path, values):
+    from erl_sb3.tune import _plots
+
+    study = optuna.create_study(direction="maximize")
+    for i, v in enumerate(values):
+        study.enqueue_trial({"a": float(i), "b": float(3 - i)})
+        study.optimize(
+            lambda t, v=v: t.suggest_float("a", 0, 3) * 0 + t.suggest_float("b", 0, 3) * 0 + v, n_trials=1
+        )
+    _plots(study, tmp_path, study.trials)
+    assert (tmp_path / "history.png").exists()
+    for name in ("importances.png", "contour.png"):
+        assert (tmp_path / name).exists() == (len(set(values)) > 1), name
