@@ -11,5 +11,5 @@ sampler_seed: 0           # TPE sampler seed
 heartbeat_interval: 10    # seconds between a running trial's heartbeats (RDB storages)
 grace_period: 30          # a running trial without a heartbeat for this long is failed and retried
 max_retry: 3              # retries of a failed trial (its worker died)
-max_failures: 10          # this worker gives up after so many failed trials (exceptions, NaN)
+max_failures: 10          # this worker gives up (exit 1, naming their errors) after so many failed trials (exceptions, NaN)
 progress: true            # progress bar over trials
