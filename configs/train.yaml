@@ -10,6 +10,7 @@ resume: null          # a run directory to continue (to `generations`)
 device: cpu           # cpu, cuda, cuda:1, or auto
 threads: null         # torch CPU threads (null: torch's default); use 1 per run when running runs in parallel
 checkpoint_every: 10  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM)
+checkpoint: keep      # what an ended run keeps: keep (exact resume), light (no replay buffer; tune trials and experiment cells use it), delete
 progress: true        # progress bar
 print_config: false   # print the resolved config and exit
 ea:

@@ -36,7 +36,7 @@ EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_
 #: Train keys that may differ between a cell's run and a rerun of its experiment (how far and how it
 #: runs, not what it is).
 RUN_ONLY_KEYS = {"generations", "progress", "resume", "name", "runs_dir", "threads", "checkpoint_every",
-                 "device", "print_config"}  # fmt: skip
+                 "checkpoint", "device", "print_config"}  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,7 +132,8 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
     root = Path(cfg["runs_dir"]) / cfg["name"]
     cells = []
     for method, settings in cfg["methods"].items():
-        settings = {**cfg["train"], **(settings or {})}
+        # A finished cell drops its replay buffer unless the experiment asks otherwise.
+        settings = {"checkpoint": "light", **cfg["train"], **(settings or {})}
         generations = settings.pop("generations", cfg["generations"])
         overrides = [f"{k}={_yaml_value(v)}" for k, v in settings.items()]
         for seed in seeds_of(cfg):

@@ -33,7 +33,15 @@ from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.runs import CHECKPOINT, check_dqn, make_model, resolve_device
 
-RESUME_KEYS = {"resume", "generations", "progress", "checkpoint_every", "device", "print_config"}
+RESUME_KEYS = {
+    "resume",
+    "generations",
+    "progress",
+    "checkpoint_every",
+    "checkpoint",
+    "device",
+    "print_config",
+}
 
 
 class TrainingStopped(KeyboardInterrupt):
@@ -78,6 +86,22 @@ def resume_checkpoint(cfg: dict[str, Any]) -> dict[str, Any] | None:
     return read_checkpoint(path, resolve_device(cfg["device"]))
 
 
+#: What a run that ended (not one stopped by a signal) keeps of its checkpoint.
+CHECKPOINT_POLICIES = {
+    "keep": "all of it: the run can go on exactly",
+    "light": "all but the replay buffer (most of its size): it can go on, its learner's data restarts",
+    "delete": "nothing: metrics.csv and best_policy.zip stay",
+}
+
+
+def finish_checkpoint(merl: MERL, run_dir: Path, policy: str) -> None:
+    """Apply ``checkpoint=<policy>`` (:data:`CHECKPOINT_POLICIES`) to an ended run's checkpoint."""
+    if policy == "light":
+        merl.save(run_dir, replay_buffer=False)
+    elif policy == "delete":
+        (run_dir / CHECKPOINT).unlink(missing_ok=True)
+
+
 def build(cfg: dict[str, Any]) -> MERL:
     """The MERL object that a composed train config describes: the learner, the EA and the scenario's
     env with its reward; the global RNGs are seeded with ``cfg['seed']`` first."""
@@ -119,6 +143,7 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
         stop.restore()
     if stop.signal is not None and merl.num_generations < cfg["generations"]:
         raise TrainingStopped(run_dir, merl.num_generations - 1, stop.signal)
+    finish_checkpoint(merl, run_dir, cfg["checkpoint"])
     return run_dir
 
 
@@ -140,6 +165,12 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
         if extra:
             raise ConfigError(f"on resume only {sorted(RESUME_KEYS)} can change; got {sorted(extra)}")
         resumed = yaml.safe_load(saved.read_text())
+        # Keys added to erl_sb3 since the run was made take today's defaults.
+        for key, value in compose([]).items():
+            if key not in resumed:
+                resumed[key] = value
+            elif key in ("ea", "dqn", "rl_only"):
+                resumed[key] = {**value, **resumed[key]}
         for key in given:
             resumed[key] = cfg[key]
         cfg = resumed
@@ -162,6 +193,9 @@ def validate(cfg: dict[str, Any]) -> None:
     make_scenario(cfg["scenario"])
     make_reward(cfg["reward"])
     resolve_device(cfg["device"])
+    if cfg["checkpoint"] not in CHECKPOINT_POLICIES:
+        choices = "; ".join(f"{k}: {v}" for k, v in CHECKPOINT_POLICIES.items())
+        raise ConfigError(f"checkpoint={cfg['checkpoint']!r} is invalid: choose {choices}")
     threads = cfg["threads"]
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
         raise ConfigError(

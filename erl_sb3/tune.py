@@ -244,6 +244,8 @@ class Objective:
         seeds = list(self.tune["seeds"])
         for i, seed in enumerate(seeds):
             cfg = compose(self.train_args)
+            if not any(a.startswith("checkpoint=") for a in self.train_args):
+                cfg["checkpoint"] = "light"  # a finished trial drops its replay buffer unless asked
             for key, value in params.items():
                 set_key(cfg, key, value)
             cfg.update(seed=seed, progress=False, runs_dir=str(study_dir),

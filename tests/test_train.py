@@ -317,3 +317,20 @@ def test_sigkill_at_random_moments_then_resume_ends_as_an_uninterrupted_run(tmp_
     assert main([f"resume={run_dir}", "generations=40"]) == 0
     assert metrics(run_dir) == straight
     print(f"{kills} kills, {mid_checkpoint} of them mid-checkpoint")
+
+
+def test_checkpoint_policy_light_and_delete(tmp_path, capsys):
+    keep = run(tmp_path, "keep", "generations=2", "reward=l2")
+    light = run(tmp_path, "light", "generations=2", "reward=l2", "checkpoint=light")
+    full = torch.load(keep / "checkpoint.pt", weights_only=False)
+    slim = torch.load(light / "checkpoint.pt", weights_only=False)
+    assert full["replay_buffer"] is not None and slim["replay_buffer"] is None
+    assert (light / "checkpoint.pt").stat().st_size < (keep / "checkpoint.pt").stat().st_size
+    assert torch.equal(full["population"], slim["population"])  # the EA's state is all there
+    with pytest.warns(UserWarning, match="no replay buffer"):
+        assert main([f"resume={light}", "generations=3"]) == 0  # goes on, its learner's data restarts
+    assert len(metrics(light)) == 3
+    gone = run(tmp_path, "gone", "generations=2", "checkpoint=delete")
+    assert not (gone / "checkpoint.pt").exists() and (gone / "best_policy.zip").exists()
+    assert main([*TINY, f"runs_dir={tmp_path}", "name=bad", "checkpoint=some"]) == 2
+    assert "checkpoint='some' is invalid: choose keep" in capsys.readouterr().err

@@ -15,6 +15,7 @@ import pickle
 import random
 import sys
 import time
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -240,9 +241,10 @@ class MERL:
         return policy
 
     # --- checkpoints ----------------------------------------------------------------------------
-    def save(self, run_dir: str | Path) -> Path:
+    def save(self, run_dir: str | Path, replay_buffer: bool = True) -> Path:
         """Write ``run_dir/checkpoint.pt`` atomically: everything :meth:`load` needs to go on
-        exactly as if the run had not stopped. Returns its path."""
+        exactly as if the run had not stopped. Without the ``replay_buffer`` (most of its size) a
+        resume goes on with an empty buffer, so the learner's data restarts. Returns its path."""
         model_zip = io.BytesIO()
         self.model.save(model_zip, exclude=["replay_buffer"])
         state = {
@@ -250,7 +252,7 @@ class MERL:
             "scores": self.scores, "best_vector": self.best_vector.cpu(), "best_scores": self.best_scores,
             "env_steps": self.env_steps, "wall_time": self.wall_time, "generator": self.generator.get_state(),
             "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
-            "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer),
+            "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer) if replay_buffer else None,
             "migrant_index": self.migrant_index,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
                          "reward": _picklable(self.reward), "learner": _picklable(self.learner), "seed": self.seed},
@@ -294,7 +296,12 @@ class MERL:
         self.model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=built.get_env(), device=self.device)
         # A format-1 zip has SB3's default gradient_steps (1): the learner's is this MERL's setting.
         self.model.gradient_steps = built.gradient_steps
-        self.model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
+        if ckpt["replay_buffer"] is not None:
+            self.model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
+        else:
+            warnings.warn("the checkpoint has no replay buffer (checkpoint=light): the learner's data restarts, "
+                          "so this resume is not exact", stacklevel=2)  # fmt: skip
+            self.model.replay_buffer = built.replay_buffer
         self.evaluator = PopulationEvaluator(self.sim, self.model.q_net, self.reward)
         self.population, self.scores = ckpt["population"].to(self.device), ckpt["scores"]
         self.best_vector, self.best_scores = ckpt["best_vector"].to(self.device), ckpt["best_scores"]
