@@ -12,6 +12,7 @@ a killed worker's trial is retried), ``storage=journal`` for Optuna's journal fi
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import sys
 import time
@@ -366,12 +367,35 @@ def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, d
     return tune, train_args, space
 
 
+class _QuietStop(logging.Filter):
+    """Drops Optuna's traceback for a trial that a signal stopped (``TrainingStopped``): that is
+    the user's stop, not an error; the command says so in one line."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.stopped = False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        from erl_sb3.train import TrainingStopped
+
+        if record.exc_info and isinstance(record.exc_info[1], TrainingStopped):
+            self.stopped = True
+            return False
+        return not (self.stopped and "failed with value None" in record.getMessage())
+
+
+_QUIET = _QuietStop()
+
+
 def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) -> optuna.Study:
     """Create or resume the study and run trials until ``n_trials`` are complete."""
     tune, train_args, space = prepared
     study_dir = Path(tune["runs_dir"]) / tune["study"]
     study_dir.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    _QUIET.stopped = False
+    for handler in logging.getLogger("optuna").handlers:  # records from optuna.* meet these handlers
+        handler.addFilter(_QUIET)  # once: a filter already there is not added again
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     study = optuna.create_study(
         study_name=tune["study"],
@@ -423,7 +447,7 @@ def _run(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) 
 
 def main(argv: Sequence[str] | None = None) -> int:
     # A signal-stopped run fails its trial (never completes it with a partial score).
-    stopped = "study stopped ({}); rerun the same command to continue it"
+    stopped = "study stopped by a signal: the running trial is recorded as failed; rerun the same command to continue the study"
     return run_cli(__doc__, argv, prepare, _run, stopped=stopped)
 
 

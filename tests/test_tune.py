@@ -217,7 +217,10 @@ def test_sigterm_stops_the_study_without_completing_a_partial_trial(tmp_path):
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0, out
-    assert "study stopped" in out
+    assert "study stopped by a signal: the running trial is recorded as failed" in out
+    assert (
+        "Traceback" not in out and "resume=" not in out
+    )  # a stop, not an error; the study is rerun, not a trial
     trials = optuna.load_study(study_name="t", storage=storage).trials
     assert [t.state for t in trials] == [TrialState.FAIL]
 
