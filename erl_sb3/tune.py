@@ -14,6 +14,8 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import os
+import socket
 import sys
 import time
 import warnings
@@ -197,12 +199,49 @@ PRUNERS = {
 }
 
 
+def _has_heartbeats(study: optuna.Study) -> bool:
+    """Whether the study's storage (Optuna wraps an RDB storage in a cache) sends heartbeats."""
+    from optuna.storages._heartbeat import is_heartbeat_enabled
+
+    return is_heartbeat_enabled(study._storage)
+
+
+def worker_id() -> str:
+    """``host:pid`` of this worker, recorded on each trial it runs."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def fail_dead_workers_trials(study: optuna.Study) -> None:
+    """For storages without heartbeats (the journal file): a RUNNING trial whose worker ran on this
+    host and is gone is failed and queued again with the same parameters, as the heartbeat storages'
+    retry does. (A dead worker on another host cannot be seen from here: use PostgreSQL there.)"""
+    host = socket.gethostname()
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        worker = t.user_attrs.get("worker", "")
+        if not worker.startswith(f"{host}:") or _alive(int(worker.rsplit(":", 1)[1])):
+            continue
+        study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+        study.enqueue_trial(t.params, user_attrs={"retry_of": t.number})
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def wait_for_slot(study: optuna.Study, trial: optuna.Trial, cap: int) -> bool:
     """Whether this trial may run under the global cap of ``cap`` complete trials. Trials that
     started earlier and still run are waited for, so workers never overshoot nor undershoot."""
     while True:
-        if isinstance(study._storage, RDBStorage) and study._storage.is_heartbeat_enabled():
+        if _has_heartbeats(study):
             optuna.storages.fail_stale_trials(study)  # a dead worker's trial must not block the cap
+        else:
+            fail_dead_workers_trials(study)
         trials = study.get_trials(deepcopy=False)
         complete = sum(t.state == TrialState.COMPLETE for t in trials)
         earlier = sum(t.state == TrialState.RUNNING and t.number < trial.number for t in trials)
@@ -226,6 +265,7 @@ class Objective:
         self.tune, self.train_args, self.space = tune, train_args, space
 
     def __call__(self, trial: optuna.Trial) -> float:
+        trial.set_user_attr("worker", worker_id())
         if not wait_for_slot(trial.study, trial, self.tune["n_trials"]):
             trial.set_user_attr("skipped", "the study's trial cap was reached")
             trial.study.stop()
@@ -405,6 +445,8 @@ def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]
         direction="maximize",
         load_if_exists=True,
     )
+    if not _has_heartbeats(study):
+        fail_dead_workers_trials(study)  # before the first trial, so that the retry is taken first
     cap = optuna.study.MaxTrialsCallback(tune["n_trials"], states=(TrialState.COMPLETE,))
     objective = Objective(tune, train_args, space)
     failed: list[optuna.trial.FrozenTrial] = []

@@ -277,3 +277,36 @@ def test_importances_and_contour_only_for_scores_that_differ(tmp_path, values):
     assert (tmp_path / "history.png").exists()
     for name in ("importances.png", "contour.png"):
         assert (tmp_path / name).exists() == (len(set(values)) > 1), name
+
+
+def test_a_killed_workers_trial_on_journal_storage_is_failed_and_retried(tmp_path):
+    from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+    slow = worker(tmp_path, "journal", study="j", n_trials=1, extra=["generations=100000"])
+    journal = tmp_path / "j" / "journal.log"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if journal.exists():
+            storage = JournalStorage(JournalFileBackend(str(journal)))
+            try:
+                running = [t for t in optuna.load_study(study_name="j", storage=storage).trials
+                           if t.state == TrialState.RUNNING and t.params]  # fmt: skip
+            except KeyError:  # the study does not exist yet
+                running = []
+            if running:
+                break
+        time.sleep(0.3)
+    slow.send_signal(signal.SIGKILL)
+    slow.wait()
+    # Without heartbeats this rerun used to wait forever for the dead worker's RUNNING trial.
+    rerun = worker(tmp_path, "journal", study="j", n_trials=1)
+    out, _ = rerun.communicate(timeout=240)
+    assert rerun.returncode == 0, out
+    trials = optuna.load_study(
+        study_name="j", storage=JournalStorage(JournalFileBackend(str(journal)))
+    ).trials
+    assert trials[0].state == TrialState.FAIL
+    retried = [t for t in trials if t.user_attrs.get("retry_of") == trials[0].number]
+    assert len(retried) == 1 and retried[0].state == TrialState.COMPLETE
+    assert retried[0].params == trials[0].params
+    assert not [t for t in trials if t.state == TrialState.RUNNING]
