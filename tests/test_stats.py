@@ -109,6 +109,7 @@ def write_cell(root, method, seed, env_steps, best, fates):
             )
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # SciPy's precision warnings stay inside the report
 def test_report_states_the_pre_registered_test_first(tmp_path):
     ea, merl = [3.0, 4.0, 4.0, 2.0, 5.0, 4.0], [5.0, 6.0, 5.0, 5.0, 7.0, 6.0]
     for seed, (a, b) in enumerate(zip(ea, merl, strict=True)):

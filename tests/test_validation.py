@@ -87,3 +87,33 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f"error: dqn.{key}=") and "Traceback" not in err
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["threads=-3"], "error: threads=-3 is invalid: expected null"),
+        (["threads=0"], "error: threads=0 is invalid"),
+        (["reward="], "error: reward= is empty: give one of"),
+        (["scenario=BROKEN"], "is not valid YAML"),
+        (["ea.rl_every=-1"], "error: ea.rl_every=-1 is invalid"),
+    ],
+)
+def test_other_bad_values_exit_2_before_anything_is_written(args, message, tmp_path, capsys):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("n_agents: [1, 2\n")
+    args = [a.replace("BROKEN", str(broken)) for a in args]
+    assert main([*args, f"runs_dir={tmp_path / 'runs'}"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()
+
+
+def test_evaluate_refuses_a_bad_episode_count(tmp_path, capsys):
+    from erl_sb3.evaluate import main as evaluate
+
+    assert main(["scenario=paper", "ea.population_size=4", "ea.elites=1", "generations=1", "progress=false",
+                 "dqn.buffer_size=1000", f"runs_dir={tmp_path}", "name=r"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert evaluate([str(tmp_path / "r"), "episodes=0"]) == 2
+    assert "error: episodes=0 is invalid: expected an integer >= 1" in capsys.readouterr().err

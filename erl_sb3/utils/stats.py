@@ -3,6 +3,10 @@ baseline shared by several comparisons. Each function takes the per-seed scores 
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 from scipy import stats
 
@@ -25,11 +29,20 @@ def iqm_ci(x: np.ndarray, seed: int = 0) -> tuple[float, float]:
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+@contextmanager
+def _quiet() -> Iterator[None]:
+    """SciPy warns of precision loss when one sample is constant (G often is); the result stands."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
 def welch_p(x: np.ndarray, y: np.ndarray, alternative: str = "two-sided") -> float:
     """Welch's t-test p-value (NaN when it is undefined: fewer than 2 runs or no variance)."""
     if len(x) < 2 or len(y) < 2 or (np.var(x) == 0 and np.var(y) == 0):
         return float("nan")
-    return float(stats.ttest_ind(x, y, equal_var=False, alternative=alternative).pvalue)
+    with _quiet():
+        return float(stats.ttest_ind(x, y, equal_var=False, alternative=alternative).pvalue)
 
 
 def mannwhitney_p(x: np.ndarray, y: np.ndarray, alternative: str = "two-sided") -> float:
@@ -65,7 +78,8 @@ def mean_difference_ci(x: np.ndarray, y: np.ndarray) -> tuple[float, float, floa
     diff = float(np.mean(x) - np.mean(y))
     if len(x) < 2 or len(y) < 2 or (np.var(x) == 0 and np.var(y) == 0):
         return diff, float("nan"), float("nan")
-    ci = stats.ttest_ind(x, y, equal_var=False).confidence_interval(0.95)
+    with _quiet():
+        ci = stats.ttest_ind(x, y, equal_var=False).confidence_interval(0.95)
     return diff, float(ci.low), float(ci.high)
 
 
