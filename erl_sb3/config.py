@@ -73,6 +73,17 @@ def _flat_keys(cfg: Mapping[str, Any], prefix: str = "") -> list[str]:
     return keys
 
 
+def dotted_items(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """{``a.b.c``: value} for every leaf of ``cfg`` (an empty mapping is a leaf)."""
+    out: dict[str, Any] = {}
+    for key, value in cfg.items():
+        if isinstance(value, Mapping) and value:
+            out.update(dotted_items(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def _type_ok(default: Any, value: Any) -> bool:
     if default is None or value is None:
         return True
@@ -152,4 +163,13 @@ def to_yaml(cfg: Mapping[str, Any]) -> str:
     return yaml.safe_dump(copy.deepcopy(dict(cfg)), sort_keys=False)
 
 
-__all__ = ["GROUPS", "ConfigError", "check_keys", "compose", "load_group", "set_key", "to_yaml"]
+__all__ = [
+    "GROUPS",
+    "ConfigError",
+    "check_keys",
+    "compose",
+    "dotted_items",
+    "load_group",
+    "set_key",
+    "to_yaml",
+]

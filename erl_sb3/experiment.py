@@ -25,10 +25,11 @@ from typing import Any
 import yaml
 from tqdm import tqdm
 
-from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
+from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, set_key, to_yaml
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
+from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.stats import ALTERNATIVES
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
@@ -125,6 +126,13 @@ def seeds_of(cfg: dict[str, Any]) -> list[int]:
     return list(seeds)
 
 
+def cell_generations(cfg: dict[str, Any], method: str) -> int:
+    """A method's generations: its own ``generations`` (equal env steps at another population), the
+    shared ``train``'s, or the experiment's."""
+    settings = {**(cfg.get("train") or {}), **((cfg.get("methods") or {}).get(method) or {})}
+    return settings.get("generations", cfg["generations"])
+
+
 def make_cells(cfg: dict[str, Any]) -> list[Cell]:
     """Every (method, seed) cell with its full list of train overrides; each is validated now."""
     from erl_sb3.train import validate
@@ -132,9 +140,10 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
     root = Path(cfg["runs_dir"]) / cfg["name"]
     cells = []
     for method, settings in cfg["methods"].items():
+        generations = cell_generations(cfg, method)
         # A finished cell drops its replay buffer unless the experiment asks otherwise.
         settings = {"checkpoint": "light", **cfg["train"], **(settings or {})}
-        generations = settings.pop("generations", cfg["generations"])
+        settings.pop("generations", None)
         overrides = [f"{k}={_yaml_value(v)}" for k, v in settings.items()]
         for seed in seeds_of(cfg):
             run_dir = root / method / f"seed_{seed}"
@@ -177,23 +186,13 @@ def changed_settings(cell: Cell) -> dict[str, tuple[Any, Any]]:
     saved = Path(cell.run_dir) / "config.yaml"
     if not saved.exists():
         return {}
-    old, new = _dotted(yaml.safe_load(saved.read_text())), _dotted(compose(cell.overrides))
+    old, new = dotted_items(yaml.safe_load(saved.read_text())), dotted_items(compose(cell.overrides))
     # A key the cell's config lacks did not exist when it ran: not a change of its settings.
     return {
         k: (old[k], v)
         for k, v in new.items()
         if k.split(".")[0] not in RUN_ONLY_KEYS and k in old and old[k] != v
     }
-
-
-def _dotted(cfg: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out = {}
-    for key, value in cfg.items():
-        if isinstance(value, dict) and value:
-            out.update(_dotted(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
 
 
 def check_cells(cfg: dict[str, Any], cells: list[Cell]) -> list[Cell]:
@@ -322,30 +321,13 @@ def _cell_main(cell: Cell, driver: int) -> None:
         sys.exit(STOPPED_EXIT)
 
 
-class _DriverStop:
-    """The driver's SIGINT/SIGTERM: the first stops new cells and tells each running cell once to
-    checkpoint and stop; a second stops them at once (every run file is written atomically)."""
-
-    def __init__(self) -> None:
-        self.signal: int | None = None
-        self.now = False
-        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        self.now = self.signal is not None
-        self.signal = self.signal or signum
-
-    def restore(self) -> None:
-        for s, handler in self._old.items():
-            signal.signal(s, handler)
-
-
 def _run_local(cells: list[Cell], workers: int, bar: tqdm) -> list[tuple[str, int, str]]:
     """At most ``workers`` cells at a time, each in a fresh process; a cell whose process fails or is
     killed is reported ``failed`` and the others go on."""
     ctx = get_context("spawn")
     pending, running, results = list(cells), {}, []
-    stop = _DriverStop()
+    stop = StopSignals(raise_on_second=False)  # the first stops new cells; a second, the running ones
+    stop.install()
     told = False
     try:
         while running or (pending and stop.signal is None):

@@ -59,11 +59,13 @@ from erl_sb3.utils.stats import (
 
 FIXED_BUDGETS = (1e5, 1e6, 1e7)
 GRID_POINTS = 200
+#: {method: {seed: its metrics rows}}
+Runs = dict[str, dict[int, list[dict[str, str]]]]
 
 
-def load_runs(exp_dir: Path) -> dict[str, dict[int, list[dict[str, str]]]]:
+def load_runs(exp_dir: Path) -> Runs:
     """{method: {seed: metrics rows}} from every cell with a metrics.csv that has a row."""
-    runs: dict[str, dict[int, list[dict[str, str]]]] = {}
+    runs: Runs = {}
     for metrics in sorted(exp_dir.glob("*/seed_*/metrics.csv")):
         rows = read_metrics(metrics)
         if rows:
@@ -72,25 +74,22 @@ def load_runs(exp_dir: Path) -> dict[str, dict[int, list[dict[str, str]]]]:
     return runs
 
 
-def unfinished_cells(exp_dir: Path, runs: dict[str, dict[int, Any]], cfg: dict[str, Any]) -> list[str]:
+def unfinished_cells(exp_dir: Path, runs: Runs, cfg: dict[str, Any]) -> list[str]:
     """``method/seed_<s>`` of every cell that has not written all its generations and its best
     policy, as the experiment config (``experiment.yaml``) sets them; none without one."""
-    from erl_sb3.experiment import run_finished
+    from erl_sb3.experiment import cell_generations, run_finished
 
     if "generations" not in cfg:
         return []
-    methods = cfg.get("methods") or {}
     return [
         f"{m}/seed_{s}"
         for m, seeds in runs.items()
         for s in seeds
-        if not run_finished(
-            exp_dir / m / f"seed_{s}", (methods.get(m) or {}).get("generations", cfg["generations"])
-        )
+        if not run_finished(exp_dir / m / f"seed_{s}", cell_generations(cfg, m))
     ]
 
 
-def curves_of(runs: dict[str, dict[int, list[dict[str, str]]]]) -> dict[str, dict[int, np.ndarray]]:
+def curves_of(runs: Runs) -> dict[str, dict[int, np.ndarray]]:
     """{method: {seed: best-so-far G per generation}}."""
     return {m: {s: best_so_far(rows) for s, rows in seeds.items()} for m, seeds in runs.items()}
 
@@ -100,17 +99,11 @@ def load_curves(exp_dir: Path) -> dict[str, dict[int, np.ndarray]]:
     return curves_of(load_runs(exp_dir))
 
 
-def final_table(curves: dict[str, dict[int, np.ndarray]], baseline: str) -> list[dict[str, Any]]:
+def final_table(runs: Runs, baseline: str) -> list[dict[str, Any]]:
     """One row per method: statistics of the final best G over its seeds, then the mean over seeds
     of each curve's mean (the normalized area under the learning curve, ``tune objective=mean``)
     with its Welch p-value versus the baseline."""
-
-    def per_seed(objective: str) -> dict[str, np.ndarray]:
-        return {
-            m: np.array([curve_score(c, objective) for _, c in sorted(s.items())]) for m, s in curves.items()
-        }
-
-    finals, areas = per_seed("final"), per_seed("mean")
+    finals, areas = per_seed(runs, "final"), per_seed(runs, "curve_mean")
     base, base_area = finals.get(baseline), areas.get(baseline)
     rows = []
     for method, x in finals.items():
@@ -212,9 +205,6 @@ def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
 
     final, _ = run_policy(sim, RandomPolicy(sim, seed=seed), episodes, seed=seed)
     return sim.global_reward(final).numpy()
-
-
-Runs = dict[str, dict[int, list[dict[str, str]]]]
 
 
 def run_metric(rows: list[dict[str, str]], metric: str, steps: float | None = None) -> float:
@@ -427,7 +417,7 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps")
     summary(runs, cfg, out)
     _write_table(
-        final_table(curves, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"
+        final_table(runs, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"
     )
     from erl_sb3.dqn import MultiHeadDQN
     from erl_sb3.ea import PopulationEvaluator

@@ -24,6 +24,7 @@ from stable_baselines3.common.utils import set_random_seed
 from erl_sb3.config import ConfigError, check_keys, compose, to_yaml
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
+from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.learners import make_learner
 from erl_sb3.merl.merl import read_checkpoint
 from erl_sb3.rewards import make_reward
@@ -86,22 +87,6 @@ def resume_checkpoint(cfg: dict[str, Any]) -> dict[str, Any] | None:
     return read_checkpoint(path, resolve_device(cfg["device"]))
 
 
-#: What a run that ended (not one stopped by a signal) keeps of its checkpoint.
-CHECKPOINT_POLICIES = {
-    "keep": "all of it: the run can go on exactly",
-    "light": "all but the replay buffer (most of its size): it can go on, its learner's data restarts",
-    "delete": "nothing: metrics.csv and best_policy.zip stay",
-}
-
-
-def finish_checkpoint(merl: MERL, run_dir: Path, policy: str) -> None:
-    """Apply ``checkpoint=<policy>`` (:data:`CHECKPOINT_POLICIES`) to an ended run's checkpoint."""
-    if policy == "light":
-        merl.save(run_dir, replay_buffer=False)
-    elif policy == "delete":
-        (run_dir / CHECKPOINT).unlink(missing_ok=True)
-
-
 def build(cfg: dict[str, Any]) -> MERL:
     """The MERL object that a composed train config describes: the learner, the EA and the scenario's
     env with its reward; the global RNGs are seeded with ``cfg['seed']`` first."""
@@ -135,15 +120,14 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
     if ckpt is not None:
         merl.restore(ckpt)
     stop = StopOnSignal()
-    callbacks = [MetricsCallback(run_dir), CallbackList(callback),
-                 CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"]), stop]  # fmt: skip
+    files = CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"], cfg["checkpoint"], stop)
+    callbacks = [MetricsCallback(run_dir), CallbackList(callback), files, stop]
     try:
         merl.learn(cfg["generations"] - merl.num_generations, callbacks, progress_bar=cfg["progress"])
     finally:
         stop.restore()
     if stop.signal is not None and merl.num_generations < cfg["generations"]:
         raise TrainingStopped(run_dir, merl.num_generations - 1, stop.signal)
-    finish_checkpoint(merl, run_dir, cfg["checkpoint"])
     return run_dir
 
 

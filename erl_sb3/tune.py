@@ -31,6 +31,7 @@ from optuna.storages.journal import JournalFileBackend, JournalStorage
 from optuna.trial import TrialState
 
 from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
+from erl_sb3.experiment import seeds_of
 from erl_sb3.merl import MERL, MERLCallback
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
@@ -392,14 +393,7 @@ def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, d
     tune["runs_dir"] = train_cfg["runs_dir"]
     space = load_space(tune["space"], train_cfg)
     check_storage(tune["storage"])
-    if (
-        not isinstance(tune["seeds"], list)
-        or not tune["seeds"]
-        or not all(isinstance(x, int) and not isinstance(x, bool) for x in tune["seeds"])
-    ):
-        raise ConfigError(
-            f"seeds={tune['seeds']!r} is invalid: give a non-empty list of ints, e.g. seeds=[0,1,2]"
-        )
+    tune["seeds"] = seeds_of(tune)  # the experiments' rule: here a non-empty list of distinct ints
     if tune["pruner"] not in PRUNERS:
         raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
     if tune["objective"] not in CURVE_SCORES:
@@ -450,27 +444,25 @@ def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]
     cap = optuna.study.MaxTrialsCallback(tune["n_trials"], states=(TrialState.COMPLETE,))
     objective = Objective(tune, train_args, space)
     failed: list[optuna.trial.FrozenTrial] = []
-    failures = 0
-    while failures < tune["max_failures"]:
+    while len(failed) < tune["max_failures"]:
         trials = study.get_trials(deepcopy=False)
         remaining = tune["n_trials"] - sum(t.state == TrialState.COMPLETE for t in trials)
         if remaining <= 0:
             break
         before = {t.number for t in trials}
         # A failing trial (an exception, a NaN) is recorded as FAIL and the study goes on.
-        budget = min(remaining, tune["max_failures"] - failures)  # never past the failure limit
+        budget = min(remaining, tune["max_failures"] - len(failed))  # never past the failure limit
         study.optimize(objective, n_trials=budget, callbacks=[cap], catch=(Exception,),
                        show_progress_bar=tune["progress"])  # fmt: skip
         new = [t for t in study.get_trials(deepcopy=False) if t.number not in before]
         failed += [t for t in new if t.state == TrialState.FAIL]
-        failures = len(failed)
         if any(t.user_attrs.get("skipped") for t in new):
             break
     write_results(study, tune, train_args, study_dir)
-    if failures >= tune["max_failures"]:
+    if len(failed) >= tune["max_failures"]:
         errors = sorted({t.user_attrs.get("error", "no error recorded (a NaN score?)") for t in failed})
         raise StudyGaveUp(
-            f"this worker gave up after {failures} failed trials (max_failures={tune['max_failures']}); "
+            f"this worker gave up after {len(failed)} failed trials (max_failures={tune['max_failures']}); "
             f"their errors: {errors}"
         )
     return study

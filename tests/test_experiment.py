@@ -15,7 +15,7 @@ import torch
 from scipy import stats
 
 from erl_sb3.experiment import load_experiment, main, make_cells, run_experiment, seeds_of
-from erl_sb3.report import final_table, load_curves, report
+from erl_sb3.report import final_table, load_curves, load_runs, report
 from erl_sb3.utils.io import read_metrics
 from erl_sb3.utils.runs import METRICS
 
@@ -49,7 +49,7 @@ def test_report_statistics_equal_direct_computations(tmp_path):
     (tmp_path / "experiment.yaml").write_text("name: fixture\nbaseline: ea_only\n")
     curves = load_curves(tmp_path)
     assert curves["ea_only"][0].tolist() == [1.0, 3.0, 3.0]
-    rows = {r["method"]: r for r in final_table(curves, "ea_only")}
+    rows = {r["method"]: r for r in final_table(load_runs(tmp_path), "ea_only")}
     for method, values in finals.items():
         x = np.array(values)
         r = rows[method]

@@ -8,7 +8,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from erl_sb3.config import compose
+from erl_sb3.config import compose, dotted_items
 from erl_sb3.train import main
 from erl_sb3.utils.runs import DQN_RULES
 
@@ -18,15 +18,7 @@ SETTINGS = settings(max_examples=CASES, deadline=None, derandomize=True, databas
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
 
 
-def leaf_keys(cfg, prefix=""):
-    for k, v in cfg.items():
-        if isinstance(v, dict) and v:
-            yield from leaf_keys(v, f"{prefix}{k}.")
-        else:
-            yield f"{prefix}{k}"
-
-
-KEYS = sorted(k for k in leaf_keys(compose([])) if k not in ("print_config", "runs_dir"))
+KEYS = sorted(k for k in dotted_items(compose([])) if k not in ("print_config", "runs_dir"))
 NASTY = ["", "[]", "{}", "[1, -2]", "null", "~", "true", "-1", "0", "1e-300", "1e309", "nan", "-.inf", ":",
          "a:b", "{a: 1}", "'", "[", "]", "!!python/object:os.system", "&a [*a]", "0x10", "1_000", "2.5"]  # fmt: skip
 values = st.one_of(st.sampled_from(NASTY), st.integers(-10**6, 10**6).map(str),

@@ -8,17 +8,16 @@ SIGINT/SIGTERM are callbacks like any other, so the loop itself knows none of th
 
 from __future__ import annotations
 
-import signal
-import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from tqdm import tqdm
 
 from erl_sb3.utils.io import MetricsCSV
-from erl_sb3.utils.runs import METRICS, draw_policy, save_policy
+from erl_sb3.utils.runs import CHECKPOINT, METRICS, draw_policy, save_policy
+from erl_sb3.utils.signals import StopSignals
 
 if TYPE_CHECKING:
     from erl_sb3.merl.merl import MERL
@@ -96,54 +95,71 @@ class MetricsCallback(MERLCallback):
         merl.model.logger.close()
 
 
-class CheckpointCallback(MERLCallback):
-    """``merl.save(run_dir)`` every ``every`` generations and at the end; at the end also the best
-    policy as ``best_policy.zip`` and a picture of one of its episodes, ``trajectory.png``."""
+#: What a run that ended (not one stopped by a signal) keeps of its checkpoint (``checkpoint=``).
+CHECKPOINT_POLICIES = {
+    "keep": "all of it: the run can go on exactly",
+    "light": "all but the replay buffer (most of its size): it can go on, its learner's data restarts",
+    "delete": "nothing: metrics.csv and best_policy.zip stay",
+}
 
-    def __init__(self, run_dir: str | Path, every: int = 10, seed: int = 0, verbose: bool = True) -> None:
+
+class CheckpointCallback(MERLCallback):
+    """``merl.save(run_dir)`` every ``every`` generations; at the end the best policy as
+    ``best_policy.zip``, a picture of one of its episodes (``trajectory.png``), and the checkpoint
+    that ``at_end`` (:data:`CHECKPOINT_POLICIES`) keeps. A run that ``stop`` (a
+    :class:`StopOnSignal`) stopped keeps all of it, to go on exactly."""
+
+    def __init__(
+        self,
+        run_dir: str | Path,
+        every: int = 10,
+        seed: int = 0,
+        at_end: str = "keep",
+        stop: StopOnSignal | None = None,
+        verbose: bool = True,
+    ) -> None:
+        if at_end not in CHECKPOINT_POLICIES:
+            raise ValueError(f"checkpoint={at_end!r} is invalid: choose from {list(CHECKPOINT_POLICIES)}")
         self.run_dir, self.every, self.seed, self.verbose = Path(run_dir), every, seed, verbose
+        self.at_end, self.stop = at_end, stop
         self.saved_at: int | None = None
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
         if merl.num_generations % self.every == 0:
-            self._save(merl)
+            merl.save(self.run_dir)
+            self.saved_at = merl.num_generations
         return True
 
     def on_training_end(self, merl: MERL) -> None:
-        if self.saved_at != merl.num_generations:
-            self._save(merl)
         save_policy(merl.best_policy(), self.run_dir / "best_policy.zip")
         g = draw_policy(merl.evaluator, merl.best_vector, self.run_dir / "trajectory.png", self.seed)
+        # Last, so that a crash before it still leaves a checkpoint to go on from.
+        stopped = self.stop is not None and self.stop.signal is not None
+        policy = "keep" if stopped else self.at_end
+        if policy == "delete":
+            (self.run_dir / CHECKPOINT).unlink(missing_ok=True)
+        elif policy == "light" or self.saved_at != merl.num_generations:
+            merl.save(self.run_dir, replay_buffer=policy == "keep")
         if self.verbose:
             best = float(merl.best_scores[0])
             tqdm.write(f"best G {best:.2f} (drawn episode: G {g:.0f}); run directory: {self.run_dir}")
 
-    def _save(self, merl: MERL) -> None:
-        merl.save(self.run_dir)
-        self.saved_at = merl.num_generations
-
 
 class StopOnSignal(MERLCallback):
     """SIGINT/SIGTERM stop training after the current generation (so its checkpoint is written);
-    a second signal stops at once (every run file is written atomically). Call :meth:`restore`
-    when done, also after an error, to put the previous handlers back."""
+    a second signal stops at once (:class:`~erl_sb3.utils.signals.StopSignals`). Call
+    :meth:`restore` when done, also after an error, to put the previous handlers back."""
 
     def __init__(self) -> None:
-        self.signal: int | None = None
-        self._old: dict[int, Any] = {}
+        self._signals = StopSignals(raise_on_second=True)
+
+    @property
+    def signal(self) -> int | None:
+        """The signal that asked to stop, or None."""
+        return self._signals.signal
 
     def on_training_start(self, merl: MERL) -> None:
-        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        now = time.monotonic()
-        if self.signal is not None:
-            # The same signal again within a second is one request delivered twice (the kernel's
-            # parent-death signal, which an experiment's cells use, comes so), not a second one.
-            if signum == self.signal and now - self._first < 1.0:
-                return
-            raise KeyboardInterrupt
-        self.signal, self._first = signum, now
+        self._signals.install()
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
         return self.signal is None
@@ -152,6 +168,4 @@ class StopOnSignal(MERLCallback):
         self.restore()
 
     def restore(self) -> None:
-        for s, handler in self._old.items():
-            signal.signal(s, handler)
-        self._old = {}
+        self._signals.restore()
