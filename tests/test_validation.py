@@ -1,6 +1,7 @@
 """Bad values are refused up front: every dqn value is checked, and random malformed command lines
 and scenario files (Hypothesis) end in exit 2 with a message, never a traceback, and write nothing."""
 
+import collections
 import string
 
 import pytest
@@ -14,6 +15,16 @@ from erl_sb3.utils.runs import DQN_RULES
 
 #: Cases per property; derandomized, so every CI run tries the same ones.
 CASES = 200
+#: (property, exit status) -> cases, printed at the end (``pytest tests/test_validation.py -s``).
+STATUSES: collections.Counter = collections.Counter()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def print_statuses():
+    yield
+    print(f"\nexit statuses of the random cases: {dict(STATUSES)}")
+
+
 SETTINGS = settings(max_examples=CASES, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
 
@@ -36,6 +47,7 @@ override = st.one_of(
 @given(argv=st.lists(override, min_size=1, max_size=4))
 def test_random_command_lines_exit_0_or_2_and_never_raise(argv, tmp_path, capsys):
     status = main([*argv, f"runs_dir={tmp_path}", "progress=false", "print_config=true"])
+    STATUSES["command line", status] += 1
     out = capsys.readouterr()
     assert status in (0, 2), (argv, out.err)
     assert "Traceback" not in out.err
@@ -62,6 +74,7 @@ def test_random_scenario_files_exit_0_or_2_and_never_raise(text, tmp_path, capsy
     path = tmp_path / "sc.yaml"
     path.write_text(text)
     status = main([f"scenario={path}", f"runs_dir={tmp_path / 'runs'}", "print_config=true"])
+    STATUSES["scenario file", status] += 1
     out = capsys.readouterr()
     assert status in (0, 2), (text, out.err)
     assert "Traceback" not in out.err
