@@ -20,10 +20,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.utils import set_random_seed
 
+from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
-from erl_sb3.rewards import make_reward
-from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.rewards import RewardFunction, make_reward
+from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.utils.io import MetricsCSV
 from erl_sb3.utils.runs import METRICS, draw_policy, make_model, resolve_device, save_policy
 
@@ -62,6 +63,19 @@ class GenerationCallback(BaseCallback):
         return True
 
 
+def make_dqn(cfg: dict[str, Any], scenario: Scenario, reward: RewardFunction, device: str) -> MultiHeadDQN:
+    """The RL-only baseline's learner: the whole network trained, epsilon-greedy, on a seeded env."""
+    r = cfg["rl_only"]
+    env = MOPBSEnv(scenario=scenario, reward=reward)
+    env.reset(seed=cfg["seed"])
+    env.action_space.seed(cfg["seed"])
+    return make_model(
+        cfg, scenario, reward, device, env=env, train_trunk=True, learning_starts=r["learning_starts"],
+        train_freq=r["train_freq"], gradient_steps=r["gradient_steps"], exploration_initial_eps=1.0,
+        exploration_fraction=r["exploration_fraction"], exploration_final_eps=r["exploration_final_eps"],
+    )  # fmt: skip
+
+
 def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     """Train the RL-only baseline for ``cfg['generations']`` generations into ``run_dir``."""
     r = cfg["rl_only"]
@@ -71,14 +85,7 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     scenario = make_scenario(cfg["scenario"])
     reward = make_reward(cfg["reward"])
     set_random_seed(cfg["seed"])
-    env = MOPBSEnv(scenario=scenario, reward=reward)
-    env.reset(seed=cfg["seed"])
-    env.action_space.seed(cfg["seed"])
-    model = make_model(
-        cfg, scenario, reward, device, env=env, train_trunk=True, learning_starts=r["learning_starts"],
-        train_freq=r["train_freq"], gradient_steps=r["gradient_steps"], exploration_initial_eps=1.0,
-        exploration_fraction=r["exploration_fraction"], exploration_final_eps=r["exploration_final_eps"],
-    )  # fmt: skip
+    model = make_dqn(cfg, scenario, reward, device)
     model.set_logger(Logger(str(run_dir), [TensorBoardOutputFormat(str(run_dir / "tb"))]))
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net)
     metrics = MetricsCSV(run_dir / "metrics.csv", METRICS, keep_before=0)

@@ -98,6 +98,15 @@ class RewardFunction:
         self._calls += 1
         return torch.where(state.alive, out, torch.zeros((), dtype=out.dtype, device=out.device))
 
+    def team_reward(
+        self, sim: MOPBSSimulator, prev: MOPBSState, state: MOPBSState, agent_rewards: torch.Tensor
+    ) -> torch.Tensor:
+        """The env's scalar reward (B,) for a step: by default the sum of the per-agent rewards.
+
+        A team reward whose sum over agents double counts (the global reward) overrides this.
+        """
+        return agent_rewards.sum(-1)
+
     def check(self, out: Any, shape: tuple[int, ...], where: str) -> None:
         """Raise :class:`RewardError` unless ``out`` is a finite floating tensor of ``shape``."""
         if not isinstance(out, torch.Tensor):

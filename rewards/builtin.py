@@ -80,14 +80,24 @@ class MixReward(RewardFunction):
 
 
 class GlobalReward(RewardFunction):
-    """The sparse global reward: G given to every (alive) agent on the last step, 0 before."""
+    """The sparse global reward: G given to every (alive) agent on the last step, 0 before.
+
+    As a team reward (the env's scalar) it is G once, on the last step, so that an episode's return
+    is exactly G, also when every agent is lost.
+    """
 
     name = "global"
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
+        return self._on_last_step(sim, state).unsqueeze(-1).expand_as(state.pos[..., 0]).contiguous()
+
+    def team_reward(self, sim, prev, state, agent_rewards):  # noqa: D102
+        return self._on_last_step(sim, state)
+
+    @staticmethod
+    def _on_last_step(sim, state) -> torch.Tensor:
         last = sim.terminated(state) | sim.truncated(state)
-        g = torch.where(last, sim.global_reward(state), torch.zeros((), device=sim.device))
-        return g.unsqueeze(-1).expand_as(state.pos[..., 0]).contiguous()
+        return torch.where(last, sim.global_reward(state), torch.zeros((), device=sim.device))
 
 
 class DifferenceReward(RewardFunction):

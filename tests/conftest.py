@@ -2,11 +2,13 @@
 
 import glob
 import os
+import re
 import shutil
 import socket
 import subprocess
 import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
@@ -85,3 +87,15 @@ def sb3_log_dir(tmp_path_factory):
         os.environ.pop("SB3_LOGDIR")
     else:
         os.environ["SB3_LOGDIR"] = old
+
+
+@pytest.fixture
+def readme_blocks():
+    """``blocks(section)``: the ```python blocks of the README section headed ``section``."""
+
+    def blocks(section: str) -> list[str]:
+        text = (Path(__file__).parent.parent / "README.md").read_text()
+        body = text.split(f"\n{section}\n", 1)[1].split("\n### ", 1)[0]
+        return re.findall(r"```python\n(.*?)```", body, flags=re.S)
+
+    return blocks

@@ -239,3 +239,31 @@ def test_save_load_keeps_predictions_and_goes_on_training(tmp_path, heading):
     np.testing.assert_array_equal(resumed.replay_buffer.rewards, model.replay_buffer.rewards)
     resumed.learn(200, reset_num_timesteps=False)
     assert resumed.num_timesteps == 800
+
+
+def test_train_trunk_is_honoured_in_policy_kwargs():
+    model = make_model(policy_kwargs=dict(net_arch=[16], train_trunk=True))
+    assert model.train_trunk and model.policy.train_trunk
+    assert not make_model().train_trunk  # the default: heads only (MERL's learner)
+    with pytest.raises(ValueError, match="disagree"):
+        make_model(train_trunk=False, policy_kwargs=dict(train_trunk=True))
+
+
+def test_the_readme_dqn_example_is_the_rl_only_baseline(readme_blocks):
+    from erl_sb3.config import compose
+    from erl_sb3.rewards import make_reward
+    from erl_sb3.rl_only import make_dqn
+    from erl_sb3.sim import make_scenario
+
+    (example,) = readme_blocks("### MultiHeadDQN")
+    namespace = {}
+    exec(compile(example.split("model.learn")[0], "README.md", "exec"), namespace)
+    ours = namespace["model"]
+    cfg = compose(["algorithm=dqn", "reward=l2", "scenario=paper", "dqn.net_arch=[64,64]"])
+    theirs = make_dqn(cfg, make_scenario("paper"), make_reward("l2"), "cpu")
+    keys = ["learning_rate", "gamma", "batch_size", "buffer_size", "learning_starts", "train_freq",
+            "gradient_steps", "target_update_interval", "max_grad_norm", "exploration_fraction",
+            "exploration_final_eps", "exploration_initial_eps", "train_trunk", "loss", "tau"]  # fmt: skip
+    assert {k: getattr(ours, k) for k in keys} == {k: getattr(theirs, k) for k in keys}
+    assert str(ours.q_net) == str(theirs.q_net)  # the same trunk and heads
+    assert ours.observation_space == theirs.observation_space

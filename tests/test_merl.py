@@ -1,7 +1,6 @@
 """MERL as a Python object: the recorded metrics of the CLI, save/load resume, callbacks, learners."""
 
 import csv
-import re
 import shutil
 import sys
 from pathlib import Path
@@ -136,14 +135,7 @@ def test_a_learner_instance_or_class_is_used():
     assert small_merl(reward="none").learn(2).model._n_updates == 0  # EA-only: no migration
 
 
-def readme_blocks(section):
-    """The ```python blocks of the README section headed ``section``."""
-    text = (Path(__file__).parent.parent / "README.md").read_text()
-    body = text.split(f"\n{section}\n", 1)[1].split("\n### ", 1)[0]
-    return re.findall(r"```python\n(.*?)```", body, flags=re.S)
-
-
-def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
+def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch, readme_blocks):
     monkeypatch.chdir(tmp_path)
     example, _ = readme_blocks("### MERL from Python")
     namespace = {}
@@ -155,7 +147,7 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
     )
 
 
-def test_the_readme_learner_runs_from_the_cli(tmp_path, monkeypatch):
+def test_the_readme_learner_runs_from_the_cli(tmp_path, monkeypatch, readme_blocks):
     _, learner = readme_blocks("### MERL from Python")
     (tmp_path / "my_learners.py").write_text(learner)
     monkeypatch.syspath_prepend(str(tmp_path))

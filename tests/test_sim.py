@@ -109,18 +109,40 @@ def test_terminates_when_all_dead_and_truncates_at_horizon():
     assert info["global_reward"] == 1 and info["tasks_completed"] == 0
 
 
-def test_global_reward_at_episode_end_is_sum_of_parts():
+def test_episode_return_is_g():
+    # The default reward is the sparse G: the episode's return is exactly G, for random play.
     env = erl_sb3.MOPBSEnv()
+    for seed in range(5):
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+        total = 0.0
+        while True:
+            _, r, term, trunc, info = env.step(env.action_space.sample())
+            total += r
+            if term or trunc:
+                break
+        assert info["global_reward"] == info["tasks_completed"] + info["agents_alive"]
+        assert total == info["global_reward"]
+
+
+def test_episode_return_is_g_when_every_agent_is_lost_after_a_task():
+    # One agent completes the task at 2000 and is lost at 3000: G = 1 task + 0 alive.
+    env = erl_sb3.MOPBSEnv(scenario=line_scenario(n_agents=1, horizon=5, tasks=[[2000.0, 0.0]]))
     env.reset(seed=0)
-    total = 0.0
-    while True:
-        _, r, term, trunc, info = env.step(env.action_space.sample())
-        total += r
-        if term or trunc:
-            break
-    # The default reward is the sparse G, given to every alive agent on the last step.
+    steps = [env.step([E]) for _ in range(3)]
+    _, _, term, _, info = steps[-1]
+    assert term and info["global_reward"] == 1 and info["tasks_completed"] == 1
+    assert info["agents_alive"] == 0
+    assert [r for _, r, *_ in steps] == [0.0, 0.0, 1.0]
+
+
+def test_g_is_in_the_info_of_a_step_cut_short_by_a_time_limit():
+    env = gym.wrappers.TimeLimit(erl_sb3.MOPBSEnv(), max_episode_steps=3)
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, term, trunc, info = env.step(env.action_space.sample())
+    assert trunc and not term
     assert info["global_reward"] == info["tasks_completed"] + info["agents_alive"]
-    assert total == info["global_reward"] * info["agents_alive"]
 
 
 def test_relay_chains_score_full_marks_and_random_scores_about_four():

@@ -39,7 +39,8 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
     * Per-head TD loss: for agent i, ``r_i + gamma (1 - done_i) max_a Q_target,i(s', a)``,
       averaged over the rows where agent i was alive at s; heads' losses are summed, so each head
       gets exactly its own gradient. ``loss="mse"`` (the paper) or ``"huber"``.
-    * ``train_trunk=False`` (default, the paper): only the heads are optimized.
+    * ``train_trunk=False`` (default, the paper): only the heads are optimized. It may be given
+      as an argument or in ``policy_kwargs`` (SB3's place for policy options), not both differently.
     * ``target_update_interval`` counts gradient steps, not env steps, so :meth:`train` called
       directly (as MERL does, with no env interaction) still updates the target network.
     * Per-agent epsilon-greedy exploration: each agent's action is replaced by a random one with
@@ -57,7 +58,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         policy: str | type[MultiHeadDQNPolicy],
         env: Any,
         *args: Any,
-        train_trunk: bool = False,
+        train_trunk: bool | None = None,
         loss: str = "mse",
         gamma: float = 0.99,
         target_update_interval: int = 1000,
@@ -68,7 +69,13 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         if loss not in LOSSES:
             raise ValueError(f"loss={loss!r} is not supported: use one of {sorted(LOSSES)}")
         self.loss = loss
-        policy_kwargs = {**(policy_kwargs or {}), "train_trunk": train_trunk}
+        policy_kwargs = dict(policy_kwargs or {})
+        in_kwargs = policy_kwargs.get("train_trunk")
+        if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
+            raise ValueError(
+                f"train_trunk={train_trunk} and policy_kwargs['train_trunk']={in_kwargs} disagree: give one"
+            )
+        policy_kwargs["train_trunk"] = bool(train_trunk if train_trunk is not None else in_kwargs)
         super().__init__(
             policy,
             env,

@@ -55,10 +55,12 @@ def observation_space(scenario: Scenario) -> spaces.Box:
 class MOPBSEnv(gym.Env):
     """MOP-BS as a Gymnasium env: joint observation, ``MultiDiscrete([8] * N)`` joint action.
 
-    The scalar reward is the sum of the per-agent rewards of ``reward`` (default: the sparse global
-    reward); ``info["agent_rewards"]`` holds the vector, ``info["alive"]`` and
-    ``info["prev_alive"]`` the alive flags after and before the step, and the last step adds
-    ``global_reward`` (G), ``tasks_completed`` and ``agents_alive``.
+    The scalar reward is the reward's team reward (:meth:`RewardFunction.team_reward`): with the
+    default sparse global reward, G once on the last step, so an episode's return is exactly G;
+    for the other built-ins, the sum of the per-agent rewards. ``info["agent_rewards"]`` holds the
+    per-agent vector, ``info["alive"]`` and ``info["prev_alive"]`` the alive flags after and before
+    the step, and every step's info has the state's ``global_reward`` (G), ``tasks_completed`` and
+    ``agents_alive``, so a step cut short by a ``TimeLimit`` carries them too.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -102,20 +104,20 @@ class MOPBSEnv(gym.Env):
         prev = self.state
         self.state = self.sim.step(prev, a)
         self._history.append(self.state)
-        agent_rewards = self.reward_fn(self.sim, prev, a, self.state)[0].cpu().numpy().astype(np.float32)
+        agent_rewards = self.reward_fn(self.sim, prev, a, self.state)
+        reward = float(self.reward_fn.team_reward(self.sim, prev, self.state, agent_rewards)[0])
         terminated = bool(self.sim.terminated(self.state)[0])
         truncated = self.sim.truncated(self.state) and not terminated
         info: dict[str, Any] = {
-            "agent_rewards": agent_rewards,
+            "agent_rewards": agent_rewards[0].cpu().numpy().astype(np.float32),
             "alive": self.state.alive[0].cpu().numpy(),
             "prev_alive": prev.alive[0].cpu().numpy(),
+            **self.episode_summary(),
         }
-        if terminated or truncated:
-            info.update(self.episode_summary())
-        return self._obs(), float(agent_rewards.sum()), terminated, truncated, info
+        return self._obs(), reward, terminated, truncated, info
 
     def episode_summary(self) -> dict[str, int]:
-        """G and its two parts for the current state."""
+        """G and its two parts for the current state (in every step's info)."""
         s = self.state
         return {
             "global_reward": int(self.sim.global_reward(s)[0]),
