@@ -1,8 +1,11 @@
-"""Command-line config composition: ``group=option``, ``a.b=value``, ``+a.c=value``.
+"""Command-line config composition, in Hydra's override grammar: ``group=option``, ``a.b=value``,
+``+a.c=value`` (add), ``++a.c=value`` (add or override), ``~a.c`` (delete) and ``config=file``.
 
-``configs/<entry>.yaml`` is the base (``train.yaml`` for training). Its group keys (``reward``,
-``scenario``) name an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them.
-An override's value is parsed as YAML. An unknown key, a value whose type does not match the
+``configs/<entry>.yaml`` is the base (``train.yaml`` for training); ``config=<file>`` (anywhere on
+the line) replaces it with a whole resolved config. Its group keys (``reward``, ``scenario``) name
+an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them. Values and files are
+parsed by OmegaConf (YAML 1.2 numbers: ``3e-4`` is a float), and ``${a.b}`` interpolations are
+resolved once everything is composed. An unknown key, a value whose type does not match the
 default's, or a missing group option is an error that names the key and what would be valid.
 """
 
@@ -14,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from erl_sb3.utils.config_files import (
     check_keys,
@@ -31,11 +36,26 @@ class ConfigError(ValueError):
     """A bad command-line override or config file."""
 
 
-def _parse(raw: str) -> Any:
+def parse_value(raw: str) -> Any:
+    """An override's value, parsed as OmegaConf's dotlist parses it: YAML with 1.2 numbers
+    (``3e-4``, ``1e4`` are floats); an ``${...}`` interpolation stays text until :func:`compose`
+    resolves it."""
     try:
-        return yaml.safe_load(raw)
-    except yaml.YAMLError as e:
-        raise ConfigError(f"cannot parse {raw!r} as YAML: {e}") from e
+        return OmegaConf.to_container(OmegaConf.from_dotlist([f"value={raw}"]), resolve=False)["value"]
+    except (yaml.YAMLError, OmegaConfBaseException) as e:
+        raise ConfigError(f"cannot parse {raw!r} as a value: {str(e).splitlines()[0]}") from e
+
+
+def _interpolated(value: Any) -> bool:
+    return isinstance(value, str) and "${" in value
+
+
+def resolve(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """``cfg`` with every ``${a.b}`` interpolation replaced by the value it names (OmegaConf)."""
+    try:
+        return OmegaConf.to_container(OmegaConf.create(dict(cfg)), resolve=True)
+    except OmegaConfBaseException as e:
+        raise ConfigError(f"cannot resolve an interpolation: {str(e).splitlines()[0]}") from e
 
 
 def _load(path: Path, group: str | None = None) -> dict[str, Any]:
@@ -100,8 +120,8 @@ def _type_ok(default: Any, value: Any) -> bool:
     return isinstance(value, type(default))
 
 
-def set_key(cfg: dict[str, Any], dotted: str, value: Any, add: bool = False) -> None:
-    """Set ``a.b.c`` in ``cfg``; unless ``add``, the key must exist and keep its type."""
+def _parent(cfg: dict[str, Any], dotted: str, add: bool) -> tuple[dict[str, Any], str]:
+    """The mapping that holds ``a.b.c``'s last part (made on the way when ``add``), and that part."""
     parts = dotted.split(".")
     node = cfg
     for i, part in enumerate(parts[:-1]):
@@ -111,51 +131,102 @@ def set_key(cfg: dict[str, Any], dotted: str, value: Any, add: bool = False) -> 
             else:
                 raise unknown_key_error("config", ".".join(parts[: i + 1]), _flat_keys(cfg))
         node = node[part]
-    last = parts[-1]
-    if not add and last not in node:
+    return node, parts[-1]
+
+
+def check_type(dotted: str, default: Any, value: Any) -> None:
+    """Raise unless ``value`` has the type of the key's ``default``."""
+    if not _type_ok(default, value):
+        raise ConfigError(
+            f"{dotted}={value!r} has the wrong type: expected {type(default).__name__} like the default {default!r}"
+        )
+
+
+def set_key(cfg: dict[str, Any], dotted: str, value: Any, add: bool = False, force: bool = False) -> None:
+    """Set ``a.b.c`` in ``cfg``: an existing key keeps its type (an ``${...}`` interpolation is
+    checked once resolved); ``add`` (``+``) makes a new key, ``force`` (``++``) either."""
+    node, last = _parent(cfg, dotted, add or force)
+    if last not in node and not (add or force):
         raise unknown_key_error("config", dotted, _flat_keys(cfg))
     if add and last in node:
-        raise ConfigError(f"+{dotted}: the key already exists (set it with {dotted}=...)")
-    if not add and not _type_ok(node[last], value):
-        raise ConfigError(
-            f"{dotted}={value!r} has the wrong type: expected {type(node[last]).__name__} like the default {node[last]!r}"
-        )
+        raise ConfigError(f"+{dotted}: the key already exists (set it with {dotted}=... or ++{dotted}=...)")
+    if last in node and not _interpolated(value):
+        check_type(dotted, node[last], value)
     node[last] = value
 
 
+def delete_key(cfg: dict[str, Any], dotted: str) -> None:
+    """Remove ``a.b.c`` (``~a.b.c``) from ``cfg``; it must exist."""
+    node, last = _parent(cfg, dotted, add=False)
+    if last not in node:
+        raise unknown_key_error("config", dotted, _flat_keys(cfg))
+    del node[last]
+
+
+def _get(cfg: Mapping[str, Any], dotted: str) -> Any:
+    node: Any = cfg
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def _split(overrides: list[str], entry: str) -> tuple[Path, list[str]]:
+    """The base config file (``config=<file>`` anywhere on the line, or ``configs/<entry>.yaml``)
+    and the other overrides."""
+    files = [o.split("=", 1)[1] for o in overrides if o.startswith("config=")]
+    if len(files) > 1:
+        raise ConfigError(f"config= is given {len(files)} times ({files}): give one base config")
+    base = Path(files[0]) if files else config_dir() / f"{entry}.yaml"
+    if files and not base.exists():
+        raise ConfigError(f"config={base}: no such file")
+    return base, [o for o in overrides if not o.startswith("config=")]
+
+
 def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
-    """The resolved config: ``configs/<entry>.yaml`` with groups loaded and overrides applied."""
-    overrides = list(overrides)
-    base = config_dir() / f"{entry}.yaml"
-    if overrides and overrides[0].startswith("config="):
-        # A whole resolved config (e.g. a tuning study's best.yaml) replaces the packaged base.
-        base = Path(overrides.pop(0).split("=", 1)[1])
-        if not base.exists():
-            raise ConfigError(f"config={base}: no such file")
+    """The resolved config: the base with groups loaded, overrides applied, interpolations resolved."""
+    base, overrides = _split(list(overrides), entry)
     cfg = _load(base)
-    pending: list[tuple[str, Any, bool]] = []
+    required = set(dotted_items({k: v for k, v in cfg.items() if k not in GROUPS}))
+    pending: list[tuple[str, str, Any]] = []  # (how: "=", "+", "++" or "~", key, value)
     for item in overrides:
+        if item.startswith("~"):
+            key, _, raw = item[1:].partition("=")
+            if raw:
+                raise ConfigError(f"{item}: ~ deletes a key and takes no value (write ~{key})")
+            pending.append(("~", key, None))
+            continue
         if "=" not in item:
             raise ConfigError(
                 f"override {item!r} is not key=value (e.g. reward=l1, seed=3, ea.population_size=20)"
             )
         key, raw = item.split("=", 1)
-        add = key.startswith("+")
+        how = "++" if key.startswith("++") else "+" if key.startswith("+") else "="
         key = key.lstrip("+")
-        value = raw if key in GROUPS and ":" in raw else _parse(raw)
-        if key in GROUPS and not add:
+        value = raw if key in GROUPS and ":" in raw else parse_value(raw)
+        if key in GROUPS and how != "+":
             if value in (None, ""):
                 options = ", ".join(config_options(key))
                 plugin = " or module:Class" if key == "reward" else ""
                 raise ConfigError(f"{key}={raw} is empty: give one of {options}, a YAML file{plugin}")
             cfg[key] = value  # selected now, loaded below, before dotted overrides
         else:
-            pending.append((key, value, add))
+            pending.append((how, key, value))
     for group in GROUPS:
         if cfg.get(group) is not None:
             cfg[group] = load_group(group, cfg[group])
-    for key, value, add in pending:
-        set_key(cfg, key, value, add=add)
+    interpolated: dict[str, Any] = {}  # key -> the default its resolved value must match
+    for how, key, value in pending:
+        if how == "~":
+            if key in required or any(r.startswith(f"{key}.") for r in required):
+                raise ConfigError(f"~{key}: {entry} needs this key; set it with {key}=... instead")
+            delete_key(cfg, key)
+            continue
+        if _interpolated(value) and key in dotted_items(cfg):
+            interpolated[key] = _get(cfg, key)
+        set_key(cfg, key, value, add=how == "+", force=how == "++")
+    cfg = resolve(cfg)
+    for key, default in interpolated.items():
+        check_type(key, default, _get(cfg, key))
     return cfg
 
 
@@ -169,7 +240,10 @@ __all__ = [
     "check_keys",
     "compose",
     "dotted_items",
+    "delete_key",
     "load_group",
+    "parse_value",
+    "resolve",
     "set_key",
     "to_yaml",
 ]

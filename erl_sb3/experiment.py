@@ -25,7 +25,7 @@ from typing import Any
 import yaml
 from tqdm import tqdm
 
-from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, set_key, to_yaml
+from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
@@ -64,9 +64,9 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
             raise ConfigError(f"override {item!r} is not key=value (e.g. seeds=3 generations=20)")
         key, raw = item.split("=", 1)
         if key == "seeds":  # a count or a list, whichever the file had
-            cfg["seeds"] = yaml.safe_load(raw)
+            cfg["seeds"] = parse_value(raw)
             continue
-        set_key(cfg, key.lstrip("+"), yaml.safe_load(raw), add=key.startswith("+"))
+        set_key(cfg, key.lstrip("+"), parse_value(raw), add=key.startswith("+"))
     seeds_of(cfg)  # checks them
     if cfg["executor"] not in ("local", "ray"):
         raise ConfigError(f"executor={cfg['executor']!r} is invalid: choose 'local' or 'ray'")

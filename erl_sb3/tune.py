@@ -25,18 +25,17 @@ from typing import Any
 
 import numpy as np
 import optuna
-import yaml
 from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.storages.journal import JournalFileBackend, JournalStorage
 from optuna.trial import TrialState
 
-from erl_sb3.config import ConfigError, check_keys, compose, set_key, to_yaml
+from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
 from erl_sb3.experiment import seeds_of
 from erl_sb3.merl import MERL, MERLCallback
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir
+from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir, unknown_key_error
 from erl_sb3.utils.io import (
     CURVE_SCORES,
     atomic_save_figure,
@@ -57,13 +56,17 @@ def tune_defaults() -> dict[str, Any]:
 def split_overrides(argv: Sequence[str]) -> tuple[dict[str, Any], list[str]]:
     """(tune config, train overrides): ``key=value`` items whose key is a tune key go to the study."""
     tune = tune_defaults()
+    train_keys = dotted_items(compose([]))
     train_args = []
     for item in argv:
         key = item.split("=", 1)[0]
         if key in tune and "=" in item:
-            set_key(tune, key, yaml.safe_load(item.split("=", 1)[1]))
-        else:
-            train_args.append(item)
+            set_key(tune, key, parse_value(item.split("=", 1)[1]))
+            continue
+        top = key.lstrip("+~").split(".")[0]
+        if "=" in item and top not in {k.split(".")[0] for k in train_keys} and top != "config":
+            raise unknown_key_error("tune or train options", key, [*tune, *train_keys])
+        train_args.append(item)
     return tune, train_args
 
 

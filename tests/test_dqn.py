@@ -250,8 +250,9 @@ def test_train_trunk_is_honoured_in_policy_kwargs():
 
 
 def test_the_readme_dqn_example_is_the_rl_only_baseline(readme_blocks):
-    from erl_sb3.config import compose
     from erl_sb3.rewards import make_reward
+
+    from erl_sb3.config import compose
     from erl_sb3.rl_only import make_dqn
     from erl_sb3.sim import make_scenario
 

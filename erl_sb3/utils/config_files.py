@@ -10,6 +10,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 
 def config_dir() -> Path:
@@ -47,20 +49,31 @@ def _merged(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any
     return out
 
 
-def load_mapping(path: Path, group: str | None = None, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
-    """The mapping in the YAML file ``path``. In an option file of ``group``, ``extends: <option>``
-    first loads that option of the same group; the file's own keys replace its values, and nested
-    mappings (``random_tasks``, ``current``) merge key by key."""
+def read_yaml(path: Path) -> dict[str, Any]:
+    """The mapping in the YAML file ``path``, read as OmegaConf reads it (YAML 1.2 numbers: ``1e-4``
+    is a float; ``${...}`` kept as text)."""
     try:
-        with open(path) as f:
-            data = yaml.safe_load(f) or {}
+        text = Path(path).read_text()
+        data = yaml.safe_load(text)  # YAML 1.1 first: OmegaConf gives no clear error for a scalar file
     except yaml.YAMLError as e:
         raise ValueError(f"{path} is not valid YAML: {e}") from e
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"{path} cannot be read: {e}") from e
+    if data is None:
+        return {}
     if not isinstance(data, Mapping):
         raise ValueError(f"{path} must hold a mapping, got {type(data).__name__}")
-    data = dict(data)
+    try:
+        return OmegaConf.to_container(OmegaConf.create(text), resolve=False)
+    except (yaml.YAMLError, OmegaConfBaseException) as e:
+        raise ValueError(f"{path} is not a valid config: {str(e).splitlines()[0]}") from e
+
+
+def load_mapping(path: Path, group: str | None = None, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The mapping in the YAML file ``path``. In an option file of ``group``, ``extends: <option>``
+    first loads that option of the same group; the file's own keys replace its values, and nested
+    mappings (``random_tasks``, ``current``) merge key by key."""
+    data = dict(read_yaml(path))
     parent = data.pop("extends", None)
     if parent is None:
         return data
