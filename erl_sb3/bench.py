@@ -192,7 +192,7 @@ def _run(names: list[str]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(__doc__, argv, _parse, _run)
+    return run_cli(__doc__, argv, _parse, _run, options=lambda: f"benchmarks: {', '.join(BENCHES)}")
 
 
 if __name__ == "__main__":

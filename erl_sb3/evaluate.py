@@ -17,7 +17,7 @@ from erl_sb3.config import ConfigError, compose, to_yaml
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.utils.cli import run_cli
+from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.runs import draw_policy, resolve_device
 
 
@@ -81,7 +81,8 @@ def _parse(argv: list[str]) -> dict[str, float]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(__doc__, argv, _parse, lambda stats: print(to_yaml(stats).rstrip("\n")))
+    show = lambda stats: print(to_yaml(stats).rstrip("\n"))  # noqa: E731
+    return run_cli(__doc__, argv, _parse, show, options=lambda: config_help("evaluate", ["scenario"]))
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
 from erl_sb3.utils.cli import run_cli
-from erl_sb3.utils.config_files import config_path, load_mapping
+from erl_sb3.utils.config_files import config_options, config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.stats import ALTERNATIVES
@@ -415,9 +415,16 @@ def _run(cfg: dict[str, Any]) -> int:
     return 0
 
 
+def _help() -> str:
+    return (
+        f"experiment=<option>: {', '.join(config_options('experiment'))}, or a YAML file\n"
+        f"keys (override a file's with key=value): {', '.join(EXPERIMENT_KEYS)}"
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     stopped = "experiment stopped: the running cells wrote checkpoints; rerun to resume"
-    return run_cli(__doc__, argv, _parse, _run, stopped=stopped)
+    return run_cli(__doc__, argv, _parse, _run, stopped=stopped, options=_help)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import torch
 import yaml
 from stable_baselines3.common.utils import set_random_seed
 
-from erl_sb3.config import ConfigError, check_keys, compose, to_yaml
+from erl_sb3.config import GROUPS, ConfigError, check_keys, compose, dotted_items, to_yaml
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
@@ -30,7 +30,7 @@ from erl_sb3.merl.merl import read_checkpoint
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
-from erl_sb3.utils.cli import run_cli
+from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.runs import CHECKPOINT, check_dqn, make_model, resolve_device
 
@@ -138,16 +138,14 @@ def _checked(section: str, values: dict[str, Any], cls: type) -> dict[str, Any]:
 
 def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
     """The resolved config for the command line; on resume, the run's saved config with only the
-    resumable keys (``generations``, ``progress``, ``checkpoint_every``, ``device``) changed."""
+    resumable keys (``generations``, ``progress``, ``checkpoint_every``, ``device``, ...) changed.
+    The run's own command line repeated with ``resume=`` is accepted: a key it gives must keep the
+    run's value."""
     cfg = compose(argv)
     if cfg.get("resume"):
         saved = Path(cfg["resume"]) / "config.yaml"
         if not saved.exists():
             raise ConfigError(f"resume={cfg['resume']!r}: no config.yaml there, so it is not a run directory")
-        given = {item.split("=", 1)[0].lstrip("+") for item in argv}
-        extra = given - RESUME_KEYS
-        if extra:
-            raise ConfigError(f"on resume only {sorted(RESUME_KEYS)} can change; got {sorted(extra)}")
         resumed = yaml.safe_load(saved.read_text())
         # Keys added to erl_sb3 since the run was made take today's defaults.
         for key, value in compose([]).items():
@@ -155,10 +153,30 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
                 resumed[key] = value
             elif key in ("ea", "dqn", "rl_only"):
                 resumed[key] = {**value, **resumed[key]}
-        for key in given:
+        given = {item.split("=", 1)[0].lstrip("+~") for item in argv}
+        changeable = given & RESUME_KEYS
+        if any(item.startswith("config=") for item in argv):
+            given = set(cfg) | set(resumed)  # a whole config given: every key must match
+        _check_unchanged(resumed, cfg, given - RESUME_KEYS - {"config"})
+        for key in changeable:
             resumed[key] = cfg[key]
         cfg = resumed
     return cfg
+
+
+def _check_unchanged(run: dict[str, Any], line: dict[str, Any], keys: set[str]) -> None:
+    """Refuse a resume whose command line changes one of the run's values under ``keys``."""
+    theirs, ours = dotted_items(run), dotted_items(line)
+    changed = sorted(
+        k
+        for k in set(theirs) | set(ours)
+        if any(k == g or k.startswith(f"{g}.") for g in keys) and theirs.get(k) != ours.get(k)
+    )
+    if changed:
+        diffs = "; ".join(
+            f"{k}: the run has {theirs.get(k)!r}, the command line {ours.get(k)!r}" for k in changed
+        )
+        raise ConfigError(f"on resume only {sorted(RESUME_KEYS)} can change; {diffs}")
 
 
 def validate(cfg: dict[str, Any]) -> None:
@@ -210,7 +228,7 @@ def _run(cfg: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(__doc__, argv, _parse, _run)
+    return run_cli(__doc__, argv, _parse, _run, options=lambda: config_help("train", GROUPS))
 
 
 if __name__ == "__main__":

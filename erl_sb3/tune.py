@@ -34,7 +34,7 @@ from erl_sb3.experiment import seeds_of
 from erl_sb3.merl import MERL, MERLCallback
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
-from erl_sb3.utils.cli import run_cli
+from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir, unknown_key_error
 from erl_sb3.utils.io import (
     CURVE_SCORES,
@@ -70,6 +70,11 @@ def split_overrides(argv: Sequence[str]) -> tuple[dict[str, Any], list[str]]:
     return tune, train_args
 
 
+def space_options() -> list[str]:
+    """The packaged search spaces, ``tuning/<space>.yaml``."""
+    return sorted(p.stem for p in tuning_dir().glob("*.yaml"))
+
+
 def load_space(space: str | None, train_cfg: dict[str, Any]) -> dict[str, dict[str, Any]]:
     """The search space {dotted train key: spec}. ``space`` names ``tuning/<space>.yaml`` or a YAML
     path; with none, the reward plugin's declared tuning ranges (so any plugin is tunable)."""
@@ -85,8 +90,9 @@ def load_space(space: str | None, train_cfg: dict[str, Any]) -> dict[str, dict[s
         return spec
     path = Path(space) if space.endswith((".yaml", ".yml")) else tuning_dir() / f"{space}.yaml"
     if not path.exists():
-        options = sorted(p.stem for p in tuning_dir().glob("*.yaml"))
-        raise ConfigError(f"unknown search space {space!r}: valid options are {options} or a YAML path")
+        raise ConfigError(
+            f"unknown search space {space!r}: valid options are {space_options()} or a YAML path"
+        )
     spec = load_mapping(path)
     for key, entry in spec.items():
         if not isinstance(entry, dict):
@@ -482,10 +488,17 @@ def _run(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]]]) 
         print(f"{len(complete)} complete trials; best {study.best_value:.3f} with {study.best_params}")
 
 
+def _help() -> str:
+    return (
+        f"{config_help('tune')}\n\nspace=<option>: {', '.join(space_options())}, or a YAML file\n\n"
+        "Every other key=value is a train override: python -m erl_sb3.train --help lists them."
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     # A signal-stopped run fails its trial (never completes it with a partial score).
     stopped = "study stopped by a signal: the running trial is recorded as failed; rerun the same command to continue the study"
-    return run_cli(__doc__, argv, prepare, _run, stopped=stopped)
+    return run_cli(__doc__, argv, prepare, _run, stopped=stopped, options=_help)
 
 
 if __name__ == "__main__":

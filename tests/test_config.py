@@ -15,7 +15,11 @@ def test_numbers_parse_as_yaml_1_2():
 
 def test_a_number_in_a_yaml_file_is_a_float(tmp_path):
     (tmp_path / "r.yaml").write_text("name: l1\ndist_opt: 1.2e4\nscale: 3e3\n")
-    assert compose([f"reward={tmp_path / 'r.yaml'}"])["reward"] == {"name": "l1", "dist_opt": 12000.0, "scale": 3000.0}
+    assert compose([f"reward={tmp_path / 'r.yaml'}"])["reward"] == {
+        "name": "l1",
+        "dist_opt": 12000.0,
+        "scale": 3000.0,
+    }
 
 
 def test_interpolation_is_resolved_and_type_checked():
@@ -40,7 +44,9 @@ def test_delete_add_and_force():
         compose(["~reward.scal"])
     assert compose(["++reward.scale=500.0"])["reward"]["scale"] == 500.0  # override
     assert compose(["++reward.extra=1"])["reward"]["extra"] == 1  # or add
-    with pytest.raises(ConfigError, match=r"the key already exists \(set it with reward.scale=\.\.\. or \+\+"):
+    with pytest.raises(
+        ConfigError, match=r"the key already exists \(set it with reward.scale=\.\.\. or \+\+"
+    ):
         compose(["+reward.scale=500.0"])
     with pytest.raises(ConfigError, match="wrong type"):
         compose(["++reward.scale=abc"])  # an existing key keeps its type
@@ -60,3 +66,21 @@ def test_a_typo_in_a_tune_key_gets_a_did_you_mean():
         split_overrides(["n_trails=3"])
     tune, train = split_overrides(["n_trials=3", "reward=l2", "dqn.learning_rate=3e-4"])
     assert tune["n_trials"] == 3 and train == ["reward=l2", "dqn.learning_rate=3e-4"]
+
+
+@pytest.mark.parametrize(
+    "command, listed",
+    [
+        ("train", ["population_size: 2000", "reward=<option>:", "paper_flags", "l1"]),
+        ("tune", ["n_trials: 40", "space=<option>:", "quality"]),
+        ("experiment", ["experiment=<option>:", "budget", "seeds"]),
+        ("bench", ["benchmarks: buffer, eval"]),
+        ("evaluate", ["episodes: 100", "scenario=<option>:"]),
+    ],
+)
+def test_help_lists_keys_groups_and_options(command, listed, capsys):
+    import importlib
+
+    assert importlib.import_module(f"erl_sb3.{command}").main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert all(item in out for item in listed), out

@@ -152,7 +152,18 @@ def test_existing_run_is_not_overwritten(tmp_path, capsys):
 def test_resume_refuses_to_change_the_method(tmp_path, capsys):
     run_dir = run(tmp_path, "r", "generations=1")
     assert main([f"resume={run_dir}", "generations=2", "reward=l2"]) == 2
-    assert "on resume only" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "on resume only" in err and "reward.name: the run has 'l1', the command line 'l2'" in err
+
+
+def test_resume_accepts_the_runs_own_command_line(tmp_path, capsys):
+    args = ["reward=l1", "reward.dist_opt=1.2e4", "ea.population_size=20", "ea.elites=2", "dqn.gradient_steps=2",
+            "dqn.batch_size=16", "progress=false", f"runs_dir={tmp_path}", "name=same"]  # fmt: skip
+    assert main([*args, "generations=1"]) == 0
+    assert main([*args, "generations=2", f"resume={tmp_path / 'same'}"]) == 0
+    assert len(metrics(tmp_path / "same")) == 2
+    assert main([*args, "ea.elites=3", "generations=3", f"resume={tmp_path / 'same'}"]) == 2
+    assert "ea.elites: the run has 2, the command line 3" in capsys.readouterr().err
 
 
 def test_sigterm_leaves_a_loadable_checkpoint_and_resumes(tmp_path):

@@ -17,14 +17,17 @@ def run_cli(
     parse: Callable[[list[str]], Any],
     run: Callable[[Any], int | None],
     stopped: str = "{}",
+    options: Callable[[], str] | None = None,
 ) -> int:
-    """``--help`` prints ``doc``; ``parse(argv)`` checks the input (its user errors exit 2); then
+    """``--help`` prints ``doc`` and what ``options()`` lists (keys, groups, choices); ``parse(argv)`` checks the input (its user errors exit 2); then
     ``run(parsed)`` does the work, outside that net so that real bugs keep their tracebacks. A
     stop by SIGINT/SIGTERM (checkpoints written) prints ``stopped`` and exits with the stop's
     ``exit_status`` (0 for a single run, 128 + the signal for an experiment)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if {"-h", "--help"} & set(argv):
-        print(doc)
+        print(doc.rstrip("\n"))
+        if options is not None:
+            print("\n" + options().rstrip("\n"))
         return 0
     try:
         parsed = parse(argv)
@@ -36,3 +39,27 @@ def run_cli(
     except KeyboardInterrupt as e:
         print(stopped.format(e), file=sys.stderr)
         return getattr(e, "exit_status", 0)
+
+
+def config_help(entry: str, groups: Sequence[str] = ()) -> str:
+    """The help text of a command composed from ``configs/<entry>.yaml``: the file itself (every key,
+    its default and its comment) and the options of each config group."""
+    from erl_sb3.utils.config_files import config_dir
+
+    lines = [f"Keys (configs/{entry}.yaml; set with key=value, a.b=value, +new.key=value, ~a.b):", ""]
+    lines += [line for line in (config_dir() / f"{entry}.yaml").read_text().splitlines() if line.strip()]
+    for group in groups:
+        lines += ["", f"{group}=<option>: {', '.join(group_options(group))}, or a YAML file"]
+    return "\n".join(lines)
+
+
+def group_options(group: str) -> list[str]:
+    """The options of a config group; for rewards also every registered plugin (and module:Class)."""
+    from erl_sb3.utils.config_files import config_options
+
+    options = config_options(group)
+    if group == "reward":
+        from erl_sb3.rewards import available_rewards
+
+        options = sorted({*options, *available_rewards()}) + ["package.module:Class"]
+    return options
