@@ -30,7 +30,7 @@ def policy_path(target: str | Path) -> Path:
     return path
 
 
-def evaluate_policy(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
+def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
     """G statistics of the policy at ``target`` over ``cfg['episodes']`` episodes."""
     for key, low in (("episodes", 1), ("seed", 0)):
         value = cfg[key]
@@ -77,7 +77,7 @@ def _parse(argv: list[str]) -> dict[str, float]:
             "usage: python -m erl_sb3.evaluate <run dir or zip> [scenario=NAME] [episodes=N] [seed=S]"
         )
     # Evaluating is cheap and its failures (no zip, a scenario the policy cannot read) are the user's.
-    return evaluate_policy(argv[0], compose(argv[1:], entry="evaluate"))
+    return evaluate_run(argv[0], compose(argv[1:], entry="evaluate"))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -91,7 +91,8 @@ class GlobalReward(RewardFunction):
     def compute(self, sim, prev, actions, state):  # noqa: D102
         return self._on_last_step(sim, state).unsqueeze(-1).expand_as(state.pos[..., 0]).contiguous()
 
-    def team_reward(self, sim, prev, state, agent_rewards):  # noqa: D102
+    def team_reward(self, sim, prev, state, agent_rewards):
+        """G once, on the last step: an episode's return is exactly G."""
         return self._on_last_step(sim, state)
 
     @staticmethod

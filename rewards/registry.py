@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import re
+import warnings
 from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
@@ -39,8 +41,47 @@ def _dist_name(ep: EntryPoint) -> str:
     return ep.dist.name if ep.dist is not None else "unknown distribution"
 
 
+def _normalized(dist: str) -> str:
+    return re.sub(r"[-_.]+", "-", dist).lower()
+
+
+def _is_builtin(ep: EntryPoint) -> bool:
+    return _normalized(_dist_name(ep)) == "erl-sb3"
+
+
+def _by_distribution(spec: str) -> EntryPoint | None:
+    """The entry point that ``dist:name`` names (a plugin distribution and its reward's name)."""
+    dist, _, name = spec.partition(":")
+    for ep in _entry_points().get(name, []):
+        if _normalized(_dist_name(ep)) == _normalized(dist):
+            return ep
+    return None
+
+
+def _choose(name: str, eps: list[EntryPoint]) -> EntryPoint:
+    """The one entry point for ``name``: a built-in wins over a plugin that reuses its name (with
+    a warning: the plugin stays reachable as ``dist:name``); two plugins under one name are refused."""
+    if len(eps) == 1:
+        return eps[0]
+    builtin = [ep for ep in eps if _is_builtin(ep)]
+    others = [f"'{_dist_name(ep)}:{name}'" for ep in eps if not _is_builtin(ep)]
+    if builtin:
+        warnings.warn(
+            f"reward {name!r} is also registered by another distribution; the built-in is used. "
+            f"Reach the other as {' or '.join(others)}",
+            stacklevel=3,
+        )
+        return builtin[0]
+    where = ", ".join(f"{ep.value} from {_dist_name(ep)}" for ep in eps)
+    raise RewardPluginError(
+        f"reward name {name!r} is registered more than once: {where}; name one as {' or '.join(others)}"
+    )
+
+
 def load_reward_class(name: str) -> type[RewardFunction]:
-    """The plugin class registered as ``name``, or ``package.module:Class``."""
+    """The plugin class registered as ``name``, ``distribution:name`` or ``package.module:Class``."""
+    if ":" in name and (ep := _by_distribution(name)) is not None:
+        return _load_entry_point(name, ep)
     if ":" in name:
         try:
             obj = import_object(name)
@@ -57,10 +98,18 @@ def load_reward_class(name: str) -> type[RewardFunction]:
             f"unknown reward {name!r}: available rewards are {sorted(eps)}.{hint} "
             "(or give 'package.module:Class')"
         )
-    if len(eps[name]) > 1:
-        where = ", ".join(f"{ep.value} from {_dist_name(ep)}" for ep in eps[name])
-        raise RewardPluginError(f"reward name {name!r} is registered more than once: {where}")
-    ep = eps[name][0]
+    return _load_entry_point(name, _choose(name, eps[name]))
+
+
+def entry_point_of(name: str) -> EntryPoint | None:
+    """The entry point a reward name (or ``dist:name``) resolves to; None for ``module:Class``."""
+    if ":" in name:
+        return _by_distribution(name)
+    eps = _entry_points().get(name)
+    return _choose(name, eps) if eps else None
+
+
+def _load_entry_point(name: str, ep: EntryPoint) -> type[RewardFunction]:
     try:
         cls = ep.load()
     except Exception as e:

@@ -20,6 +20,7 @@ from erl_sb3.rewards import (
 )
 
 import erl_sb3
+from erl_sb3.config import compose
 from erl_sb3.sim import MOPBSSimulator, MOPBSState, make_scenario
 from erl_sb3.utils.config_files import config_dir
 
@@ -237,6 +238,15 @@ def test_two_plugins_with_one_name_are_reported(site):
         RewardPluginError, match=r"'twin' is registered more than once.*thirdparty-a.*thirdparty-b"
     ):
         make_reward("twin")
+    assert make_reward("thirdparty-b:twin").plugin_name == "stay"  # each stays reachable by distribution
+
+
+def test_a_plugin_reusing_a_builtin_name_leaves_the_builtin_in_place(site):
+    write_distribution(site, "thirdparty-l1", "thirdparty_l1", PLUGIN, {"l1": "thirdparty_l1:Stay"})
+    with pytest.warns(UserWarning, match=r"'l1' is also registered.*the built-in is used.*'thirdparty-l1:l1'"):
+        assert isinstance(make_reward("l1"), L1Reward)
+    assert make_reward({"name": "thirdparty-l1:l1", "weight": 3.0}).weight == 3.0
+    assert compose(["reward=thirdparty-l1:l1"])["reward"] == {"name": "thirdparty-l1:l1", "weight": 2.0}
 
 
 def test_entry_point_that_is_not_a_reward_class(site):
@@ -319,3 +329,18 @@ def test_a_plain_function_reward_from_the_command_line(site, tmp_path, capsys):
     env.reset(seed=0)
     _, r, *_ = env.step([0, 0, 0, 0])
     assert r == 4.0  # every agent still near the base after one step
+
+
+def test_the_rewards_command_lists_every_reward_with_its_parameters(capsys, site):
+    from erl_sb3.rewards.__main__ import main as rewards_main
+
+    write_distribution(site, "thirdparty-stay", "thirdparty_stay", PLUGIN, {"stay": "thirdparty_stay:Stay"})
+    assert rewards_main([]) == 0
+    out = capsys.readouterr().out
+    for name in ["l1", "l2", "mix", "none", "global", "difference", "stay"]:
+        assert f"\n{name}: " in f"\n{out}"
+    assert "dist_opt = 15000.0 (float in [0.0, None], tuned in [2000.0, 20000.0])" in out
+    assert "weight = 2.0 (float in [0.0, None], tuned in [0.1, 10.0] (log))" in out
+    assert "thirdparty_stay:Stay (thirdparty-stay)" in out
+    assert "the env's scalar reward: G once, on the last step" in out
+    assert rewards_main(["nope"]) == 2
