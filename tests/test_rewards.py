@@ -243,7 +243,9 @@ def test_two_plugins_with_one_name_are_reported(site):
 
 def test_a_plugin_reusing_a_builtin_name_leaves_the_builtin_in_place(site):
     write_distribution(site, "thirdparty-l1", "thirdparty_l1", PLUGIN, {"l1": "thirdparty_l1:Stay"})
-    with pytest.warns(UserWarning, match=r"'l1' is also registered.*the built-in is used.*'thirdparty-l1:l1'"):
+    with pytest.warns(
+        UserWarning, match=r"'l1' is also registered.*the built-in is used.*'thirdparty-l1:l1'"
+    ):
         assert isinstance(make_reward("l1"), L1Reward)
     assert make_reward({"name": "thirdparty-l1:l1", "weight": 3.0}).weight == 3.0
     assert compose(["reward=thirdparty-l1:l1"])["reward"] == {"name": "thirdparty-l1:l1", "weight": 2.0}

@@ -279,6 +279,32 @@ def test_pettingzoo_parallel_api():
     env = parallel_env()
     obs, _ = env.reset(seed=0)
     assert sorted(obs) == ["auv_0", "auv_1", "auv_2", "auv_3"]
+    assert obs["auv_0"] is not obs["auv_1"]  # each agent its own array
+    obs["auv_0"][0] = 123.0
+    assert obs["auv_1"][0] != 123.0
+    np.testing.assert_array_equal(env.state(), obs["auv_1"])
+    assert env.state() in env.state_space and env.state_space == env.observation_space("auv_0")
+
+
+def test_pettingzoo_render_test_passes():
+    pytest.importorskip("pettingzoo")
+    from pettingzoo.test import render_test
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    from erl_sb3.envs.pettingzoo_env import parallel_env
+
+    render_test(lambda render_mode=None: parallel_to_aec(parallel_env(render_mode=render_mode)))
+
+
+def test_human_render_draws_a_window_and_returns_none():
+    import matplotlib.pyplot as plt
+
+    env = erl_sb3.MOPBSEnv(render_mode="human")
+    env.reset(seed=0)
+    assert env.step(env.action_space.sample())[0] is not None and env.render() is None
+    assert plt.fignum_exists(env._window.number) and env._window.axes[0].get_title().startswith("G = ")
+    env.close()
+    assert env._window is None
 
 
 def test_invalid_action_is_rejected():

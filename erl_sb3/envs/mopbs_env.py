@@ -63,7 +63,7 @@ class MOPBSEnv(gym.Env):
     ``agents_alive``, so a step cut short by a ``TimeLimit`` carries them too.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -85,12 +85,15 @@ class MOPBSEnv(gym.Env):
         self.state: MOPBSState | None = None
         self._history: list[MOPBSState] = []
         self._task_seed: torch.Generator = torch.Generator()
+        self._window: Any = None  # the pyplot figure of render_mode="human"
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._task_seed.manual_seed(int(self.np_random.integers(2**63 - 1)))
         self.state = self.sim.reset(1, generator=self._task_seed)
         self._history = [self.state]
+        if self.render_mode == "human":
+            self.render()
         return self._obs(), {}
 
     def step(self, action):
@@ -114,6 +117,8 @@ class MOPBSEnv(gym.Env):
             "prev_alive": prev.alive[0].cpu().numpy(),
             **self.episode_summary(),
         }
+        if self.render_mode == "human":
+            self.render()
         return self._obs(), reward, terminated, truncated, info
 
     def episode_summary(self) -> dict[str, int]:
@@ -132,11 +137,28 @@ class MOPBSEnv(gym.Env):
         return trajectory_arrays(self._history)
 
     def render(self):
-        if self.render_mode != "rgb_array" or self.state is None:
+        """``rgb_array``: the trajectory so far as an (H, W, 3) image. ``human``: the same picture in
+        a matplotlib window (pyplot's backend; redrawn after every step), returning None."""
+        if self.render_mode is None or self.state is None:
             return None
         from erl_sb3.sim.render import draw_trajectory, figure_to_rgb
 
-        return figure_to_rgb(draw_trajectory(self.scenario, **self.trajectory()))
+        if self.render_mode == "rgb_array":
+            return figure_to_rgb(draw_trajectory(self.scenario, **self.trajectory()))
+        import matplotlib.pyplot as plt
+
+        if self._window is None or not plt.fignum_exists(self._window.number):
+            self._window = plt.figure(figsize=(6.4, 6.4), dpi=100)
+        draw_trajectory(self.scenario, **self.trajectory(), figure=self._window)
+        plt.pause(1 / self.metadata["render_fps"])
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window)
+            self._window = None
 
     def _obs(self) -> np.ndarray:
         return self.sim.observe(self.state)[0].cpu().numpy()

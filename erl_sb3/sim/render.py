@@ -5,16 +5,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import torch
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from matplotlib.colors import to_rgb  # noqa: E402
-
-from erl_sb3.sim.core import MOPBSState  # noqa: E402
-from erl_sb3.sim.scenario import Scenario  # noqa: E402
+from erl_sb3.sim.core import MOPBSState
+from erl_sb3.sim.scenario import Scenario
 
 AGENT_COLOURS = [
     "tab:green",
@@ -45,16 +44,18 @@ def draw_trajectory(
     tasks: np.ndarray,
     done_tasks: np.ndarray,
     title: str | None = None,
-) -> plt.Figure:
+    figure: Figure | None = None,
+) -> Figure:
     """Draw one episode: ``positions`` (T+1, N, 2) and ``alive`` (T+1, N) from the reset state on,
-    ``tasks`` (K, 2) and the final ``done_tasks`` (K,). Returns the matplotlib figure."""
+    ``tasks`` (K, 2) and the final ``done_tasks`` (K,). Returns the matplotlib figure: ``figure``
+    redrawn (a window's), or a new one outside pyplot, so no backend or global state is touched."""
     positions, alive = np.asarray(positions), np.asarray(alive, dtype=bool)
     tasks, done_tasks = np.asarray(tasks), np.asarray(done_tasks, dtype=bool)
-    fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=100)
+    fig = figure if figure is not None else Figure(figsize=(6.4, 6.4), dpi=100)
+    fig.clear()
+    ax = fig.add_subplot()
     base = np.asarray(scenario.base)
-    ax.add_patch(
-        plt.Circle(base, scenario.comm_range, color="tab:blue", fill=False, ls="--", lw=1, alpha=0.6)
-    )
+    ax.add_patch(Circle(base, scenario.comm_range, color="tab:blue", fill=False, ls="--", lw=1, alpha=0.6))
     steps = positions.shape[0]
     for n in range(positions.shape[1]):
         # Points while alive, plus the point where the agent died (it stays there afterwards).
@@ -74,7 +75,7 @@ def draw_trajectory(
             ax.scatter(x, y, s=40, marker="*", color="red", zorder=5)
         else:
             ax.scatter(x, y, s=60, color="red", zorder=2)
-        ax.add_patch(plt.Circle((x, y), scenario.task_radius, color="red", alpha=0.15))
+        ax.add_patch(Circle((x, y), scenario.task_radius, color="red", alpha=0.15))
     ax.scatter(*base, s=120, color="tab:blue", zorder=5, label="base")
     g = int(done_tasks.sum() + alive[-1].sum())
     ax.set_title(
@@ -92,12 +93,11 @@ def draw_trajectory(
     return fig
 
 
-def figure_to_rgb(fig: plt.Figure) -> np.ndarray:
-    """The figure as an (H, W, 3) uint8 array; closes the figure."""
-    fig.canvas.draw()
-    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-    plt.close(fig)
-    return rgb
+def figure_to_rgb(fig: Figure) -> np.ndarray:
+    """The figure as an (H, W, 3) uint8 array."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
 def save_trajectory(path: str | Path, *args, **kwargs) -> Path:

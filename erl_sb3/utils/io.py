@@ -93,7 +93,8 @@ def atomic_save_figure(fig: Any, path: str | Path) -> Path:
         with atomic_open(path) as f:
             fig.savefig(f, format="png")
     finally:
-        pyplot().close(fig)
+        if getattr(fig.canvas, "manager", None) is not None:  # a pyplot figure; others need no closing
+            pyplot().close(fig)
     return Path(path)
 
 
