@@ -3,7 +3,7 @@
 import gymnasium as gym
 
 from erl_sb3.dqn import MultiHeadDQN
-from erl_sb3.envs import MOPBSEnv
+from erl_sb3.envs import MOPBSEnv, MOPBSVecEnv, MOPBSVectorEnv
 from erl_sb3.merl import MERL
 from erl_sb3.sim import MOPBSSimulator, MOPBSState, Scenario, make_scenario
 
@@ -11,12 +11,18 @@ __version__ = "0.1.0"
 
 ENV_ID = "erl_sb3/MOPBS-v0"
 if ENV_ID not in gym.registry:
-    gym.register(ENV_ID, entry_point="erl_sb3.envs.mopbs_env:MOPBSEnv")
+    gym.register(
+        ENV_ID,
+        entry_point="erl_sb3.envs.mopbs_env:MOPBSEnv",
+        vector_entry_point="erl_sb3.envs.vector_env:MOPBSVectorEnv",
+    )
 
 __all__ = [
     "ENV_ID",
     "MERL",
     "MOPBSEnv",
+    "MOPBSVecEnv",
+    "MOPBSVectorEnv",
     "MultiHeadDQN",
     "MOPBSSimulator",
     "MOPBSState",

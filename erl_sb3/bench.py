@@ -1,4 +1,5 @@
-"""Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation]`` (all by default).
+"""Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation] [scaling] [vector]``
+(all by default).
 
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
   the process's resident-memory growth while filling it).
@@ -9,6 +10,8 @@
   that every G is identical and reports the speed-up.
 * generation: seconds per MERL generation of the default train config.
 * scaling: evaluation seconds as population, episodes and agents grow; peak memory.
+* vector: env-steps per second through the native Gymnasium VectorEnv and SB3 VecEnv at B = 1024
+  (random actions), against SB3's DummyVecEnv of 8 single envs.
 """
 
 from __future__ import annotations
@@ -169,12 +172,48 @@ def bench_scaling(repeats: int = 3) -> dict[str, Any]:
     return out
 
 
+def bench_vector(num_envs: int = 1024, steps: int = 200, scenario: str = "paper") -> dict[str, float]:
+    """Env-steps per second through the Gymnasium ``VectorEnv`` (``make_vec`` with
+    ``vector_entry_point``) and SB3's ``VecEnv`` adapter at ``num_envs``, with random actions drawn
+    each step by the action space, against SB3's ``DummyVecEnv`` of 8 single envs."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from erl_sb3 import ENV_ID, MOPBSVecEnv
+
+    def rate(step, space, n: int, count: int) -> float:
+        space.seed(0)
+        step(space.sample())  # warm-up
+        t = time.perf_counter()
+        for _ in range(count):
+            step(space.sample())
+        return n * count / (time.perf_counter() - t)
+
+    vector = gym.make_vec(
+        ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario
+    )
+    vector.reset(seed=0)
+    sb3 = MOPBSVecEnv(num_envs, scenario=scenario)
+    sb3.reset()
+    dummy = DummyVecEnv([lambda: MOPBSEnv(scenario=scenario)] * 8)
+    dummy.reset()
+    sb3_space = gym.spaces.MultiDiscrete(np.tile(sb3.action_space.nvec, (num_envs, 1)))
+    dummy_space = gym.spaces.MultiDiscrete(np.tile(dummy.action_space.nvec, (8, 1)))
+    return {
+        "num_envs": num_envs,
+        "vector_env_steps_per_s": rate(vector.step, vector.action_space, num_envs, steps),
+        "sb3_vec_env_steps_per_s": rate(sb3.step, sb3_space, num_envs, steps),
+        "dummy_vec_env_8_steps_per_s": rate(dummy.step, dummy_space, 8, steps),
+    }
+
+
 BENCHES = {
     "buffer": bench_buffer,
     "eval": bench_eval,
     "naive": bench_naive,
     "generation": bench_generation,
     "scaling": bench_scaling,
+    "vector": bench_vector,
 }
 
 

@@ -20,3 +20,14 @@ def test_homing_policies_survive_the_horizon_and_match_the_naive_loop():
     assert ev.final.pos.abs().max() <= 1500  # circling the base
     result = bench_naive(k=3, episodes=2)  # raises if any batched G differs from the naive loop's
     assert result["env_steps"] == 3 * 2 * 100 and result["mean_G"] == 4.0
+
+
+def test_vector_bench_runs_every_vector_env():
+    from erl_sb3.bench import bench_vector
+
+    result = bench_vector(num_envs=4, steps=3)
+    assert result["num_envs"] == 4
+    assert all(
+        result[k] > 0
+        for k in ("vector_env_steps_per_s", "sb3_vec_env_steps_per_s", "dummy_vec_env_8_steps_per_s")
+    )

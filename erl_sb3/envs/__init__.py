@@ -1,5 +1,7 @@
 """Gymnasium and PettingZoo envs over the one simulator core."""
 
 from erl_sb3.envs.mopbs_env import MOPBSEnv, observation_space
+from erl_sb3.envs.sb3_vec_env import MOPBSVecEnv
+from erl_sb3.envs.vector_env import MOPBSVectorEnv
 
-__all__ = ["MOPBSEnv", "observation_space"]
+__all__ = ["MOPBSEnv", "MOPBSVecEnv", "MOPBSVectorEnv", "observation_space"]

@@ -29,7 +29,7 @@ class MOPBSState(NamedTuple):
     alive: torch.Tensor  # (B, N) bool, connected to the base
     done_tasks: torch.Tensor  # (B, K) bool, task completed at some step
     tasks: torch.Tensor  # (B, K, 2) task positions (fixed or drawn per episode)
-    t: int  # steps taken so far, shared by the batch
+    t: int | torch.Tensor  # steps taken so far: shared by the batch, or (B,) per episode (vector env)
 
     @property
     def batch_size(self) -> int:
@@ -145,8 +145,8 @@ class MOPBSSimulator:
         """(B,) bool: every agent is dead."""
         return ~state.alive.any(-1)
 
-    def truncated(self, state: MOPBSState) -> bool:
-        """The horizon is reached (the same for the whole batch)."""
+    def truncated(self, state: MOPBSState) -> bool | torch.Tensor:
+        """The horizon is reached: one bool for a batch in lock-step, (B,) for per-episode times."""
         return state.t >= self.horizon
 
     def global_reward(self, state: MOPBSState) -> torch.Tensor:
@@ -169,6 +169,6 @@ class MOPBSSimulator:
             _, nearest = nearest_open_task(state.pos, state.tasks, state.done_tasks, self.base)
             parts.append(((nearest - self.base) / s.obs_scale).flatten(1))
         if s.obs_time:
-            remaining = 1.0 - state.t / s.horizon
-            parts.append(torch.full((b, 1), remaining, device=self.device, dtype=self.dtype))
+            t = torch.as_tensor(state.t, device=self.device, dtype=self.dtype).expand(b)
+            parts.append((1.0 - t / s.horizon).unsqueeze(-1))
         return torch.cat(parts, -1)
