@@ -7,7 +7,8 @@ space: null               # tuning/<space>.yaml or a YAML path; null: the reward
 storage: null             # null: sqlite file <runs_dir>/<study>/study.db; "journal"; or an RDB URL
 pruner: median            # median, halving or none
 pruner_warmup: 20         # reported steps (generations) before a trial may be pruned
-sampler_seed: 0           # TPE sampler seed
+sampler: tpe              # tpe, random, cmaes (pip install cmaes) or qmc
+sampler_seed: 0           # the sampler's seed
 heartbeat_interval: 10    # seconds between a running trial's heartbeats (RDB storages)
 grace_period: 30          # a running trial without a heartbeat for this long is failed and retried
 max_retry: 3              # retries of a failed trial (its worker died)

@@ -186,8 +186,13 @@ def changed_settings(cell: Cell) -> dict[str, tuple[Any, Any]]:
     saved = Path(cell.run_dir) / "config.yaml"
     if not saved.exists():
         return {}
-    old, new = dotted_items(yaml.safe_load(saved.read_text())), dotted_items(compose(cell.overrides))
-    # A key the cell's config lacks did not exist when it ran: not a change of its settings.
+    return settings_changes(yaml.safe_load(saved.read_text()), compose(cell.overrides))
+
+
+def settings_changes(old_cfg: dict[str, Any], new_cfg: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
+    """{dotted key: (old, new)} for every train setting that differs between two configs, the
+    run-only keys aside. A key the old config lacks did not exist then: not a change."""
+    old, new = dotted_items(old_cfg), dotted_items(new_cfg)
     return {
         k: (old[k], v)
         for k, v in new.items()

@@ -30,7 +30,7 @@ from optuna.storages.journal import JournalFileBackend, JournalStorage
 from optuna.trial import TrialState
 
 from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
-from erl_sb3.experiment import seeds_of
+from erl_sb3.experiment import seeds_of, settings_changes
 from erl_sb3.merl import MERL, MERLCallback
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
@@ -162,32 +162,57 @@ def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseS
     raise AssertionError("unreachable")
 
 
-class TrialSeededSampler(optuna.samplers.BaseSampler):
-    """TPE whose random stream for trial n is seeded by (``seed``, n). One worker stays reproducible,
-    and workers sharing a study do not repeat each other: with one ``TPESampler(seed)`` per worker,
-    every worker draws the same random start-up trials (Optuna reseeds only its own ``n_jobs``)."""
+#: sampler name -> Optuna sampler for a seed.
+SAMPLERS = {
+    "tpe": lambda seed: optuna.samplers.TPESampler(seed=seed),
+    "random": lambda seed: optuna.samplers.RandomSampler(seed=seed),
+    "cmaes": lambda seed: optuna.samplers.CmaEsSampler(seed=seed),
+    "qmc": lambda seed: optuna.samplers.QMCSampler(seed=seed),
+}
 
-    def __init__(self, seed: int) -> None:
-        self.seed = seed
-        self._tpe = optuna.samplers.TPESampler(seed=seed)
+
+def make_sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
+    """The study's sampler. QMC is used as it is (its points follow the study's trial count, so
+    workers never repeat); the others are reseeded per trial by :class:`TrialSeededSampler`."""
+    if name not in SAMPLERS:
+        raise ConfigError(f"sampler={name!r} is invalid: choose from {sorted(SAMPLERS)}")
+    if name == "cmaes":
+        try:
+            import cmaes  # noqa: F401 - Optuna's CMA-ES needs it at the first sampled trial
+        except ImportError as e:
+            raise ConfigError("sampler=cmaes needs the cmaes package: pip install 'erl-sb3[tune]'") from e
+    with warnings.catch_warnings():  # QMC and CMA-ES options are marked experimental by Optuna
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return SAMPLERS[name](seed) if name == "qmc" else TrialSeededSampler(seed, name)
+
+
+class TrialSeededSampler(optuna.samplers.BaseSampler):
+    """A sampler whose random stream for trial n is seeded by (``seed``, n). One worker stays
+    reproducible, and workers sharing a study do not repeat each other: with one ``TPESampler(seed)``
+    per worker, every worker draws the same random start-up trials (Optuna reseeds only its own
+    ``n_jobs``)."""
+
+    def __init__(self, seed: int, name: str = "tpe") -> None:
+        self.seed, self.name = seed, name
+        self._inner = SAMPLERS[name](seed)
 
     def before_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
         trial_seed = int(np.random.SeedSequence([self.seed, trial.number]).generate_state(1)[0])
-        self._tpe = optuna.samplers.TPESampler(seed=trial_seed)
-        self._tpe.before_trial(study, trial)
+        self._inner = SAMPLERS[self.name](trial_seed)
+        self._inner.before_trial(study, trial)
 
     def infer_relative_search_space(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> dict:
-        return self._tpe.infer_relative_search_space(study, trial)
+        return self._inner.infer_relative_search_space(study, trial)
 
     def sample_relative(
         self, study: optuna.Study, trial: optuna.trial.FrozenTrial, search_space: dict
     ) -> dict:
-        return self._tpe.sample_relative(study, trial, search_space)
+        return self._inner.sample_relative(study, trial, search_space)
 
     def sample_independent(
         self, study: optuna.Study, trial: optuna.trial.FrozenTrial, name: str, distribution: Any
     ) -> Any:
-        return self._tpe.sample_independent(study, trial, name, distribution)
+        return self._inner.sample_independent(study, trial, name, distribution)
 
     def after_trial(
         self,
@@ -196,10 +221,10 @@ class TrialSeededSampler(optuna.samplers.BaseSampler):
         state: TrialState,
         values: Sequence[float] | None,
     ) -> None:
-        self._tpe.after_trial(study, trial, state, values)
+        self._inner.after_trial(study, trial, state, values)
 
     def reseed_rng(self) -> None:
-        self._tpe.reseed_rng()
+        self._inner.reseed_rng()
 
 
 PRUNERS = {
@@ -308,7 +333,10 @@ class Objective:
             run_dir = train(cfg, callback=pruning)
             if pruning.pruned_at is not None:
                 raise optuna.TrialPruned(f"pruned at generation {pruning.pruned_at} of seed {seed}")
-            run_dirs.append(str(run_dir))
+            run_dirs.append(
+                str(Path(run_dir).resolve())
+            )  # absolute, with the host: workers share one database
+            trial.set_user_attr("host", socket.gethostname())
             trial.set_user_attr("run_dirs", run_dirs)
             scores.append(run_score(run_dir, self.tune["objective"]))
             trial.set_user_attr("scores", scores)
@@ -342,6 +370,7 @@ def run_score(run_dir: Path, objective: str) -> float:
 
 def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[str], study_dir: Path) -> None:
     """``best.yaml`` (a full train config: ``python -m erl_sb3.train config=best.yaml``) and plots."""
+    write_trials_table(study, study_dir / "trials.csv")
     complete = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
     if not complete:
         return
@@ -353,6 +382,64 @@ def write_results(study: optuna.Study, tune: dict[str, Any], train_args: list[st
     header = f"# best of study {tune['study']!r}: trial {best.number}, objective {tune['objective']} {best.value:.3f}\n"
     atomic_write_bytes(study_dir / "best.yaml", (header + to_yaml(cfg)).encode())
     _plots(study, study_dir, complete)
+
+
+#: Study attributes that define its problem: a rerun must give the same ones (and the same train
+#: settings, run-only keys such as generations, threads and device aside).
+DEFINING = ("seeds", "objective", "space")
+
+
+def describe_study(
+    study: optuna.Study, tune: dict[str, Any], train_args: list[str], space: dict[str, dict[str, Any]]
+) -> None:
+    """Store what the study optimizes in its user attributes (so that a database shared by many
+    workers says what each study is) and its metric's name; refuse a rerun that changes them."""
+    from erl_sb3 import __version__
+
+    train_cfg = compose(train_args)
+    attrs = {
+        "train_overrides": list(train_args),
+        "train_config": train_cfg,
+        "seeds": list(tune["seeds"]),
+        "objective": tune["objective"],
+        "generations": train_cfg["generations"],
+        "space": space,
+        "sampler": tune["sampler"],
+        "pruner": tune["pruner"],
+        "erl_sb3_version": __version__,
+    }
+    stored = study.user_attrs
+    changed = {k: (stored[k], attrs[k]) for k in DEFINING if k in stored and stored[k] != attrs[k]}
+    changed.update(settings_changes(stored.get("train_config", train_cfg), train_cfg))
+    if changed:
+        diffs = "; ".join(f"{k}: the study has {a!r}, this command {b!r}" for k, (a, b) in changed.items())
+        raise ConfigError(
+            f"study {study.study_name!r} was made for another problem ({diffs}): use a new study name"
+        )
+    for key, value in attrs.items():
+        if stored.get(key) != value:
+            study.set_user_attr(key, value)
+    if study.metric_names is None:
+        study.set_metric_names([f"G ({tune['objective']})"])
+
+
+def write_trials_table(study: optuna.Study, path: Path) -> None:
+    """``trials.csv``: number, state, value, parameters, scores and run directories of every trial
+    (the table ``study.trials_dataframe()`` gives with pandas, written without it)."""
+    import csv
+    import io
+
+    trials = study.get_trials(deepcopy=False)
+    params = sorted({k for t in trials for k in t.params})
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["number", "state", "value", *params, "scores", "host", "run_dirs"])
+    for t in trials:
+        a = t.user_attrs
+        writer.writerow([t.number, t.state.name, t.value if t.value is not None else "",
+                         *(t.params.get(k, "") for k in params), " ".join(map(str, a.get("scores", []))),
+                         a.get("host", ""), " ".join(a.get("run_dirs", []))])  # fmt: skip
+    atomic_write_bytes(path, buffer.getvalue().encode())
 
 
 def _plots(study: optuna.Study, study_dir: Path, complete: list) -> None:
@@ -405,6 +492,7 @@ def prepare(argv: Sequence[str]) -> tuple[dict[str, Any], list[str], dict[str, d
     tune["seeds"] = seeds_of(tune)  # the experiments' rule: here a non-empty list of distinct ints
     if tune["pruner"] not in PRUNERS:
         raise ConfigError(f"pruner={tune['pruner']!r} is invalid: choose from {sorted(PRUNERS)}")
+    make_sampler(tune["sampler"], tune["sampler_seed"])  # checks the name (and cmaes' presence)
     if tune["objective"] not in CURVE_SCORES:
         raise ConfigError(f"objective={tune['objective']!r} is invalid: choose from {list(CURVE_SCORES)}")
     return tune, train_args, space
@@ -443,11 +531,12 @@ def optimize(prepared: tuple[dict[str, Any], list[str], dict[str, dict[str, Any]
     study = optuna.create_study(
         study_name=tune["study"],
         storage=make_storage(tune, study_dir),
-        sampler=TrialSeededSampler(tune["sampler_seed"]),
+        sampler=make_sampler(tune["sampler"], tune["sampler_seed"]),
         pruner=PRUNERS[tune["pruner"]](tune["pruner_warmup"]),
         direction="maximize",
         load_if_exists=True,
     )
+    describe_study(study, tune, train_args, space)
     if not _has_heartbeats(study):
         fail_dead_workers_trials(study)  # before the first trial, so that the retry is taken first
     cap = optuna.study.MaxTrialsCallback(tune["n_trials"], states=(TrialState.COMPLETE,))

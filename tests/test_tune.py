@@ -52,6 +52,38 @@ def test_tiny_study_end_to_end_and_resume(tmp_path):
     # A rerun with the same study name resumes it: the count grows to the new cap.
     study = run_study([*args[:-3], "study=s", "n_trials=5", "seeds=[0,1]", "reward=l1"])
     assert states(study).count(TrialState.COMPLETE) == 5
+    # The study describes itself, for whoever opens the shared database.
+    attrs = study.user_attrs
+    assert attrs["seeds"] == [0, 1] and attrs["objective"] == "final" and attrs["generations"] == 2
+    assert attrs["train_overrides"] == [
+        *TINY[:-1],
+        f"runs_dir={tmp_path}",
+        "reward=l1",
+    ]  # progress: a tune key
+    assert attrs["sampler"] == "tpe" and attrs["erl_sb3_version"] and set(attrs["space"]) == set(best.params)
+    assert study.metric_names == ["G (final)"]
+    for t in study.trials:
+        assert t.user_attrs["host"] and all(Path(d).is_absolute() for d in t.user_attrs["run_dirs"])
+    table = (tmp_path / "s" / "trials.csv").read_text().splitlines()
+    assert (
+        table[0] == "number,state,value,reward.dist_opt,reward.scale,scores,host,run_dirs" and len(table) == 6
+    )
+    pandas = pytest.importorskip("pandas")
+    frame = study.trials_dataframe()
+    assert isinstance(frame, pandas.DataFrame) and len(frame) == 5 and "user_attrs_run_dirs" in frame
+    # A rerun that changes what the study optimizes is refused, naming the change.
+    with pytest.raises(
+        ValueError, match=r"made for another problem \(seeds: the study has \[0, 1\], this command \[0, 2\]"
+    ):
+        run_study([*args[:-3], "study=s", "n_trials=6", "seeds=[0,2]", "reward=l1"])
+
+
+@pytest.mark.parametrize("sampler", ["random", "qmc"])
+def test_selectable_samplers(tmp_path, sampler):
+    args = [*TINY, f"runs_dir={tmp_path}", "study=x", "n_trials=2", "seeds=[0]", f"sampler={sampler}"]
+    study = run_study(args)
+    assert states(study).count(TrialState.COMPLETE) == 2 and study.user_attrs["sampler"] == sampler
+    assert main([*args, "sampler=nope"]) == 2
 
 
 def test_objective_mean_scores_the_best_so_far_curve(tmp_path):
@@ -310,3 +342,18 @@ def test_a_killed_workers_trial_on_journal_storage_is_failed_and_retried(tmp_pat
     assert len(retried) == 1 and retried[0].state == TrialState.COMPLETE
     assert retried[0].params == trials[0].params
     assert not [t for t in trials if t.state == TrialState.RUNNING]
+
+
+def test_a_rerun_that_changes_a_train_setting_is_refused_but_run_only_keys_may_change(tmp_path):
+    args = [*TINY, f"runs_dir={tmp_path}", "study=c", "n_trials=1", "seeds=[0]"]
+    run_study(args)
+    assert (
+        run_study([*args[:-2], "n_trials=2", "seeds=[0]", "generations=3", "threads=1"]).user_attrs[
+            "generations"
+        ]
+        == 3
+    )
+    with pytest.raises(
+        ValueError, match=r"made for another problem \(ea.elites: the study has 1, this command 2\)"
+    ):
+        run_study([*args, "ea.elites=2"])
