@@ -11,7 +11,8 @@ device: cpu           # cpu, cuda, cuda:1, or auto
 threads: null         # torch CPU threads (null: torch's default); use 1 per run when running runs in parallel
 checkpoint_every: 10  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM)
 checkpoint: keep      # what an ended run keeps: keep (exact resume), light (no replay buffer; tune trials and experiment cells use it), delete
-progress: true        # progress bar
+progress: true        # progress bar (a plain line every log_interval generations where stderr is not a terminal)
+log_interval: 10      # generations between SB3-style log tables on stdout (0: none)
 print_config: false   # print the resolved config and exit
 ea:
   population_size: 2000      # batched evaluation makes a large population cheap (the paper: 10)

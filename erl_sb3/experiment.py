@@ -36,7 +36,7 @@ EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_
                    "baseline", "evaluate", "progress", "primary", "retrain"]  # fmt: skip
 #: Train keys that may differ between a cell's run and a rerun of its experiment (how far and how it
 #: runs, not what it is).
-RUN_ONLY_KEYS = {"generations", "progress", "resume", "name", "runs_dir", "threads", "checkpoint_every",
+RUN_ONLY_KEYS = {"generations", "progress", "log_interval", "resume", "name", "runs_dir", "threads", "checkpoint_every",
                  "checkpoint", "device", "print_config"}  # fmt: skip
 
 
@@ -147,7 +147,7 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
         overrides = [f"{k}={_yaml_value(v)}" for k, v in settings.items()]
         for seed in seeds_of(cfg):
             run_dir = root / method / f"seed_{seed}"
-            args = (*overrides, f"seed={seed}", f"generations={generations}", "progress=false",
+            args = (*overrides, f"seed={seed}", f"generations={generations}", "progress=false", "log_interval=0",
                     f"runs_dir={root / method}", f"name=seed_{seed}")  # fmt: skip
             validate(compose(args))
             cells.append(Cell(method, seed, args, str(run_dir), generations))
@@ -237,7 +237,9 @@ def run_cell(cell: Cell) -> tuple[str, int, str]:
         return cell.method, cell.seed, status
     run_dir = Path(cell.run_dir)
     if status == "resumed":
-        cfg = parse_cli([f"resume={run_dir}", f"generations={cell.generations}", "progress=false"])
+        cfg = parse_cli(
+            [f"resume={run_dir}", f"generations={cell.generations}", "progress=false", "log_interval=0"]
+        )
     else:
         shutil.rmtree(run_dir, ignore_errors=True)
         cfg = parse_cli(list(cell.overrides))

@@ -38,6 +38,7 @@ RESUME_KEYS = {
     "resume",
     "generations",
     "progress",
+    "log_interval",
     "checkpoint_every",
     "checkpoint",
     "device",
@@ -121,9 +122,10 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
         merl.restore(ckpt)
     stop = StopOnSignal()
     files = CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"], cfg["checkpoint"], stop)
-    callbacks = [MetricsCallback(run_dir), CallbackList(callback), files, stop]
+    callbacks = [MetricsCallback(run_dir, hparams=dotted_items(cfg)), CallbackList(callback), files, stop]
     try:
-        merl.learn(cfg["generations"] - merl.num_generations, callbacks, progress_bar=cfg["progress"])
+        merl.learn(cfg["generations"] - merl.num_generations, callbacks, progress_bar=cfg["progress"],
+                   log_interval=cfg["log_interval"] or None)  # fmt: skip
     finally:
         stop.restore()
     if stop.signal is not None and merl.num_generations < cfg["generations"]:
@@ -203,9 +205,9 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ConfigError(
             f"threads={threads!r} is invalid: expected null (torch's default) or an integer >= 1"
         )
-    for key in ("generations", "checkpoint_every", "seed"):
-        if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < (key != "seed"):
-            raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {int(key != 'seed')}")
+    for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
+        if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < low:
+            raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {low}")
 
 
 def _parse(argv: list[str]) -> dict[str, Any]:

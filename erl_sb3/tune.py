@@ -324,7 +324,7 @@ class Objective:
                 cfg["checkpoint"] = "light"  # a finished trial drops its replay buffer unless asked
             for key, value in params.items():
                 set_key(cfg, key, value)
-            cfg.update(seed=seed, progress=False, runs_dir=str(study_dir),
+            cfg.update(seed=seed, progress=False, log_interval=0, runs_dir=str(study_dir),
                        name=f"trial_{trial.number:04d}/seed_{seed}")  # fmt: skip
             validate(cfg)
             generations = cfg["generations"]

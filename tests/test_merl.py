@@ -215,3 +215,36 @@ def test_tensorboard_steps_are_env_steps(tmp_path):
     steps = [e.step for e in events.Scalars("merl/best_fitness")]
     assert steps == [int(r["env_steps"]) for r in metrics(tmp_path / "tb" / "metrics.csv")]
     assert steps == sorted(steps) and steps[0] > 0
+
+
+def test_log_interval_prints_sb3_log_tables(capsys):
+    small_merl().learn(4, log_interval=2)
+    out = capsys.readouterr().out
+    assert out.count("| merl/") == 2 and out.count("|    generations") == 2
+    assert "|    env_steps" in out and "|    best_fitness" in out and "rl_fate" in out
+
+
+def test_progress_without_a_terminal_is_a_plain_line_per_interval(capsys):
+    small_merl().learn(4, progress_bar=True, log_interval=None)  # pytest's stderr is not a terminal
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    assert [line.split(":")[0] for line in err.splitlines() if line.startswith("generation ")] == [
+        "generation 4/4"
+    ]
+    small_merl().learn(4, progress_bar=True, log_interval=2)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("generation ")]
+    assert [line.split(":")[0] for line in lines] == ["generation 2/4", "generation 4/4"]
+
+
+def test_a_run_logs_its_config_as_tensorboard_hparams_and_env_steps_as_the_step(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    args = ["ea.population_size=8", "ea.elites=2", "generations=2", "dqn.gradient_steps=2", "dqn.batch_size=8",
+            "progress=false", f"runs_dir={tmp_path}", "name=tb"]  # fmt: skip
+    assert main(args) == 0
+    events = EventAccumulator(str(tmp_path / "tb" / "tb"), size_guidance={"tensors": 0})
+    events.Reload()
+    assert "_hparams_/session_start_info" in events.summary_metadata
+    steps = [e.step for e in events.Scalars("merl/best_fitness")]
+    rows = list(csv.DictReader(open(tmp_path / "tb" / "metrics.csv")))
+    assert steps == [int(r["env_steps"]) for r in rows]

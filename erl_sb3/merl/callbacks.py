@@ -8,11 +8,12 @@ SIGINT/SIGTERM are callbacks like any other, so the loop itself knows none of th
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+import sys
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TextIO
 
-from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+from stable_baselines3.common.logger import HParam, HumanOutputFormat, Logger, TensorBoardOutputFormat
 from tqdm import tqdm
 
 from erl_sb3.utils.io import MetricsCSV
@@ -77,15 +78,26 @@ class FunctionCallback(MERLCallback):
 
 class MetricsCallback(MERLCallback):
     """Appends each row to ``run_dir/metrics.csv`` and logs it to TensorBoard (``run_dir/tb``) through
-    the model's SB3 logger as ``merl/<column>``. On resume the rows past the checkpoint are dropped
-    first, so the file matches an uninterrupted run."""
+    the model's SB3 logger as ``merl/<column>``, with the run's env steps as the step; ``hparams``
+    (e.g. the run's flattened config) go to TensorBoard's HPARAMS tab. On resume the rows past the
+    checkpoint are dropped first, so the file matches an uninterrupted run."""
 
-    def __init__(self, run_dir: str | Path) -> None:
+    def __init__(self, run_dir: str | Path, hparams: Mapping[str, Any] | None = None) -> None:
         self.run_dir = Path(run_dir)
+        self.hparams = dict(hparams or {})
 
     def on_training_start(self, merl: MERL) -> None:
         self.metrics = MetricsCSV(self.run_dir / "metrics.csv", METRICS, keep_before=merl.num_generations)
         merl.model.set_logger(Logger(str(self.run_dir), [TensorBoardOutputFormat(str(self.run_dir / "tb"))]))
+        if self.hparams and merl.num_generations == 0:
+            # TensorBoard's hparams take numbers, strings and bools; anything else as its text.
+            values = {
+                k: v if isinstance(v, int | float | str | bool) else str(v) for k, v in self.hparams.items()
+            }
+            merl.model.logger.record(
+                "hparams", HParam(values, {"merl/best_fitness": 0.0}), exclude=("stdout", "csv")
+            )
+            merl.model.logger.dump(step=0)
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
         self.metrics.write(row, merl.model.logger)
@@ -93,6 +105,83 @@ class MetricsCallback(MERLCallback):
 
     def on_training_end(self, merl: MERL) -> None:
         merl.model.logger.close()
+
+
+class _TqdmStream:
+    """A text stream that writes around any tqdm bar, so tables and bars do not garble each other."""
+
+    def __init__(self, file: TextIO) -> None:
+        self.file = file
+
+    def write(self, text: str) -> None:
+        tqdm.write(text.rstrip("\n"), file=self.file)
+
+    def flush(self) -> None:
+        self.file.flush()
+
+
+class LogTableCallback(MERLCallback):
+    """Every ``log_interval`` generations, SB3's log table of the generation's row (``merl/*``) and
+    counters (``time/*``), through an SB3 ``Logger`` with ``formats`` (default: stdout; SB3's
+    ``HumanOutputFormat`` objects, or "stdout")."""
+
+    def __init__(self, log_interval: int = 1, formats: list[Any] | None = None) -> None:
+        if isinstance(log_interval, bool) or not isinstance(log_interval, int) or log_interval < 1:
+            raise ValueError(f"log_interval={log_interval!r} is invalid: expected an integer >= 1")
+        self.log_interval = log_interval
+        outputs = formats or ["stdout"]
+        self.logger = Logger(
+            None, [HumanOutputFormat(_TqdmStream(sys.stdout)) if f == "stdout" else f for f in outputs]
+        )
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        if merl.num_generations % self.log_interval == 0:
+            for key in (
+                "best_fitness",
+                "mean_fitness",
+                "median_fitness",
+                "rl_fitness",
+                "rl_fate",
+                "dqn_loss",
+            ):
+                self.logger.record(f"merl/{key}", row[key])
+            self.logger.record("merl/best_ever", float(merl.best_scores[0]))
+            self.logger.record("time/generations", merl.num_generations)
+            self.logger.record("time/env_steps", merl.env_steps)
+            self.logger.record("time/generation_seconds", row["generation_seconds"])
+            self.logger.record("time/wall_seconds", row["wall_time"])
+            self.logger.dump(step=merl.env_steps)
+        return True
+
+
+class ProgressBarCallback(MERLCallback):
+    """A tqdm bar over the generations on a terminal; where stderr is not one (a batch log), a
+    plain line every ``plain_every`` generations instead of a bar's ``\\r`` updates."""
+
+    def __init__(self, total: int, plain_every: int = 10, file: TextIO | None = None) -> None:
+        self.total, self.plain_every, self.file = total, max(1, plain_every), file or sys.stderr
+        self.bar: tqdm | None = None
+
+    def on_training_start(self, merl: MERL) -> None:
+        if self.file.isatty():
+            self.bar = tqdm(
+                total=self.total, initial=merl.num_generations, desc="MERL", unit="gen", file=self.file
+            )
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        best = float(merl.best_scores[0])
+        if self.bar is not None:
+            self.bar.update()
+            self.bar.set_postfix(best=f"{best:.2f}", rl=f"{row['rl_fitness']:.2f}")
+        elif merl.num_generations % self.plain_every == 0 or merl.num_generations == self.total:
+            print(f"generation {merl.num_generations}/{self.total}: best G {best:.2f}, "
+                  f"env steps {merl.env_steps}, {row['wall_time']:.1f} s", file=self.file, flush=True)  # fmt: skip
+        return True
+
+    def on_training_end(self, merl: MERL) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 #: What a run that ended (not one stopped by a signal) keeps of its checkpoint (``checkpoint=``).

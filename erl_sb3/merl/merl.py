@@ -13,7 +13,6 @@ import io
 import math
 import pickle
 import random
-import sys
 import time
 import warnings
 from collections.abc import Iterator
@@ -24,7 +23,6 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3.common.utils import get_device
-from tqdm import tqdm
 
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.dqn.homing import homing_vector
@@ -37,7 +35,7 @@ from erl_sb3.ea import (
     selection_fitness,
 )
 from erl_sb3.envs import MOPBSEnv
-from erl_sb3.merl.callbacks import CallbackList, MERLCallback
+from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
@@ -131,23 +129,30 @@ class MERL:
         generations: int,
         callback: MERLCallback | list[MERLCallback] | None = None,
         progress_bar: bool = False,
+        log_interval: int | None = None,
     ) -> MERL:
-        """Run ``generations`` more generations; a callback returning False stops after its generation."""
-        callback = CallbackList(callback)
+        """Run ``generations`` more generations; a callback returning False stops after its
+        generation. As in SB3, ``progress_bar`` shows a bar (a plain line every ``log_interval``
+        generations, or 10, where stderr is not a terminal) and ``log_interval`` prints SB3's log
+        table every so many generations."""
         end = self.num_generations + generations
-        bar = tqdm(total=end, initial=self.num_generations, desc="MERL", unit="gen",
-                   disable=not progress_bar, file=sys.stderr)  # fmt: skip
+        extra: list[MERLCallback] = []
+        if progress_bar:
+            extra.append(ProgressBarCallback(end, plain_every=log_interval or 10))
+        if log_interval:
+            extra.append(LogTableCallback(log_interval))
+        callback = CallbackList([*CallbackList(callback).callbacks, *extra])
         self._t0 = time.perf_counter() - self.wall_time
         callback.on_training_start(self)
         try:
             while self.num_generations < end:
                 row = self.generation()
-                bar.update()
-                bar.set_postfix(best=f"{float(self.best_scores[0]):.2f}", rl=f"{row['rl_fitness']:.2f}")
                 if callback.on_generation_end(self, row) is False:
                     break
         finally:
-            bar.close()
+            for c in extra:  # a bar is closed even when a generation raised
+                if isinstance(c, ProgressBarCallback):
+                    c.on_training_end(self)
         callback.on_training_end(self)
         return self
 
