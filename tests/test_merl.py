@@ -246,5 +246,5 @@ def test_a_run_logs_its_config_as_tensorboard_hparams_and_env_steps_as_the_step(
     events.Reload()
     assert "_hparams_/session_start_info" in events.summary_metadata
     steps = [e.step for e in events.Scalars("merl/best_fitness")]
-    rows = list(csv.DictReader(open(tmp_path / "tb" / "metrics.csv")))
+    rows = list(csv.DictReader((tmp_path / "tb" / "metrics.csv").read_text().splitlines()))
     assert steps == [int(r["env_steps"]) for r in rows]
