@@ -8,7 +8,7 @@ name: null            # run directory name under runs_dir; default: <reward>-see
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)
 device: cpu           # cpu, cuda, cuda:1, or auto
-threads: null         # torch CPU threads (null: torch's default); use 1 per run when running runs in parallel
+threads: auto         # torch CPU threads: auto (1: measured the robust choice, see docs/results.md), an integer, or null (torch's default)
 checkpoint_every: 10  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM)
 checkpoint: keep      # what an ended run keeps: keep (exact resume), light (no replay buffer; tune trials and experiment cells use it), delete
 progress: true        # progress bar (a plain line every log_interval generations where stderr is not a terminal)

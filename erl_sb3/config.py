@@ -134,9 +134,14 @@ def _parent(cfg: dict[str, Any], dotted: str, add: bool) -> tuple[dict[str, Any]
     return node, parts[-1]
 
 
+#: Keys that take values of several types (``threads``: auto, an integer or null), checked by
+#: their own validators instead of against the default's type.
+SEVERAL_TYPES = {"threads"}
+
+
 def check_type(dotted: str, default: Any, value: Any) -> None:
     """Raise unless ``value`` has the type of the key's ``default``."""
-    if not _type_ok(default, value):
+    if dotted not in SEVERAL_TYPES and not _type_ok(default, value):
         raise ConfigError(
             f"{dotted}={value!r} has the wrong type: expected {type(default).__name__} like the default {default!r}"
         )

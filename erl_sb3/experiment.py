@@ -29,6 +29,7 @@ from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
+from erl_sb3.utils.runs import resolve_threads
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.stats import ALTERNATIVES
 
@@ -149,9 +150,24 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
             run_dir = root / method / f"seed_{seed}"
             args = (*overrides, f"seed={seed}", f"generations={generations}", "progress=false", "log_interval=0",
                     f"runs_dir={root / method}", f"name=seed_{seed}")  # fmt: skip
-            validate(compose(args))
+            composed = compose(args)
+            validate(composed)
+            check_threads(cfg, method, composed["threads"])
             cells.append(Cell(method, seed, args, str(run_dir), generations))
     return cells
+
+
+def check_threads(cfg: dict[str, Any], method: str, threads: Any) -> None:
+    """Refuse local workers x threads per cell above the machine's cores: oversubscribed, tiny
+    per-step ops spin against each other and every cell runs several times slower."""
+    cores = os.cpu_count() or 1
+    workers = cfg["workers"] or cores
+    per_cell = resolve_threads(threads) or 1  # null (torch's default) runs a cell with 1, as auto
+    if cfg["executor"] == "local" and workers * per_cell > cores:
+        raise ConfigError(
+            f"method {method!r}: workers={workers} x threads={per_cell} = {workers * per_cell} exceeds this "
+            f"machine's {cores} cores: lower workers= or the method's threads"
+        )
 
 
 def _yaml_value(value: Any) -> str:
@@ -243,7 +259,7 @@ def run_cell(cell: Cell) -> tuple[str, int, str]:
     else:
         shutil.rmtree(run_dir, ignore_errors=True)
         cfg = parse_cli(list(cell.overrides))
-    cfg["threads"] = cfg["threads"] or 1  # one core per cell: the cells are the parallelism
+    cfg["threads"] = resolve_threads(cfg["threads"]) or 1  # one core per cell: the cells are the parallelism
     train(cfg)
     return cell.method, cell.seed, status
 

@@ -26,7 +26,7 @@ from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.utils.io import MetricsCSV
-from erl_sb3.utils.runs import METRICS, draw_policy, make_model, resolve_device, save_policy
+from erl_sb3.utils.runs import METRICS, draw_policy, make_model, resolve_device, save_policy, set_threads
 
 RL_ONLY_KEYS = ["steps_per_generation", "learning_starts", "train_freq", "gradient_steps",
                 "exploration_fraction", "exploration_final_eps"]  # fmt: skip
@@ -80,8 +80,7 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     """Train the RL-only baseline for ``cfg['generations']`` generations into ``run_dir``."""
     r = cfg["rl_only"]
     device = resolve_device(cfg["device"])
-    if cfg["threads"]:
-        torch.set_num_threads(cfg["threads"])
+    set_threads(cfg["threads"])
     scenario = make_scenario(cfg["scenario"])
     reward = make_reward(cfg["reward"])
     set_random_seed(cfg["seed"])

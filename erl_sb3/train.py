@@ -17,7 +17,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import torch
 import yaml
 from stable_baselines3.common.utils import set_random_seed
 
@@ -32,7 +31,7 @@ from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
-from erl_sb3.utils.runs import CHECKPOINT, check_dqn, make_model, resolve_device
+from erl_sb3.utils.runs import CHECKPOINT, check_dqn, make_model, resolve_device, resolve_threads, set_threads
 
 RESUME_KEYS = {
     "resume",
@@ -115,8 +114,7 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
 
 
 def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None, callback: Any) -> Path:
-    if cfg["threads"]:
-        torch.set_num_threads(cfg["threads"])
+    set_threads(cfg["threads"])
     merl = build(cfg)
     if ckpt is not None:
         merl.restore(ckpt)
@@ -200,11 +198,7 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["checkpoint"] not in CHECKPOINT_POLICIES:
         choices = "; ".join(f"{k}: {v}" for k, v in CHECKPOINT_POLICIES.items())
         raise ConfigError(f"checkpoint={cfg['checkpoint']!r} is invalid: choose {choices}")
-    threads = cfg["threads"]
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
-        raise ConfigError(
-            f"threads={threads!r} is invalid: expected null (torch's default) or an integer >= 1"
-        )
+    resolve_threads(cfg["threads"])
     for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
         if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < low:
             raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {low}")

@@ -319,3 +319,14 @@ def test_report_leaves_unfinished_cells_out_unless_asked(tmp_path, capsys):
     assert "unfinished cells included, as they stand" in capsys.readouterr().out
     with open(root / "report" / "final_scores.csv") as f:
         assert [r["runs"] for r in csv.DictReader(f)] == ["2"]
+
+
+def test_workers_times_threads_above_the_cores_is_refused(tmp_path, capsys):
+    import os
+
+    cores = os.cpu_count() or 1
+    args = ["experiment=paper", "seeds=2", "generations=1", f"runs_dir={tmp_path}", f"workers={cores}"]
+    assert main([*args, "+train.threads=2", "progress=false"]) == 2
+    err = capsys.readouterr().err
+    assert f"workers={cores} x threads=2 = {2 * cores} exceeds this machine's {cores} cores" in err
+    assert not list(tmp_path.iterdir())

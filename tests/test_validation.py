@@ -97,7 +97,7 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["threads=-3"], "error: threads=-3 is invalid: expected null"),
+        (["threads=-3"], "error: threads=-3 is invalid: expected auto, null"),
         (["threads=0"], "error: threads=0 is invalid"),
         (["reward="], "error: reward= is empty: give one of"),
         (["scenario=BROKEN"], "is not valid YAML"),
