@@ -9,7 +9,7 @@ runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)
 device: cpu           # cpu, cuda, cuda:1, or auto
 threads: auto         # torch CPU threads: auto (1: measured the robust choice, see docs/results.md), an integer, or null (torch's default)
-checkpoint_every: 10  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM)
+checkpoint_every: 20  # generations between checkpoints (one is also written at the end and on SIGINT/SIGTERM); 20 keeps their cost near 3% of a default generation
 checkpoint: keep      # what an ended run keeps: keep (exact resume), light (no replay buffer; tune trials and experiment cells use it), delete
 progress: true        # progress bar (a plain line every log_interval generations where stderr is not a terminal)
 log_interval: 10      # generations between SB3-style log tables on stdout (0: none)

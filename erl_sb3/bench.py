@@ -141,34 +141,130 @@ def bench_naive(k: int = 50, episodes: int = 10, scenario: str = "paper") -> dic
             "naive_seconds": t_naive, "batched_seconds": t_batched, "speedup": t_naive / t_batched}  # fmt: skip
 
 
-def bench_generation(generations: int = 5) -> dict[str, float]:
+class _Stopwatch:
+    """Seconds spent in wrapped callables, by part (wrapping leaves their behaviour alone)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def wrap(self, part: str, fn: Any) -> Any:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[part] = self.seconds.get(part, 0.0) + time.perf_counter() - t
+
+        return timed
+
+
+def bench_generation(generations: int = 5, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Seconds per MERL generation of the default train config (``threads=auto``), after one
+    warm-up generation, and where they go: the population's evaluation, replay-buffer writes, DQN
+    updates, the migrant's evaluation, selection and variation, and a checkpoint amortized over
+    ``checkpoint_every`` generations."""
     import tempfile
 
-    from erl_sb3.train import parse_cli, train
+    import erl_sb3.merl.merl as merl_module
+    from erl_sb3.config import compose
+    from erl_sb3.train import build
+    from erl_sb3.utils.runs import set_threads
 
+    cfg = compose(list(overrides))
+    set_threads(cfg["threads"])
+    merl = build(cfg)
+    merl.generation()  # warm-up
+    watch = _Stopwatch()
+    buffer, model = merl.model.replay_buffer, merl.model
+    buffer.extend_batch = watch.wrap("buffer writes", buffer.extend_batch)
+    model.train = watch.wrap("DQN updates", model.train)
+    merl.evaluate_population = watch.wrap("population evaluation", merl.evaluate_population)
+    merl.learner_step = watch.wrap("learner step", merl.learner_step)
+    original = merl_module.next_generation
+    merl_module.next_generation = watch.wrap("selection and variation", original)
+    try:
+        t = time.perf_counter()
+        for _ in range(generations):
+            merl.generation()
+        per_generation = (time.perf_counter() - t) / generations
+    finally:  # the instance attributes shadowed the methods: removing them restores the originals
+        merl_module.next_generation = original
+        del buffer.extend_batch, model.train, merl.evaluate_population, merl.learner_step
     with tempfile.TemporaryDirectory() as tmp:
-        run_dir = train(
-            parse_cli([f"runs_dir={tmp}", "name=bench", f"generations={generations}", "progress=false"])
-        )
-        import csv
+        t = time.perf_counter()
+        merl.save(tmp)
+        checkpoint = (time.perf_counter() - t) / cfg["checkpoint_every"]
+    w = {k: v / generations for k, v in watch.seconds.items()}
+    parts = {
+        "population evaluation (without buffer writes)": w["population evaluation"],
+        "buffer writes": w.get("buffer writes", 0.0),
+        "DQN updates": w.get("DQN updates", 0.0),
+        "migrant evaluation": w["learner step"] - w.get("DQN updates", 0.0),
+        "selection and variation": w["selection and variation"],
+        f"checkpoint (1 in {cfg['checkpoint_every']})": checkpoint,
+    }
+    # The buffer writes happen inside the two evaluations; count them once.
+    parts["population evaluation (without buffer writes)"] -= parts["buffer writes"]
+    parts["migrant evaluation"] = max(parts["migrant evaluation"], 0.0)
+    total = per_generation + checkpoint
+    return {
+        "seconds_per_generation": round(total, 4),
+        "threads": torch.get_num_threads(),
+        "parts_seconds": {k: round(v, 4) for k, v in parts.items()},
+        "parts_share": {k: f"{100 * v / total:.1f}%" for k, v in parts.items()},
+    }
 
-        with open(run_dir / "metrics.csv") as f:
-            secs = [float(r["generation_seconds"]) for r in csv.DictReader(f)]
-    return {"generations": generations, "seconds_per_generation": float(np.median(secs))}
+
+#: The scaling curves: (what grows, its values); the others stay at k=50, E=10, N=4, T=100.
+SCALING = {
+    "population": [10, 100, 1000, 10_000, 100_000],
+    "agents": [4, 8, 16, 32, 64],
+    "episodes": [1, 10, 100],
+    "horizon": [50, 100, 200, 400],
+}
 
 
-def bench_scaling(repeats: int = 3) -> dict[str, Any]:
-    """Seconds per batched evaluation (100 steps) as population, episodes and agents grow, and the
-    process's peak resident memory afterwards."""
+def scaling_point(population: int = 50, episodes: int = 10, agents: int = 4, horizon: int = 100,
+                  repeats: int = 2, device: str = "cpu") -> dict[str, float]:  # fmt: skip
+    """Seconds of one batched evaluation (collecting transitions, as MERL does) and this process's
+    peak resident memory, for one size. Population 10^5 runs with one episode."""
+    scenario = make_scenario("paper", n_agents=agents, horizon=horizon)
+    model, pop = _population(population, scenario)
+    evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1"))
+    seconds, _ = _timed(evaluator, pop.to(device), episodes, repeats, collect=True)
+    return {"seconds": seconds, "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def bench_scaling(device: str = "cpu") -> dict[str, Any]:
+    """Time and peak memory of one evaluation as population (one episode each), agents, episodes and
+    horizon grow (each point in a fresh process with 1 thread, so its peak memory is its own), and
+    the growth order: the log-log slope between the last two points (1 = linear)."""
+    import json
+    import subprocess
+
     out: dict[str, Any] = {}
-    for scenario, k, episodes in [("paper", 10, 10), ("paper", 50, 10), ("paper", 200, 10), ("paper", 2000, 1),
-                                  ("paper", 50, 1), ("paper", 50, 50), ("scale", 50, 10)]:  # fmt: skip
-        model, pop = _population(k, scenario)
-        sim = MOPBSSimulator(make_scenario(scenario))
-        evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
-        seconds, _ = _timed(evaluator, pop, episodes, repeats, collect=True)
-        out[f"{scenario} k={k} E={episodes}"] = round(seconds, 4)
-    out["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    for kind, values in SCALING.items():
+        curve = {}
+        for value in values:
+            args = {
+                "population": 50,
+                "episodes": 10,
+                "agents": 4,
+                "horizon": 100,
+                kind: value,
+                "device": device,
+            }
+            if kind == "population":
+                args["episodes"] = 1  # up to 10^5 episodes in one batch
+            code = f"import json, torch; torch.set_num_threads(1); from erl_sb3.bench import scaling_point; print(json.dumps(scaling_point(**{args!r})))"
+            result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+            curve[value] = json.loads(result.stdout.strip().splitlines()[-1])
+        (a, ta), (b, tb) = [(v, curve[v]["seconds"]) for v in values[-2:]]
+        out[kind] = {
+            "seconds": {v: round(c["seconds"], 4) for v, c in curve.items()},
+            "peak_rss_MiB": {v: round(c["peak_rss_MiB"]) for v, c in curve.items()},
+            "growth_order": round(float(np.log(tb / ta) / np.log(b / a)), 2),
+        }
     return out
 
 

@@ -112,6 +112,26 @@ class PopulationEvaluator:
             return self._apply(rest, self._apply([fused], latent).view(k, e, len(self.net.heads), -1))
         return torch.stack([self._apply(h, latent) for h in heads], dim=2)
 
+    #: Elements of one (steps, B, N, K) distance block in :meth:`_closest_approach` (64 MiB).
+    REACH_BLOCK = 2**24
+
+    @staticmethod
+    def _closest_approach(
+        history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor
+    ) -> torch.Tensor:
+        """(B, K) the closest any alive agent came to each task over the episode. A few distance
+        computations over blocks of steps cost less than one per step; blocks keep the memory
+        bounded (a whole 10^5-episode history at once took gigabytes)."""
+        b, n, k = history[0].pos.shape[0], history[0].pos.shape[1], tasks.shape[1]
+        steps = max(1, PopulationEvaluator.REACH_BLOCK // (b * n * k))
+        closest = torch.full((b, k), math.inf, device=tasks.device)
+        for i in range(0, len(history), steps):
+            pos = torch.stack([h.pos for h in history[i : i + steps]])  # (S, B, N, 2)
+            d = distances(pos, tasks.expand(len(pos), -1, -1, -1))
+            d = d.masked_fill_(~alive_t[i : i + steps].unsqueeze(-1), math.inf)
+            closest = torch.minimum(closest, d.amin(2).amin(0))
+        return closest
+
     def draw_tasks(self, episodes: int, generator: torch.Generator) -> torch.Tensor:
         """(E, K, 2) task positions of ``episodes`` new episodes (fixed ones draw nothing)."""
         return self.sim.reset(episodes, generator=generator).tasks
@@ -173,12 +193,7 @@ class PopulationEvaluator:
         alive = state.alive.sum(-1).float().view(k, episodes)
         # Reach of a task: 1 once done, else the share of its distance from the base that the
         # closest alive agent covered at any step (0 if none ever left the base in its direction).
-        # One distance computation over the whole history costs less than one per step.
-        pos_t = torch.stack([h.pos for h in history])  # (T + 1, B, N, 2)
-        d = distances(pos_t, tasks.expand(len(history), -1, -1, -1)).masked_fill(
-            ~alive_t.unsqueeze(-1), math.inf
-        )
-        closest = d.amin(2).amin(0)  # (B, K)
+        closest = self._closest_approach(history, alive_t, tasks)  # (B, K)
         start = (tasks - sim.base).norm(dim=-1)  # (B, K) distance of each task from the base
         covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
         reach = torch.where(state.done_tasks, 1.0, covered).mean(-1).view(k, episodes)

@@ -57,8 +57,9 @@ def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_r
     """Which alive agents are linked to the base, directly or over any number of hops.
 
     ``pos`` (..., N, 2), ``alive`` (..., N) bool, ``base`` (2,); returns (..., N) bool. A flood fill
-    from the base over the link graph: N - 1 rounds of one batched vector-matrix product, with no
-    early exit, so the cost never depends on the data.
+    from the base over the link graph: rounds of one batched vector-matrix product, each adding the
+    agents one more hop away, until a round adds none (at most N - 1 rounds). The rounds follow the
+    batch's longest relay chain, so N agents cost O(N^2) per round instead of O(N^3) in all.
     """
     n = pos.shape[-2]
     alive_f = alive.to(pos.dtype)
@@ -66,7 +67,10 @@ def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_r
     reach = ((pos - base).norm(dim=-1) <= comm_range).to(pos.dtype) * alive_f  # (..., N)
     # links[i, i] = 1 for an alive agent (distance 0), so each round keeps what was reached.
     for _ in range(n - 1):
-        reach = (reach.unsqueeze(-2) @ links).squeeze(-2).clamp_max_(1.0)
+        grown = (reach.unsqueeze(-2) @ links).squeeze(-2).clamp_max_(1.0)
+        if torch.equal(grown, reach):
+            break
+        reach = grown
     return (reach * alive_f) > 0
 
 
