@@ -10,12 +10,17 @@
   that every G is identical and reports the speed-up.
 * generation: seconds per MERL generation of the default train config.
 * scaling: evaluation seconds as population, episodes and agents grow; peak memory.
+* compile: the eval benchmark plain and through torch.compile: seconds, compile time, when it pays
+  off, and both against the naive loop.
+* threads: the default configuration's evaluation and generation seconds, idle and with one core
+  kept busy by another process, for threads=auto and 2 threads.
 * vector: env-steps per second through the native Gymnasium VectorEnv and SB3 VecEnv at B = 1024
   (random actions), against SB3's DummyVecEnv of 8 single envs.
 """
 
 from __future__ import annotations
 
+import math
 import resource
 import sys
 import time
@@ -80,14 +85,15 @@ def _population(
 
 
 def bench_eval(
-    k: int = 50, episodes: int = 10, repeats: int = 5, scenario: str = "paper"
+    k: int = 50, episodes: int = 10, repeats: int = 5, scenario: str = "paper", device: str = "cpu"
 ) -> dict[str, dict[str, float]]:
     """Seconds and env-steps per second of one batched evaluation, with and without collecting
     transitions, for the default network and for the paper's [64, 64] trunk."""
-    sim = MOPBSSimulator(make_scenario(scenario, horizon=100))
+    sim = MOPBSSimulator(make_scenario(scenario, horizon=100), device=device)
     out = {}
     for arch in (default_net_arch(), PAPER_TRUNK):
         model, pop = _population(k, scenario, arch)
+        pop = pop.to(device)
         evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
         for collect in (False, True):
             seconds, batch_steps = _timed(evaluator, pop, episodes, repeats, collect)
@@ -158,7 +164,9 @@ class _Stopwatch:
         return timed
 
 
-def bench_generation(generations: int = 5, overrides: Sequence[str] = ()) -> dict[str, Any]:
+def bench_generation(
+    generations: int = 5, overrides: Sequence[str] = (), device: str = "cpu"
+) -> dict[str, Any]:
     """Seconds per MERL generation of the default train config (``threads=auto``), after one
     warm-up generation, and where they go: the population's evaluation, replay-buffer writes, DQN
     updates, the migrant's evaluation, selection and variation, and a checkpoint amortized over
@@ -170,7 +178,7 @@ def bench_generation(generations: int = 5, overrides: Sequence[str] = ()) -> dic
     from erl_sb3.train import build
     from erl_sb3.utils.runs import set_threads
 
-    cfg = compose(list(overrides))
+    cfg = compose([f"device={device}", *overrides])
     set_threads(cfg["threads"])
     merl = build(cfg)
     merl.generation()  # warm-up
@@ -213,6 +221,75 @@ def bench_generation(generations: int = 5, overrides: Sequence[str] = ()) -> dic
         "parts_seconds": {k: round(v, 4) for k, v in parts.items()},
         "parts_share": {k: f"{100 * v / total:.1f}%" for k, v in parts.items()},
     }
+
+
+def bench_compile(k: int = 50, episodes: int = 10, repeats: int = 5, device: str = "cpu") -> dict[str, Any]:
+    """The eval benchmark's evaluation plain and through ``torch.compile`` (blocks of 10 steps):
+    seconds, the compile time (the first call), the number of evaluations after which compiling
+    pays off, and the speed-up over the naive loop (``bench_naive``); G must be identical."""
+    model, pop = _population(k, "paper")
+    pop = pop.to(device)
+    sim = MOPBSSimulator(make_scenario("paper", horizon=100), device=device)
+    plain = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
+    compiled = PopulationEvaluator(sim, model.q_net, make_reward("l1"), compile=True)
+    t = time.perf_counter()
+    first = compiled.evaluate(pop, episodes, torch.Generator().manual_seed(0))
+    compile_seconds = time.perf_counter() - t
+    reference = plain.evaluate(pop, episodes, torch.Generator().manual_seed(0))
+    if not torch.equal(first.episode_fitness, reference.episode_fitness):
+        raise AssertionError("compiled and plain evaluations gave different G")
+    t_plain, _ = _timed(plain, pop, episodes, repeats, collect=False)
+    t_compiled, _ = _timed(compiled, pop, episodes, repeats, collect=False)
+    naive = bench_naive(k, episodes)
+    out = {
+        "plain_seconds": round(t_plain, 4), "compiled_seconds": round(t_compiled, 4),
+        "speedup": round(t_plain / t_compiled, 2), "compile_seconds": round(compile_seconds, 1),
+        "naive_seconds": round(naive["naive_seconds"], 2),
+        "plain_vs_naive": round(naive["naive_seconds"] / t_plain), "compiled_vs_naive": round(naive["naive_seconds"] / t_compiled),
+        "env_steps_per_s_compiled": round(k * episodes * first.batch_steps / t_compiled),
+    }  # fmt: skip
+    saved = t_plain - t_compiled
+    out["pays_off_after_evaluations"] = math.ceil(compile_seconds / saved) if saved > 0 else None
+    return out
+
+
+def bench_threads(repeats: int = 3) -> dict[str, Any]:
+    """The default configuration's evaluation (population 2000 x 1 episode) and MERL generation,
+    idle and while another process (started here) keeps one core busy, with ``threads=auto`` and with
+    2 threads; the loaded / idle ratio of each."""
+    import subprocess
+
+    from erl_sb3.config import compose
+    from erl_sb3.utils.runs import resolve_threads
+
+    cfg = compose([])
+    model, pop = _population(cfg["ea"]["population_size"], cfg["scenario"])
+    evaluator = PopulationEvaluator(
+        MOPBSSimulator(make_scenario(cfg["scenario"])), model.q_net, make_reward("l1")
+    )
+    out: dict[str, Any] = {}
+    for threads in (resolve_threads("auto"), 2):
+        times = {}
+        for load in ("idle", "loaded"):
+            busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load == "loaded" else None
+            try:
+                time.sleep(0.5 if busy else 0.0)
+                torch.set_num_threads(threads)
+                times[f"eval {load}"] = _timed(evaluator, pop, cfg["ea"]["episodes"], repeats, collect=True)[
+                    0
+                ]
+                times[f"generation {load}"] = bench_generation(3, [f"threads={threads}"])[
+                    "seconds_per_generation"
+                ]
+            finally:
+                if busy is not None:
+                    busy.kill()
+                    busy.wait()
+        name = f"threads={threads}" + (" (auto)" if threads == resolve_threads("auto") else "")
+        out[name] = {k: round(v, 4) for k, v in times.items()}
+        for part in ("eval", "generation"):
+            out[name][f"{part} loaded/idle"] = round(times[f"{part} loaded"] / times[f"{part} idle"], 2)
+    return out
 
 
 #: The scaling curves: (what grows, its values); the others stay at k=50, E=10, N=4, T=100.
@@ -268,7 +345,9 @@ def bench_scaling(device: str = "cpu") -> dict[str, Any]:
     return out
 
 
-def bench_vector(num_envs: int = 1024, steps: int = 200, scenario: str = "paper") -> dict[str, float]:
+def bench_vector(
+    num_envs: int = 1024, steps: int = 200, scenario: str = "paper", device: str = "cpu"
+) -> dict[str, float]:
     """Env-steps per second through the Gymnasium ``VectorEnv`` (``make_vec`` with
     ``vector_entry_point``) and SB3's ``VecEnv`` adapter at ``num_envs``, with random actions drawn
     each step by the action space, against SB3's ``DummyVecEnv`` of 8 single envs."""
@@ -286,10 +365,10 @@ def bench_vector(num_envs: int = 1024, steps: int = 200, scenario: str = "paper"
         return n * count / (time.perf_counter() - t)
 
     vector = gym.make_vec(
-        ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario
+        ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario, device=device
     )
     vector.reset(seed=0)
-    sb3 = MOPBSVecEnv(num_envs, scenario=scenario)
+    sb3 = MOPBSVecEnv(num_envs, scenario=scenario, device=device)
     sb3.reset()
     dummy = DummyVecEnv([lambda: MOPBSEnv(scenario=scenario)] * 8)
     dummy.reset()
@@ -310,24 +389,55 @@ BENCHES = {
     "generation": bench_generation,
     "scaling": bench_scaling,
     "vector": bench_vector,
+    "threads": bench_threads,
+    "compile": bench_compile,
 }
 
 
-def _parse(argv: list[str]) -> list[str]:
-    unknown = [n for n in argv if n not in BENCHES]
-    if unknown:
-        raise ValueError(f"unknown benchmark {unknown[0]!r}: choose from {list(BENCHES)}")
-    return argv or list(BENCHES)
+def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
+    """(benchmarks, options): ``device=cpu|cuda|auto`` (for the benchmarks that take one) and
+    ``threads=auto|N`` (the train config's default, auto, unless given)."""
+    from erl_sb3.utils.runs import resolve_device, resolve_threads
+
+    options: dict[str, Any] = {"device": "cpu", "threads": "auto"}
+    names = []
+    for item in argv:
+        key, sep, value = item.partition("=")
+        if sep and key in options:
+            options[key] = int(value) if key == "threads" and value.isdigit() else value
+        elif item in BENCHES:
+            names.append(item)
+        else:
+            raise ValueError(
+                f"unknown benchmark or option {item!r}: choose from {list(BENCHES)}, device=, threads="
+            )
+    options["device"] = resolve_device(options["device"])
+    resolve_threads(options["threads"])
+    return names or list(BENCHES), options
 
 
-def _run(names: list[str]) -> None:
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:
+    import inspect
+
+    from erl_sb3.utils.runs import set_threads
+
+    names, options = parsed
+    set_threads(options["threads"])
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {options['device']}")
     for name in names:
-        print(name, BENCHES[name]())
+        bench = BENCHES[name]
+        takes_device = "device" in inspect.signature(bench).parameters
+        print(name, bench(device=options["device"]) if takes_device else bench())
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(__doc__, argv, _parse, _run, options=lambda: f"benchmarks: {', '.join(BENCHES)}")
+    return run_cli(
+        __doc__,
+        argv,
+        _parse,
+        _run,
+        options=lambda: f"benchmarks: {', '.join(BENCHES)}; options: device=cpu|cuda|auto, threads=auto|N",
+    )
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """The benchmark's own checks, at toy sizes (timings are not asserted)."""
 
+import pytest
 import torch
 
 from erl_sb3.bench import bench_naive
@@ -31,3 +32,32 @@ def test_vector_bench_runs_every_vector_env():
         result[k] > 0
         for k in ("vector_env_steps_per_s", "sb3_vec_env_steps_per_s", "dummy_vec_env_8_steps_per_s")
     )
+
+
+def test_generation_breakdown_accounts_for_the_generation():
+    from erl_sb3.bench import bench_generation
+
+    result = bench_generation(2, ["ea.population_size=20", "ea.elites=2", "dqn.batch_size=16"])
+    parts = result["parts_seconds"]
+    assert result["threads"] == 1  # threads=auto
+    assert set(parts) == {"population evaluation (without buffer writes)", "buffer writes", "DQN updates",
+                          "migrant evaluation", "selection and variation", "checkpoint (1 in 20)"}  # fmt: skip
+    assert all(v >= 0 for v in parts.values()) and sum(parts.values()) <= result["seconds_per_generation"]
+
+
+def test_scaling_point_and_options():
+    from erl_sb3.bench import _parse, scaling_point
+
+    point = scaling_point(population=3, episodes=2, agents=6, horizon=10, repeats=1)
+    assert point["seconds"] > 0 and point["peak_rss_MiB"] > 0
+    assert _parse(["eval", "threads=2"]) == (["eval"], {"device": "cpu", "threads": 2})
+    with pytest.raises(ValueError, match="unknown benchmark or option 'evl'"):
+        _parse(["evl"])
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
+def test_the_benchmarks_run_on_cuda():
+    from erl_sb3.bench import bench_eval
+
+    result = bench_eval(k=4, episodes=2, repeats=1, device="cuda")
+    assert all(r["env_steps_per_s"] > 0 for r in result.values())

@@ -252,3 +252,40 @@ def test_reach_bonus_breaks_ties_between_equal_g_only():
     assert ranked.argsort(descending=True).tolist() == [3, 1, 0, 2]
     with pytest.raises(ValueError, match=r"ea.reach_bonus=1.0 is invalid: must be in \[0, 1\)"):
         EAConfig(reach_bonus=1.0)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "random"])
+def test_compiled_and_plain_evaluations_are_identical(scenario):
+    # Random networks (agents lost at varied steps) and walkers that all leave the range together at
+    # step 21, inside a compiled block of 4 steps: the block is cut where the plain loop stops.
+    sc = make_scenario(scenario, horizon=30)
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=sc), buffer_size=100, policy_kwargs={"net_arch": []})
+    torch.manual_seed(0)
+    walkers = homing_vector(model, torch.full((4, 2), 5.0))[None]  # far east: every agent is lost
+    pop = torch.cat([torch.randn(5, walkers.shape[1]), walkers])
+    plain = PopulationEvaluator(MOPBSSimulator(sc), model.q_net, make_reward("l1"))
+    compiled = PopulationEvaluator(MOPBSSimulator(sc), model.q_net, make_reward("l1"), compile=True, chunk=4)
+    a = plain.evaluate(pop, 3, torch.Generator().manual_seed(1), collect=True)
+    b = compiled.evaluate(pop, 3, torch.Generator().manual_seed(1), collect=True)
+    assert compiled._compiled is not None  # it did compile (no fallback)
+    assert torch.equal(a.episode_fitness, b.episode_fitness) and torch.equal(a.scores, b.scores)
+    assert (a.env_steps, a.batch_steps) == (b.env_steps, b.batch_steps)
+    assert all(torch.equal(x, y) for x, y in zip(a.transitions, b.transitions, strict=True))
+    walker_alone = plain.evaluate(walkers, 1, torch.Generator().manual_seed(1))
+    assert walker_alone.batch_steps == 21 and walker_alone.fitness.item() == 0.0
+
+
+def test_a_failing_compile_warns_and_evaluates_plain(monkeypatch):
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(), buffer_size=100, policy_kwargs={"net_arch": []})
+    pop = torch.randn(3, model.parameters_to_vector().numel())
+    sim = MOPBSSimulator(make_scenario("paper", horizon=20))
+    compiled = PopulationEvaluator(sim, model.q_net, compile=True)
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no C++ compiler")
+
+    compiled._compiled = broken
+    with pytest.warns(UserWarning, match="torch.compile failed .*no C\\+\\+ compiler.*without it"):
+        got = compiled.evaluate(pop, 2, torch.Generator().manual_seed(0))
+    want = PopulationEvaluator(sim, model.q_net).evaluate(pop, 2, torch.Generator().manual_seed(0))
+    assert torch.equal(got.episode_fitness, want.episode_fitness) and compiled._compiled is None

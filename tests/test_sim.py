@@ -319,3 +319,23 @@ def test_cuda_matches_cpu():
     cpu, gpu = (MOPBSSimulator(make_scenario("paper"), device=d) for d in ("cpu", "cuda"))
     a, b = run_policy(cpu, RelayChainPolicy(cpu), 4)[0], run_policy(gpu, RelayChainPolicy(gpu), 4)[0]
     assert torch.equal(cpu.global_reward(a), gpu.global_reward(b).cpu())
+
+
+def test_flood_fill_matches_a_breadth_first_search_on_random_swarms():
+    from erl_sb3.sim.core import reachable
+
+    gen = torch.Generator().manual_seed(0)
+    for n in (1, 2, 5, 16):
+        pos = (torch.rand(200, n, 2, generator=gen) - 0.5) * 8000.0
+        alive = torch.rand(200, n, generator=gen) < 0.8
+        got = reachable(pos, alive, torch.zeros(2), 1500.0)
+        for b in range(200):
+            seen = {i for i in range(n) if alive[b, i] and float(pos[b, i].norm()) <= 1500.0}
+            frontier = list(seen)
+            while frontier:
+                i = frontier.pop()
+                for j in range(n):
+                    if alive[b, j] and j not in seen and float((pos[b, i] - pos[b, j]).norm()) <= 1500.0:
+                        seen.add(j)
+                        frontier.append(j)
+            assert got[b].nonzero().flatten().tolist() == sorted(seen), (n, b)

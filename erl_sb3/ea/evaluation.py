@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from typing import NamedTuple
 
 import torch
@@ -49,12 +50,27 @@ class PopulationEvaluator:
     The forward pass runs the network's own layers with stacked parameters: each ``nn.Linear``
     becomes one batched ``baddbmm`` over the population, activations apply as they are, and linear
     heads are fused into a single product, so one step costs a handful of ops for any k.
+
+    ``compile=True`` runs greedy rollouts (``epsilon=0``) through ``torch.compile`` in blocks of
+    ``chunk`` steps (forward and simulator step, fused by inductor), with the same results as the
+    plain path; where compiling fails (no C++ compiler, say) it warns once and runs plain. Each new
+    population size compiles again (tens of seconds): it pays only over many evaluations of one
+    size (``python -m erl_sb3.bench compile``).
     """
 
-    def __init__(self, sim: MOPBSSimulator, q_net: nn.Module, reward: RewardFunction | None = None) -> None:
+    def __init__(
+        self,
+        sim: MOPBSSimulator,
+        q_net: nn.Module,
+        reward: RewardFunction | None = None,
+        compile: bool = False,
+        chunk: int = 10,
+    ) -> None:
         self.sim = sim
         self.reward = reward
         self.net = q_net
+        self.chunk = chunk
+        self._compiled = torch.compile(self._greedy_steps, dynamic=False) if compile else None
         self.names = [n for n, _ in q_net.named_parameters()]
         self.shapes = [p.shape for p in q_net.parameters()]
         self.sizes = [p.numel() for p in q_net.parameters()]
@@ -136,6 +152,79 @@ class PopulationEvaluator:
         """(E, K, 2) task positions of ``episodes`` new episodes (fixed ones draw nothing)."""
         return self.sim.reset(episodes, generator=generator).tasks
 
+    def _act(self, layers: tuple[list, list], obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
+        """Every policy's greedy joint action (k * E, N) on its episodes' observations."""
+        return self.q_values(layers, obs.view(k, episodes, -1)).max(-1).indices.view(k * episodes, -1)
+
+    def _rollout(
+        self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int, epsilon: float,
+        generator: torch.Generator,
+    ) -> tuple[list[MOPBSState], list[torch.Tensor], list[torch.Tensor]]:  # fmt: skip
+        """(states, observations, actions) of the rollout, step by step until every agent is lost
+        or the horizon."""
+        sim = self.sim
+        history, obs, actions_t = [state], [sim.observe(state)], []
+        while not sim.truncated(state) and bool(state.alive.any()):
+            actions = self._act(layers, obs[-1], k, episodes)  # max() is faster than argmax() here
+            if epsilon > 0:
+                explore = torch.rand(actions.shape, generator=generator) < epsilon
+                random = torch.randint(N_ACTIONS, actions.shape, generator=generator)
+                actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
+            state = sim.step(state, actions)
+            history.append(state)
+            obs.append(sim.observe(state))
+            actions_t.append(actions)
+        return history, obs, actions_t
+
+    def _greedy_steps(
+        self, layers: tuple[list, list], pos: torch.Tensor, alive: torch.Tensor, done: torch.Tensor,
+        tasks: torch.Tensor, t: torch.Tensor, k: int, episodes: int, steps: int,
+    ) -> tuple[torch.Tensor, ...]:  # fmt: skip
+        """``steps`` greedy steps from one state: the stacked observations before each step, the
+        actions, and the positions, alive and done flags after each (what torch.compile fuses)."""
+        state = MOPBSState(pos, alive, done, tasks, t)
+        out: tuple[list, ...] = ([], [], [], [], [])
+        for _ in range(steps):
+            obs = self.sim.observe(state)
+            actions = self._act(layers, obs, k, episodes)
+            state = self.sim.step(state, actions)
+            for bucket, value in zip(
+                out, (obs, actions, state.pos, state.alive, state.done_tasks), strict=True
+            ):
+                bucket.append(value)
+        return tuple(torch.stack(b) for b in out)
+
+    def _rollout_compiled(
+        self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int
+    ) -> tuple[list[MOPBSState], list[torch.Tensor], list[torch.Tensor]]:
+        """The plain rollout's (states, observations, actions), run in compiled blocks of ``chunk``
+        steps; a block that goes past the step where every agent is lost is cut there."""
+        sim = self.sim
+        history, obs, actions_t = [state], [], []
+        while not sim.truncated(state) and bool(state.alive.any()):
+            steps = min(self.chunk, sim.horizon - state.t)
+            t = torch.tensor(state.t, device=sim.device)
+            try:
+                block = self._compiled(
+                    layers, state.pos, state.alive, state.done_tasks, state.tasks, t, k, episodes, steps
+                )
+            except Exception as e:  # inductor needs a working C++ compiler (or Triton on a GPU)
+                warnings.warn(
+                    f"torch.compile failed ({type(e).__name__}: {e}); evaluating without it", stacklevel=3
+                )
+                self._compiled = None
+                rest, rest_obs, rest_actions = self._rollout(layers, state, k, episodes, 0.0, None)
+                return history + rest[1:], obs + rest_obs, actions_t + rest_actions
+            for o, a, pos, alive, done in zip(*block, strict=True):
+                state = MOPBSState(pos, alive, done, state.tasks, state.t + 1)
+                history.append(state)
+                obs.append(o)
+                actions_t.append(a)
+                if not bool(alive.any()):
+                    break
+        obs.append(sim.observe(state))
+        return history, obs, actions_t
+
     @torch.no_grad()
     def evaluate(
         self,
@@ -158,23 +247,16 @@ class PopulationEvaluator:
         tasks = tasks.repeat(k, 1, 1)  # the same E task draws for every policy
         # seed=0: the positions drawn here are replaced, and no fresh seed touches torch's global RNG.
         state = sim.reset(k * episodes, seed=0)._replace(tasks=tasks)
-        history = [state]
-        obs = [sim.observe(state)]
-        actions_t, rewards_t = [], []
-        while not sim.truncated(state) and bool(state.alive.any()):
-            q = self.q_values(layers, obs[-1].view(k, episodes, -1))
-            actions = q.max(-1).indices.view(k * episodes, -1)  # max() is faster than argmax() here
-            if epsilon > 0:
-                explore = torch.rand(actions.shape, generator=generator) < epsilon
-                random = torch.randint(N_ACTIONS, actions.shape, generator=generator)
-                actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
-            nxt = sim.step(state, actions)
-            obs.append(sim.observe(nxt))
-            if collect:
-                actions_t.append(actions)
-                rewards_t.append(self.reward(sim, state, actions, nxt))
-            state = nxt
-            history.append(state)
+        if self._compiled is not None and epsilon == 0:
+            history, obs, actions_t = self._rollout_compiled(layers, state, k, episodes)
+        else:
+            history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator)
+        state = history[-1]
+        rewards_t = []
+        if collect:  # labelled after the rollout: the same calls, in the same order, as step by step
+            rewards_t = [
+                self.reward(sim, s, a, n) for s, a, n in zip(history, actions_t, history[1:], strict=False)
+            ]
         # (T + 1, B, N) alive flags; a transition counts while at least one agent of its episode lives.
         alive_t = torch.stack([h.alive for h in history])
         live = alive_t[:-1].any(-1)  # (T, B)

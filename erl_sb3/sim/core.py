@@ -58,8 +58,9 @@ def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_r
 
     ``pos`` (..., N, 2), ``alive`` (..., N) bool, ``base`` (2,); returns (..., N) bool. A flood fill
     from the base over the link graph: rounds of one batched vector-matrix product, each adding the
-    agents one more hop away, until a round adds none (at most N - 1 rounds). The rounds follow the
-    batch's longest relay chain, so N agents cost O(N^2) per round instead of O(N^3) in all.
+    agents one more hop away, until a round adds none (at most N - 1 rounds; all N - 1 under
+    torch.compile). The rounds follow the batch's longest relay chain, so N agents cost O(N^2) per
+    round instead of O(N^3) in all.
     """
     n = pos.shape[-2]
     alive_f = alive.to(pos.dtype)
@@ -68,7 +69,8 @@ def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_r
     # links[i, i] = 1 for an alive agent (distance 0), so each round keeps what was reached.
     for _ in range(n - 1):
         grown = (reach.unsqueeze(-2) @ links).squeeze(-2).clamp_max_(1.0)
-        if torch.equal(grown, reach):
+        # Compiled (torch.compile), every round runs: a data-dependent exit would split the graph.
+        if not torch.compiler.is_compiling() and torch.equal(grown, reach):
             break
         reach = grown
     return (reach * alive_f) > 0
