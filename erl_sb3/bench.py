@@ -309,7 +309,17 @@ def scaling_point(population: int = 50, episodes: int = 10, agents: int = 4, hor
     model, pop = _population(population, scenario)
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1"))
     seconds, _ = _timed(evaluator, pop.to(device), episodes, repeats, collect=True)
-    return {"seconds": seconds, "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    return {"seconds": seconds, "peak_rss_MiB": _peak_rss_mib()}
+
+
+def _peak_rss_mib() -> float:
+    """This process's peak resident memory: Linux's VmHWM (``ru_maxrss`` of a child started by a
+    big parent keeps the parent's peak), else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmHWM:")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def bench_scaling(device: str = "cpu") -> dict[str, Any]:

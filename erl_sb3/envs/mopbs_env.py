@@ -52,6 +52,26 @@ def observation_space(scenario: Scenario) -> spaces.Box:
     return spaces.Box(low, high, dtype=np.float32)
 
 
+#: The keys of :func:`step_info`: every step's info, in the single and the vector env.
+INFO_KEYS = ("agent_rewards", "alive", "prev_alive", "global_reward", "tasks_completed", "agents_alive")
+
+
+def step_info(
+    sim: MOPBSSimulator, prev: MOPBSState, state: MOPBSState, agent_rewards: torch.Tensor
+) -> dict[str, np.ndarray]:
+    """A step's info for each of B episodes, as (B, ...) arrays: the per-agent rewards, the alive
+    flags after and before the step, and the state's G with its two parts (the single and the
+    vector env both report these)."""
+    return {
+        "agent_rewards": agent_rewards.to(torch.float32).cpu().numpy(),
+        "alive": state.alive.cpu().numpy(),
+        "prev_alive": prev.alive.cpu().numpy(),
+        "global_reward": sim.global_reward(state).to(torch.int64).cpu().numpy(),
+        "tasks_completed": state.done_tasks.sum(-1).cpu().numpy(),
+        "agents_alive": state.alive.sum(-1).cpu().numpy(),
+    }
+
+
 class MOPBSEnv(gym.Env):
     """MOP-BS as a Gymnasium env: joint observation, ``MultiDiscrete([8] * N)`` joint action.
 
@@ -112,10 +132,8 @@ class MOPBSEnv(gym.Env):
         terminated = bool(self.sim.terminated(self.state)[0])
         truncated = self.sim.truncated(self.state) and not terminated
         info: dict[str, Any] = {
-            "agent_rewards": agent_rewards[0].cpu().numpy().astype(np.float32),
-            "alive": self.state.alive[0].cpu().numpy(),
-            "prev_alive": prev.alive[0].cpu().numpy(),
-            **self.episode_summary(),
+            k: int(v[0]) if v.ndim == 1 else v[0]
+            for k, v in step_info(self.sim, prev, self.state, agent_rewards).items()
         }
         if self.render_mode == "human":
             self.render()

@@ -10,7 +10,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from erl_sb3.envs.vector_env import INFO_KEYS, MOPBSVectorEnv
+from erl_sb3.envs.mopbs_env import INFO_KEYS
+from erl_sb3.envs.vector_env import MOPBSVectorEnv
 
 
 class MOPBSVecEnv(VecEnv):

@@ -19,13 +19,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from erl_sb3.envs.mopbs_env import observation_space
+from erl_sb3.envs.mopbs_env import INFO_KEYS, observation_space, step_info
 from erl_sb3.rewards.registry import RewardSpec, make_reward
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
 from erl_sb3.sim.scenario import Scenario, make_scenario
-
-#: Per-step info keys, as in ``MOPBSEnv``'s info (one row per sub-env).
-INFO_KEYS = ("agent_rewards", "alive", "prev_alive", "global_reward", "tasks_completed", "agents_alive")
 
 
 class MOPBSVectorEnv(VectorEnv):
@@ -140,13 +137,5 @@ class MOPBSVectorEnv(VectorEnv):
         return self.sim.observe(state).cpu().numpy()
 
     def _info(self, prev: MOPBSState, state: MOPBSState, agent_rewards: torch.Tensor) -> dict[str, Any]:
-        info = {
-            "agent_rewards": agent_rewards.to(torch.float32).cpu().numpy(),
-            "alive": state.alive.cpu().numpy(),
-            "prev_alive": prev.alive.cpu().numpy(),
-            "global_reward": self.sim.global_reward(state).to(torch.int64).cpu().numpy(),
-            "tasks_completed": state.done_tasks.sum(-1).cpu().numpy(),
-            "agents_alive": state.alive.sum(-1).cpu().numpy(),
-        }
         mask = np.ones(self.num_envs, dtype=bool)
-        return {**info, **{f"_{k}": mask for k in INFO_KEYS}}
+        return {**step_info(self.sim, prev, state, agent_rewards), **{f"_{k}": mask for k in INFO_KEYS}}
