@@ -4,8 +4,10 @@ from erl_sb3.merl.callbacks import (
     CallbackList,
     CheckpointCallback,
     FunctionCallback,
+    LogTableCallback,
     MERLCallback,
     MetricsCallback,
+    ProgressBarCallback,
     StopOnSignal,
 )
 from erl_sb3.merl.learners import LEARNERS, CloneLearner, Learner, PersistentLearner, make_learner
@@ -19,9 +21,11 @@ __all__ = [
     "CloneLearner",
     "FunctionCallback",
     "Learner",
+    "LogTableCallback",
     "MERLCallback",
     "MetricsCallback",
     "PersistentLearner",
+    "ProgressBarCallback",
     "StopOnSignal",
     "initial_population",
     "make_learner",
