@@ -1,7 +1,15 @@
 """Reward plugins: the interface, the built-ins and discovery through entry points."""
 
 from erl_sb3.rewards.base import FunctionReward, Param, RewardError, RewardFunction
-from erl_sb3.rewards.builtin import DifferenceReward, GlobalReward, L1Reward, L2Reward, MixReward, NoReward
+from erl_sb3.rewards.builtin import (
+    DifferenceReward,
+    EventsReward,
+    GlobalReward,
+    L1Reward,
+    L2Reward,
+    MixReward,
+    NoReward,
+)
 from erl_sb3.rewards.registry import (
     GROUP,
     RewardPluginError,
@@ -13,6 +21,7 @@ from erl_sb3.rewards.registry import (
 __all__ = [
     "GROUP",
     "DifferenceReward",
+    "EventsReward",
     "FunctionReward",
     "GlobalReward",
     "L1Reward",

@@ -58,13 +58,17 @@ class RewardFunction:
     Subclasses set ``name``, declare ``params`` and implement :meth:`compute`, which returns the
     per-agent rewards (B, N) for the state after a step. Calling the instance runs ``compute``,
     checks its output (on the first ``check_calls`` calls, and on every call when ``debug`` is set
-    or the environment variable ``ERL_SB3_DEBUG_REWARDS=1``) and sets dead agents' rewards to 0.
+    or the environment variable ``ERL_SB3_DEBUG_REWARDS=1``) and sets dead agents' rewards to 0
+    (with ``pays_on_death``, only those dead before the step).
     """
 
     name: ClassVar[str] = ""
     params: ClassVar[dict[str, Param]] = {}
     #: False for a reward with no dense signal: the trainer then runs EA-only.
     dense: ClassVar[bool] = True
+    #: True for a reward that pays an agent on the step it is lost (a penalty): only agents that
+    #: were already dead before the step get 0. Otherwise every agent dead after the step gets 0.
+    pays_on_death: ClassVar[bool] = False
     check_calls: ClassVar[int] = 3
 
     def __init__(self, debug: bool = False, **kwargs: Any) -> None:
@@ -96,7 +100,8 @@ class RewardFunction:
         if self.debug or self._calls < self.check_calls or wrong_shape:
             self.check(out, tuple(state.alive.shape), f"at step {state.t}")
         self._calls += 1
-        return torch.where(state.alive, out, torch.zeros((), dtype=out.dtype, device=out.device))
+        paid = prev.alive if self.pays_on_death else state.alive
+        return torch.where(paid, out, torch.zeros((), dtype=out.dtype, device=out.device))
 
     def team_reward(
         self, sim: MOPBSSimulator, prev: MOPBSState, state: MOPBSState, agent_rewards: torch.Tensor

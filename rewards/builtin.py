@@ -79,6 +79,30 @@ class MixReward(RewardFunction):
         )
 
 
+class EventsReward(RewardFunction):
+    """Events, aligned with G: per agent, ``task_reward`` for each task it completes this step and
+    ``-loss_penalty`` on the step it is lost, 0 otherwise.
+
+    G counts each task once and each lost agent as one point less, so over an episode the agents'
+    events sum to G - N when each task is reached by one agent on its completion step (agents that
+    reach a task together are each paid). An agent that completes a task and is lost on the same
+    step gets both.
+    """
+
+    name = "events"
+    pays_on_death = True
+    params = {
+        "task_reward": Param(1.0, low=0.0, tune=(0.1, 10.0), log=True, doc="per task completed"),
+        "loss_penalty": Param(1.0, low=0.0, tune=(0.1, 10.0), log=True, doc="when the agent is lost"),
+    }
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        new = state.done_tasks & ~prev.done_tasks  # (B, K) completed on this step
+        completed = (sim.agents_at_tasks(state.pos, prev.alive, state.tasks) & new.unsqueeze(-2)).sum(-1)
+        lost = prev.alive & ~state.alive
+        return self.task_reward * completed.to(sim.dtype) - self.loss_penalty * lost.to(sim.dtype)
+
+
 class GlobalReward(RewardFunction):
     """The sparse global reward: G given to every (alive) agent on the last step, 0 before.
 

@@ -31,7 +31,7 @@ def test_wheel_ships_configs_tuning_and_reward_entry_points(wheel):
                  "erl_sb3/tuning/l1.yaml", "erl_sb3/rewards/builtin.py", "erl_sb3/merl/merl.py"):  # fmt: skip
         assert path in names, path
     assert "[erl_sb3.rewards]" in entry_points
-    for name in ("l1", "l2", "none", "global", "difference"):
+    for name in ("l1", "l2", "none", "global", "difference", "events"):
         assert f"{name} = erl_sb3.rewards.builtin:" in entry_points
     assert "[console_scripts]" in entry_points and "erl-sb3 = erl_sb3.__main__:main" in entry_points
     assert "License-Expression: MIT" in metadata and "Classifier: Typing :: Typed" in metadata

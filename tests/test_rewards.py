@@ -138,7 +138,7 @@ def test_make_reward_accepts_names_mappings_classes_instances_and_paths():
 
 def test_unknown_name_lists_the_available_ones():
     with pytest.raises(
-        RewardPluginError, match=r"unknown reward 'l3'.*\['difference', 'global', 'l1', 'l2', 'mix', 'none'"
+        RewardPluginError, match=r"unknown reward 'l3'.*\['difference', 'events', 'global', 'l1', 'l2', 'mix', 'none'"
     ):
         make_reward("l3")
 
@@ -339,10 +339,46 @@ def test_the_rewards_command_lists_every_reward_with_its_parameters(capsys, site
     write_distribution(site, "thirdparty-stay", "thirdparty_stay", PLUGIN, {"stay": "thirdparty_stay:Stay"})
     assert rewards_main([]) == 0
     out = capsys.readouterr().out
-    for name in ["l1", "l2", "mix", "none", "global", "difference", "stay"]:
+    for name in ["l1", "l2", "mix", "none", "global", "difference", "events", "stay"]:
         assert f"\n{name}: " in f"\n{out}"
     assert "dist_opt = 15000.0 (float in [0.0, None], tuned in [2000.0, 20000.0])" in out
     assert "weight = 2.0 (float in [0.0, None], tuned in [0.1, 10.0] (log))" in out
     assert "thirdparty_stay:Stay (thirdparty-stay)" in out
     assert "the env's scalar reward: G once, on the last step" in out
     assert rewards_main(["nope"]) == 2
+
+
+@pytest.mark.filterwarnings("ignore:every task lies within comm_range")
+def test_events_pay_a_task_and_a_loss_and_sum_to_g_minus_n():
+    # One agent walks east: completes the task at 2000 on step 2, is lost at 3000 on step 3.
+    scenario = make_scenario({"tasks": [[2000.0, 0.0]], "n_agents": 1, "comm_range": 2000.0, "speed": 1000.0,
+                              "task_radius": 500.0, "horizon": 5})  # fmt: skip
+    env = erl_sb3.MOPBSEnv(scenario=scenario, reward="events")
+    env.reset(seed=0)
+    steps = [env.step([0]) for _ in range(3)]
+    assert [float(info["agent_rewards"][0]) for *_, info in steps] == [
+        0.0,
+        1.0,
+        -1.0,
+    ]  # paid on its death step
+    assert sum(r for _, r, *_ in steps) == steps[-1][-1]["global_reward"] - 1 == 0  # G - N
+    weighted = erl_sb3.MOPBSEnv(
+        scenario=scenario, reward={"name": "events", "task_reward": 3.0, "loss_penalty": 0.5}
+    )
+    weighted.reset(seed=0)
+    assert [float(weighted.step([0])[-1]["agent_rewards"][0]) for _ in range(3)] == [0.0, 3.0, -0.5]
+    with pytest.raises(ValueError, match="loss_penalty=-1.0 is out of bounds"):
+        make_reward({"name": "events", "loss_penalty": -1.0})
+
+
+def test_events_sum_to_g_minus_n_on_random_play():
+    sim = MOPBSSimulator(make_scenario("random"))
+    reward = make_reward("events")
+    state, total = sim.reset(64, seed=0), torch.zeros(64)
+    gen = torch.Generator().manual_seed(0)
+    while not sim.truncated(state) and bool(state.alive.any()):
+        nxt = sim.step(state, torch.randint(8, state.alive.shape, generator=gen))
+        total += reward(sim, state, None, nxt).sum(-1)
+        state = nxt
+    # Random agents seldom reach a task together; where none did, the sum is exactly G - N.
+    assert (total == sim.global_reward(state) - 4).float().mean() > 0.9

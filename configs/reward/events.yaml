@@ -1,0 +1,3 @@
+name: events
+task_reward: 1.0
+loss_penalty: 1.0
