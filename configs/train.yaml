@@ -48,6 +48,7 @@ dqn:
   loss: mse
   max_grad_norm: 10.0
   train_trunk: false
+  double_q: false           # double-DQN targets: the target network values the online network's greedy action
 rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium env (whole network trained)
   steps_per_generation: 1000  # env steps per metrics row ("generation")
   learning_starts: 1000

@@ -1,5 +1,7 @@
 """MultiHeadDQN: shapes, heads-only training, per-head TD targets, the buffer, vectors, save/load."""
 
+import io
+
 import numpy as np
 import pytest
 import torch as th
@@ -268,3 +270,23 @@ def test_the_readme_dqn_example_is_the_rl_only_baseline(readme_blocks):
     assert {k: getattr(ours, k) for k in keys} == {k: getattr(theirs, k) for k in keys}
     assert str(ours.q_net) == str(theirs.q_net)  # the same trunk and heads
     assert ours.observation_space == theirs.observation_space
+
+
+def test_double_q_targets_value_the_online_greedy_action_with_the_target_network():
+    model = make_model(double_q=True)
+    fill_random(model)
+    with th.no_grad():  # make the two networks disagree
+        for p in model.q_net_target.parameters():
+            p.add_(th.randn_like(p))
+    data = model.replay_buffer.sample(64)
+    online = model.q_net(data.next_observations).argmax(-1, keepdim=True)
+    expected = model.q_net_target(data.next_observations).gather(-1, online).squeeze(-1)
+    th.testing.assert_close(model.td_targets(data), data.rewards + (1 - data.dones) * model.gamma * expected)
+    plain = make_model()
+    plain.q_net.load_state_dict(model.q_net.state_dict())
+    plain.q_net_target.load_state_dict(model.q_net_target.state_dict())
+    assert not th.allclose(plain.td_targets(data), model.td_targets(data))  # max over the target's own
+    saved = io.BytesIO()
+    model.save(saved)
+    saved.seek(0)
+    assert MultiHeadDQN.load(saved).double_q  # saved with the model

@@ -36,7 +36,8 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
 
     * ``MultiDiscrete`` actions: DQN's constructor hard-codes ``Discrete`` as the only supported
       action space, so the space check is widened here (the policy and buffer handle the rest).
-    * Per-head TD loss: for agent i, ``r_i + gamma (1 - done_i) max_a Q_target,i(s', a)``,
+    * Per-head TD loss: for agent i, ``r_i + gamma (1 - done_i) max_a Q_target,i(s', a)`` (with
+      ``double_q``, ``Q_target,i(s', argmax_a Q_i(s', a))``),
       averaged over the rows where agent i was alive at s; heads' losses are summed, so each head
       gets exactly its own gradient. ``loss="mse"`` (the paper) or ``"huber"``.
     * ``train_trunk=False`` (default, the paper): only the heads are optimized. It may be given
@@ -60,6 +61,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         *args: Any,
         train_trunk: bool | None = None,
         loss: str = "mse",
+        double_q: bool = False,
         gamma: float = 0.99,
         target_update_interval: int = 1000,
         replay_buffer_class: type[MultiAgentReplayBuffer] | None = None,
@@ -69,6 +71,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         if loss not in LOSSES:
             raise ValueError(f"loss={loss!r} is not supported: use one of {sorted(LOSSES)}")
         self.loss = loss
+        self.double_q = double_q
         policy_kwargs = dict(policy_kwargs or {})
         in_kwargs = policy_kwargs.get("train_trunk")
         if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
@@ -122,9 +125,15 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         self.last_loss = float(np.mean(losses)) if losses else float("nan")
 
     def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
-        """(B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a)."""
+        """(B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a); with ``double_q`` (double DQN)
+        the target network values the online network's greedy action instead of its own."""
         with th.no_grad():
-            next_q = self.q_net_target(data.next_observations).amax(-1)
+            target_q = self.q_net_target(data.next_observations)  # (B, N, A)
+            if self.double_q:
+                best = self.q_net(data.next_observations).argmax(-1, keepdim=True)
+                next_q = target_q.gather(-1, best).squeeze(-1)
+            else:
+                next_q = target_q.amax(-1)
             return data.rewards + (1.0 - data.dones) * self.gamma * next_q
 
     def head_losses(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:

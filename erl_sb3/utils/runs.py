@@ -25,7 +25,7 @@ METRICS = [
 ]  # fmt: skip
 DQN_KEYS = [
     "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
-    "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk",
+    "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q",
 ]  # fmt: skip
 CHECKPOINT = "checkpoint.pt"
 
@@ -59,6 +59,7 @@ DQN_RULES: dict[str, tuple[Any, str]] = {
     "loss": (lambda v: v in ("mse", "huber"), "'mse' or 'huber'"),
     "max_grad_norm": (_number(0.0, low_open=True), "a number > 0"),
     "train_trunk": (lambda v: isinstance(v, bool), "true or false"),
+    "double_q": (lambda v: isinstance(v, bool), "true or false"),
 }
 
 
@@ -126,7 +127,7 @@ def make_model(
         learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
         gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
         target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"], loss=d["loss"],
-        train_trunk=d["train_trunk"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
+        train_trunk=d["train_trunk"], double_q=d["double_q"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
         policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"]},
         seed=cfg["seed"], device=device,
     )  # fmt: skip
