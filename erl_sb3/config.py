@@ -84,13 +84,17 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
     return _load(config_path(group, option), group)
 
 
-def _flat_keys(cfg: Mapping[str, Any], prefix: str = "") -> list[str]:
-    keys = []
-    for k, v in cfg.items():
-        keys.append(prefix + k)
-        if isinstance(v, Mapping):
-            keys += _flat_keys(v, prefix + k + ".")
-    return keys
+def check_integer(name: str, value: Any, low: int) -> int:
+    """``value`` if it is an integer >= ``low`` (a bool is not); else a ConfigError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"{name}={value!r} is invalid: expected an integer >= {low}")
+    return value
+
+
+def _flat_keys(cfg: Mapping[str, Any]) -> list[str]:
+    """Every dotted key of ``cfg``, inner mappings included (``ea`` and ``ea.elites``)."""
+    leaves = dotted_items(cfg)
+    return sorted({".".join(k.split(".")[: i + 1]) for k in leaves for i in range(k.count(".") + 1)})
 
 
 def dotted_items(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -242,6 +246,7 @@ def to_yaml(cfg: Mapping[str, Any]) -> str:
 __all__ = [
     "GROUPS",
     "ConfigError",
+    "check_integer",
     "check_keys",
     "compose",
     "dotted_items",

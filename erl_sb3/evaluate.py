@@ -13,7 +13,7 @@ from typing import Any
 
 import torch
 
-from erl_sb3.config import ConfigError, compose, to_yaml
+from erl_sb3.config import check_integer, compose, to_yaml
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.sim import MOPBSSimulator, make_scenario
@@ -33,9 +33,7 @@ def policy_path(target: str | Path) -> Path:
 def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
     """G statistics of the policy at ``target`` over ``cfg['episodes']`` episodes."""
     for key, low in (("episodes", 1), ("seed", 0)):
-        value = cfg[key]
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{key}={value!r} is invalid: expected an integer >= {low}")
+        check_integer(key, cfg[key], low)
     device = resolve_device(cfg["device"])
     path = policy_path(target)
     model = MultiHeadDQN.load(path, device=device)

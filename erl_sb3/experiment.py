@@ -29,16 +29,15 @@ from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
-from erl_sb3.utils.runs import resolve_threads
+from erl_sb3.utils.runs import RESUME_KEYS, resolve_threads
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.stats import ALTERNATIVES
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
                    "baseline", "evaluate", "progress", "primary", "retrain"]  # fmt: skip
-#: Train keys that may differ between a cell's run and a rerun of its experiment (how far and how it
-#: runs, not what it is).
-RUN_ONLY_KEYS = {"generations", "progress", "log_interval", "resume", "name", "runs_dir", "threads", "checkpoint_every",
-                 "checkpoint", "device", "print_config"}  # fmt: skip
+#: Train keys that may differ between a cell's run and a rerun of its experiment: what a resume may
+#: change, and where and with how many threads a cell runs.
+RUN_ONLY_KEYS = RESUME_KEYS | {"name", "runs_dir", "threads"}
 
 
 @dataclasses.dataclass(frozen=True)

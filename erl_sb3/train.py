@@ -20,7 +20,7 @@ from typing import Any
 import yaml
 from stable_baselines3.common.utils import set_random_seed
 
-from erl_sb3.config import GROUPS, ConfigError, check_keys, compose, dotted_items, to_yaml
+from erl_sb3.config import GROUPS, ConfigError, check_integer, check_keys, compose, dotted_items, to_yaml
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
@@ -31,18 +31,15 @@ from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
-from erl_sb3.utils.runs import CHECKPOINT, check_dqn, make_model, resolve_device, resolve_threads, set_threads
-
-RESUME_KEYS = {
-    "resume",
-    "generations",
-    "progress",
-    "log_interval",
-    "checkpoint_every",
-    "checkpoint",
-    "device",
-    "print_config",
-}
+from erl_sb3.utils.runs import (
+    CHECKPOINT,
+    RESUME_KEYS,
+    check_dqn,
+    make_model,
+    resolve_device,
+    resolve_threads,
+    set_threads,
+)
 
 
 class TrainingStopped(KeyboardInterrupt):
@@ -200,8 +197,7 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ConfigError(f"checkpoint={cfg['checkpoint']!r} is invalid: choose {choices}")
     resolve_threads(cfg["threads"])
     for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
-        if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < low:
-            raise ConfigError(f"{key}={cfg[key]!r} is invalid: expected an integer >= {low}")
+        check_integer(key, cfg[key], low)
 
 
 def _parse(argv: list[str]) -> dict[str, Any]:

@@ -315,6 +315,7 @@ class Objective:
 
     def _run(self, trial: optuna.Trial) -> float:
         params = suggest(trial, self.space)
+        trial.set_user_attr("host", socket.gethostname())  # where the run directories below are
         study_dir = Path(self.tune["runs_dir"]) / self.tune["study"]
         scores, run_dirs = [], []
         seeds = list(self.tune["seeds"])
@@ -333,10 +334,7 @@ class Objective:
             run_dir = train(cfg, callback=pruning)
             if pruning.pruned_at is not None:
                 raise optuna.TrialPruned(f"pruned at generation {pruning.pruned_at} of seed {seed}")
-            run_dirs.append(
-                str(Path(run_dir).resolve())
-            )  # absolute, with the host: workers share one database
-            trial.set_user_attr("host", socket.gethostname())
+            run_dirs.append(str(Path(run_dir).resolve()))  # absolute: workers share one database
             trial.set_user_attr("run_dirs", run_dirs)
             scores.append(run_score(run_dir, self.tune["objective"]))
             trial.set_user_attr("scores", scores)

@@ -158,10 +158,11 @@ class PopulationEvaluator:
 
     def _rollout(
         self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int, epsilon: float,
-        generator: torch.Generator,
+        generator: torch.Generator | None, collect: bool = True,
     ) -> tuple[list[MOPBSState], list[torch.Tensor], list[torch.Tensor]]:  # fmt: skip
         """(states, observations, actions) of the rollout, step by step until every agent is lost
-        or the horizon."""
+        or the horizon. Without ``collect`` only the last observation is kept and no action: only
+        collected transitions need them."""
         sim = self.sim
         history, obs, actions_t = [state], [sim.observe(state)], []
         while not sim.truncated(state) and bool(state.alive.any()):
@@ -172,8 +173,11 @@ class PopulationEvaluator:
                 actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
             state = sim.step(state, actions)
             history.append(state)
-            obs.append(sim.observe(state))
-            actions_t.append(actions)
+            if collect:
+                obs.append(sim.observe(state))
+                actions_t.append(actions)
+            else:
+                obs = [sim.observe(state)]
         return history, obs, actions_t
 
     def _greedy_steps(
@@ -250,7 +254,7 @@ class PopulationEvaluator:
         if self._compiled is not None and epsilon == 0:
             history, obs, actions_t = self._rollout_compiled(layers, state, k, episodes)
         else:
-            history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator)
+            history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator, collect)
         state = history[-1]
         rewards_t = []
         if collect:  # labelled after the rollout: the same calls, in the same order, as step by step

@@ -56,6 +56,15 @@ def observation_space(scenario: Scenario) -> spaces.Box:
 INFO_KEYS = ("agent_rewards", "alive", "prev_alive", "global_reward", "tasks_completed", "agents_alive")
 
 
+def g_parts(sim: MOPBSSimulator, state: MOPBSState) -> dict[str, np.ndarray]:
+    """(B,) G and its two parts for each episode of ``state``."""
+    return {
+        "global_reward": sim.global_reward(state).to(torch.int64).cpu().numpy(),
+        "tasks_completed": state.done_tasks.sum(-1).cpu().numpy(),
+        "agents_alive": state.alive.sum(-1).cpu().numpy(),
+    }
+
+
 def step_info(
     sim: MOPBSSimulator, prev: MOPBSState, state: MOPBSState, agent_rewards: torch.Tensor
 ) -> dict[str, np.ndarray]:
@@ -66,10 +75,15 @@ def step_info(
         "agent_rewards": agent_rewards.to(torch.float32).cpu().numpy(),
         "alive": state.alive.cpu().numpy(),
         "prev_alive": prev.alive.cpu().numpy(),
-        "global_reward": sim.global_reward(state).to(torch.int64).cpu().numpy(),
-        "tasks_completed": state.done_tasks.sum(-1).cpu().numpy(),
-        "agents_alive": state.alive.sum(-1).cpu().numpy(),
+        **g_parts(sim, state),
     }
+
+
+def new_episode(sim: MOPBSSimulator, rng: np.random.Generator, generator: torch.Generator) -> MOPBSState:
+    """One new episode as an env draws it: the task positions from ``generator``, reseeded from the
+    env's own ``rng`` (the single env and each vector sub-env alike)."""
+    generator.manual_seed(int(rng.integers(2**63 - 1)))
+    return sim.reset(1, generator=generator)
 
 
 class MOPBSEnv(gym.Env):
@@ -109,8 +123,7 @@ class MOPBSEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self._task_seed.manual_seed(int(self.np_random.integers(2**63 - 1)))
-        self.state = self.sim.reset(1, generator=self._task_seed)
+        self.state = new_episode(self.sim, self.np_random, self._task_seed)
         self._history = [self.state]
         if self.render_mode == "human":
             self.render()
@@ -141,12 +154,7 @@ class MOPBSEnv(gym.Env):
 
     def episode_summary(self) -> dict[str, int]:
         """G and its two parts for the current state (in every step's info)."""
-        s = self.state
-        return {
-            "global_reward": int(self.sim.global_reward(s)[0]),
-            "tasks_completed": int(s.done_tasks[0].sum()),
-            "agents_alive": int(s.alive[0].sum()),
-        }
+        return {k: int(v[0]) for k, v in g_parts(self.sim, self.state).items()}
 
     def trajectory(self) -> dict[str, np.ndarray]:
         """The episode so far, as arrays for :func:`erl_sb3.sim.render.draw_trajectory`."""

@@ -19,7 +19,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from erl_sb3.envs.mopbs_env import INFO_KEYS, observation_space, step_info
+from erl_sb3.config import check_integer
+from erl_sb3.envs.mopbs_env import INFO_KEYS, new_episode, observation_space, step_info
 from erl_sb3.rewards.registry import RewardSpec, make_reward
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState
 from erl_sb3.sim.scenario import Scenario, make_scenario
@@ -46,8 +47,7 @@ class MOPBSVectorEnv(VectorEnv):
         device: str | torch.device = "cpu",
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs={num_envs!r} is invalid: expected an integer >= 1")
+        check_integer("num_envs", num_envs, 1)
         mode = AutoresetMode(autoreset_mode)
         if mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode=Disabled is not supported: use NextStep or SameStep")
@@ -118,10 +118,8 @@ class MOPBSVectorEnv(VectorEnv):
         if self.scenario.random_tasks is None:
             fresh = self.sim.reset(len(rows))
         else:
-            parts = []
-            for i in rows:
-                self._task_seed.manual_seed(int(self._rngs[i].integers(2**63 - 1)))
-                parts.append(self.sim.reset(1, generator=self._task_seed))
+            # One draw per sub-env from its own RNG: the same task positions as a single env's.
+            parts = [new_episode(self.sim, self._rngs[i], self._task_seed) for i in rows]
             fresh = MOPBSState(*(torch.cat([getattr(p, f) for p in parts]) for f in ("pos", "alive", "done_tasks", "tasks")), 0)  # fmt: skip
         return fresh._replace(t=torch.zeros(len(rows), dtype=torch.long, device=self.sim.device))
 

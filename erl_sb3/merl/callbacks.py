@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 from stable_baselines3.common.logger import HParam, HumanOutputFormat, Logger, TensorBoardOutputFormat
 from tqdm import tqdm
 
+from erl_sb3.config import check_integer
 from erl_sb3.utils.io import MetricsCSV
 from erl_sb3.utils.runs import CHECKPOINT, METRICS, draw_policy, save_policy
 from erl_sb3.utils.signals import StopSignals
@@ -126,9 +127,7 @@ class LogTableCallback(MERLCallback):
     ``HumanOutputFormat`` objects, or "stdout")."""
 
     def __init__(self, log_interval: int = 1, formats: list[Any] | None = None) -> None:
-        if isinstance(log_interval, bool) or not isinstance(log_interval, int) or log_interval < 1:
-            raise ValueError(f"log_interval={log_interval!r} is invalid: expected an integer >= 1")
-        self.log_interval = log_interval
+        self.log_interval = check_integer("log_interval", log_interval, 1)
         outputs = formats or ["stdout"]
         self.logger = Logger(
             None, [HumanOutputFormat(_TqdmStream(sys.stdout)) if f == "stdout" else f for f in outputs]

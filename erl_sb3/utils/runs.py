@@ -28,6 +28,10 @@ DQN_KEYS = [
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q",
 ]  # fmt: skip
 CHECKPOINT = "checkpoint.pt"
+#: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
+#: ``threads`` could change reductions, so it is not one: a run resumes exactly.)
+RESUME_KEYS = {"resume", "generations", "progress", "log_interval", "checkpoint_every", "checkpoint", "device",
+               "print_config"}  # fmt: skip
 
 
 def _layers(v: Any) -> bool:
