@@ -1,5 +1,6 @@
-"""Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation] [scaling] [vector]``
-(all by default).
+"""Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation] [scaling] [vector]
+[threads] [compile] [device=cpu|cuda|auto] [threads=auto|N]`` (all by default, with the train
+config's ``threads=auto``).
 
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
   the process's resident-memory growth while filling it).
@@ -20,6 +21,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import resource
 import sys
@@ -118,6 +120,13 @@ def _timed(
 
 
 def bench_naive(k: int = 50, episodes: int = 10, scenario: str = "paper") -> dict[str, float]:
+    """The batched evaluation against the naive loop, with identical G (run once per size: the
+    compile benchmark reuses it)."""
+    return dict(_naive(k, episodes, scenario))
+
+
+@functools.cache
+def _naive(k: int, episodes: int, scenario: str) -> dict[str, float]:
     model, pop = _population(k, scenario)
     sim = MOPBSSimulator(make_scenario(scenario))
     evaluator = PopulationEvaluator(sim, model.q_net)
@@ -165,22 +174,32 @@ class _Stopwatch:
 
 
 def bench_generation(
-    generations: int = 5, overrides: Sequence[str] = (), device: str = "cpu"
+    generations: int = 5, overrides: Sequence[str] = (), device: str = "cpu", threads: Any = None
 ) -> dict[str, Any]:
-    """Seconds per MERL generation of the default train config (``threads=auto``), after one
-    warm-up generation, and where they go: the population's evaluation, replay-buffer writes, DQN
-    updates, the migrant's evaluation, selection and variation, and a checkpoint amortized over
+    """Seconds per MERL generation of the default train config (with ``threads``, by default the
+    config's ``auto``; the process's own count is put back afterwards), after one warm-up
+    generation, and where they go: the population's evaluation, replay-buffer writes, DQN updates,
+    the migrant's evaluation, selection and variation, and a checkpoint amortized over
     ``checkpoint_every`` generations."""
-    import tempfile
-
-    import erl_sb3.merl.merl as merl_module
     from erl_sb3.config import compose
     from erl_sb3.train import build
     from erl_sb3.utils.runs import set_threads
 
     cfg = compose([f"device={device}", *overrides])
-    set_threads(cfg["threads"])
-    merl = build(cfg)
+    before = torch.get_num_threads()
+    set_threads(cfg["threads"] if threads is None else threads)
+    try:
+        return _generation_parts(build(cfg), cfg, generations)
+    finally:
+        torch.set_num_threads(before)
+
+
+def _generation_parts(merl: Any, cfg: dict[str, Any], generations: int) -> dict[str, Any]:
+    """The timing of :func:`bench_generation`: each part's methods wrapped by a stopwatch."""
+    import tempfile
+
+    import erl_sb3.merl.merl as merl_module
+
     merl.generation()  # warm-up
     watch = _Stopwatch()
     buffer, model = merl.model.replay_buffer, merl.model
@@ -268,6 +287,7 @@ def bench_threads(repeats: int = 3) -> dict[str, Any]:
         MOPBSSimulator(make_scenario(cfg["scenario"])), model.q_net, make_reward("l1")
     )
     out: dict[str, Any] = {}
+    before = torch.get_num_threads()  # put back afterwards: the benchmarks after this one use it
     for threads in (resolve_threads("auto"), 2):
         times = {}
         for load in ("idle", "loaded"):
@@ -278,9 +298,7 @@ def bench_threads(repeats: int = 3) -> dict[str, Any]:
                 times[f"eval {load}"] = _timed(evaluator, pop, cfg["ea"]["episodes"], repeats, collect=True)[
                     0
                 ]
-                times[f"generation {load}"] = bench_generation(3, [f"threads={threads}"])[
-                    "seconds_per_generation"
-                ]
+                times[f"generation {load}"] = bench_generation(3, threads=threads)["seconds_per_generation"]
             finally:
                 if busy is not None:
                     busy.kill()
@@ -289,10 +307,12 @@ def bench_threads(repeats: int = 3) -> dict[str, Any]:
         out[name] = {k: round(v, 4) for k, v in times.items()}
         for part in ("eval", "generation"):
             out[name][f"{part} loaded/idle"] = round(times[f"{part} loaded"] / times[f"{part} idle"], 2)
+    torch.set_num_threads(before)
     return out
 
 
-#: The scaling curves: (what grows, its values); the others stay at k=50, E=10, N=4, T=100.
+#: The scaling curves: (what grows, its values); the others stay at k=50, E=10, N=4, T=100 (the
+#: population curve runs one episode per policy).
 SCALING = {
     "population": [10, 100, 1000, 10_000, 100_000],
     "agents": [4, 8, 16, 32, 64],
@@ -304,7 +324,7 @@ SCALING = {
 def scaling_point(population: int = 50, episodes: int = 10, agents: int = 4, horizon: int = 100,
                   repeats: int = 2, device: str = "cpu") -> dict[str, float]:  # fmt: skip
     """Seconds of one batched evaluation (collecting transitions, as MERL does) and this process's
-    peak resident memory, for one size. Population 10^5 runs with one episode."""
+    peak resident memory, for one size."""
     scenario = make_scenario("paper", n_agents=agents, horizon=horizon)
     model, pop = _population(population, scenario)
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1"))
@@ -436,8 +456,8 @@ def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {options['device']}")
     for name in names:
         bench = BENCHES[name]
-        takes_device = "device" in inspect.signature(bench).parameters
-        print(name, bench(device=options["device"]) if takes_device else bench())
+        takes = inspect.signature(bench).parameters
+        print(name, bench(**{k: v for k, v in options.items() if k in takes}))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
