@@ -31,6 +31,8 @@ ea:
   rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); or module:Class (a Learner)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
+  rl_explore: 0             # the learner's own epsilon-greedy rollouts per generation, batched with the population's (data only, counted in env steps)
+  rl_explore_epsilon: 0.2   # their per-agent random-action probability
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
   hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
@@ -41,7 +43,7 @@ dqn:
   learning_rate: 0.0001
   gamma: 0.9
   batch_size: 256
-  gradient_steps: 100
+  gradient_steps: 100       # TD steps per migration (when replay_ratio is null)
   buffer_size: 1000000
   target_update_interval: 100
   tau: 1.0
@@ -49,6 +51,8 @@ dqn:
   max_grad_norm: 10.0
   train_trunk: false
   double_q: false           # double-DQN targets: the target network values the online network's greedy action
+  replay_ratio: null        # TD steps per transition stored since the last migration (ERL/MERL: about 1); null: gradient_steps
+  dueling: false            # dueling heads: Q = V(s) + A(s, a) - mean_a A (a heading head adds V to its projections)
 rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium env (whole network trained)
   steps_per_generation: 1000  # env steps per metrics row ("generation")
   learning_starts: 1000

@@ -290,3 +290,42 @@ def test_double_q_targets_value_the_online_greedy_action_with_the_target_network
     model.save(saved)
     saved.seek(0)
     assert MultiHeadDQN.load(saved).double_q  # saved with the model
+
+
+@pytest.mark.parametrize("heading", [False, True])
+def test_dueling_heads_add_a_state_value_that_leaves_the_greedy_action_alone(heading):
+    model = make_model(policy_kwargs=dict(net_arch=[], heading=heading, dueling=True))
+    head = model.q_net.heads[0]
+    assert [type(m).__name__ for m in head] == ["Linear", "Heading" if heading else "Dueling"]
+    assert head[0].out_features == (3 if heading else 9)
+    obs = th.randn(5, 12)
+    raw = head[0](obs)  # (5, out): the advantages (or heading), then V
+    q = model.q_net(obs)[:, 0]
+    v = raw[:, -1:]
+    # The state value is the mean action value: what TD targets of one sign need (and what a
+    # heading alone cannot hold: its 8 projections sum to 0).
+    th.testing.assert_close(q.mean(-1, keepdim=True), v)
+    without_v = raw.clone()
+    without_v[:, -1] = 0
+    th.testing.assert_close(q - v, head[1](without_v))
+    assert th.equal(q.argmax(-1), head[1](without_v).argmax(-1))
+    if not heading:
+        th.testing.assert_close(q, v + raw[:, :-1] - raw[:, :-1].mean(-1, keepdim=True))
+
+
+def test_dueling_saves_and_loads(tmp_path):
+    model = make_model(policy_kwargs=dict(net_arch=[], heading=True, dueling=True))
+    model.save(tmp_path / "m.zip")
+    loaded = MultiHeadDQN.load(tmp_path / "m.zip")
+    assert loaded.q_net.dueling and loaded.q_net.heads[0][1].value
+    obs = th.randn(4, 12)
+    th.testing.assert_close(loaded.q_net(obs), model.q_net(obs))
+
+
+def test_replay_ratio_turns_new_transitions_into_gradient_steps():
+    assert make_model(gradient_steps=7).steps_for(1000) == 7  # no ratio: the fixed count
+    model = make_model(gradient_steps=7, replay_ratio=0.25)
+    assert model.steps_for(1000) == 250 and model.steps_for(2) == 0
+    for bad in (0, -1.0, float("nan"), "1"):
+        with pytest.raises(ValueError, match=r"replay_ratio=.* is invalid: expected None or a number > 0"):
+            make_model(replay_ratio=bad)

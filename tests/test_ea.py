@@ -138,6 +138,8 @@ def rollout_alone(model, vector, scenario, reward):
         ("current", {}),
         ("paper", {"net_arch": [], "heading": True}),
         ("paper", {"heading": True}),
+        ("paper", {"net_arch": [], "dueling": True}),
+        ("paper", {"heading": True, "dueling": True}),
     ],
 )
 def test_batched_evaluation_gives_every_policy_its_gym_env_score(scenario, net):
@@ -159,6 +161,23 @@ def test_batched_evaluation_gives_every_policy_its_gym_env_score(scenario, net):
     assert t.observations.shape[0] == ev.env_steps
     assert t.rewards.shape == t.alive.shape == t.dones.shape == (ev.env_steps, 4)
     assert torch.all(t.rewards[~t.alive] == 0)
+
+
+def test_a_rate_per_policy_explores_only_those_policies():
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(), buffer_size=100, policy_kwargs={"net_arch": []})
+    home = homing_vector(model, torch.zeros(4, 2))  # holds position: every episode runs the horizon
+    ev = PopulationEvaluator(MOPBSSimulator(make_scenario("paper")), model.q_net, make_reward("l1"))
+    greedy = ev.evaluate(home[None], 1, gen(), collect=True).transitions.actions
+    rates = torch.tensor([0.0, 0.5, 0.0])
+    t = ev.evaluate(home.expand(3, -1), 1, gen(), rates, collect=True).transitions
+    assert len(t.actions) == 3 * len(greedy)  # nobody is lost: every episode runs the horizon
+    actions = t.actions.view(-1, 3, 4)  # (T, policy, agent): rows are step-major, policy-major within
+    assert torch.equal(actions[:, 0], greedy) and torch.equal(actions[:, 2], greedy)
+    own_greedy = model.q_net(t.observations).argmax(-1).view(-1, 3, 4)[:, 1]
+    changed = (actions[:, 1] != own_greedy).float().mean()
+    assert 0.3 < changed < 0.6  # about 0.5 * 7/8 of the explorer's actions are not its greedy ones
+    with pytest.raises(ValueError, match=r"epsilon has shape \(2,\), expected one rate or \(3,\)"):
+        ev.evaluate(home.expand(3, -1), 1, gen(), torch.tensor([0.1, 0.2]))
 
 
 def test_random_scenario_policies_meet_the_same_episodes():

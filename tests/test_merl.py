@@ -59,11 +59,12 @@ def test_a_format_1_checkpoint_resumes_from_the_cli_and_ends_as_recorded(tmp_pat
     assert metrics(run_dir / "metrics.csv", like=recorded) == metrics(recorded)
 
 
-def small_merl(reward="l2", learner=None, seed=1, k=8):
+def small_merl(reward="l2", learner=None, seed=1, k=8, ea=None, **model_kw):
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward=reward)
-    model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": [16]}, gradient_steps=5, batch_size=32,
-                         buffer_size=5000, learning_starts=0, seed=seed)  # fmt: skip
-    return MERL(model, env, ea=EAConfig(population_size=k, elites=2, reach_bonus=0.5), learner=learner)
+    kw = {"policy_kwargs": {"net_arch": [16]}, "gradient_steps": 5, "batch_size": 32, **model_kw}
+    model = MultiHeadDQN("MlpPolicy", env, buffer_size=5000, learning_starts=0, seed=seed, **kw)
+    ea = EAConfig(population_size=k, elites=2, reach_bonus=0.5, **(ea or {}))
+    return MERL(model, env, ea=ea, learner=learner)
 
 
 def rows_of(callback_rows):
@@ -84,12 +85,20 @@ class Recorder(MERLCallback):
         self.ended += 1
 
 
-@pytest.mark.parametrize("learner", ["clone", "persistent"])
-def test_save_load_resumes_exactly(tmp_path, learner):
+#: A persistent critic with every option of issue 18: exploration rollouts, a replay ratio,
+#: dueling heads, double-DQN targets and soft target updates.
+CRITIC = {
+    "ea": {"rl_explore": 2, "rl_explore_epsilon": 0.3, "rl_slot": "worst"}, "replay_ratio": 0.05,
+    "policy_kwargs": {"net_arch": [16], "dueling": True}, "double_q": True, "tau": 0.05, "target_update_interval": 1,
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(("learner", "options"), [("clone", {}), ("persistent", {}), ("persistent", CRITIC)])
+def test_save_load_resumes_exactly(tmp_path, learner, options):
     straight = Recorder()
-    small_merl(learner=learner).learn(4, callback=straight)
+    small_merl(learner=learner, **options).learn(4, callback=straight)
     first, second = Recorder(), Recorder()
-    merl = small_merl(learner=learner).learn(2, callback=first)
+    merl = small_merl(learner=learner, **options).learn(2, callback=first)
     merl.save(tmp_path)
     del merl
     resumed = MERL.load(tmp_path, device="cpu")
@@ -248,3 +257,37 @@ def test_a_run_logs_its_config_as_tensorboard_hparams_and_env_steps_as_the_step(
     steps = [e.step for e in events.Scalars("merl/best_fitness")]
     rows = list(csv.DictReader((tmp_path / "tb" / "metrics.csv").read_text().splitlines()))
     assert steps == [int(r["env_steps"]) for r in rows]
+
+
+def test_exploration_rollouts_are_data_counted_in_env_steps_and_never_scored():
+    plain, exploring = small_merl(), small_merl(ea={"rl_explore": 3})
+    plain.evaluate_population()
+    exploring.evaluate_population()
+    assert torch.equal(plain.scores, exploring.scores)  # the members' scores are their own
+    explored = exploring.env_steps - plain.env_steps
+    assert explored > 0 and exploring.model.replay_buffer.n_transitions == exploring.env_steps
+    assert exploring.new_transitions == exploring.env_steps
+    # The explorers are the learner's network, epsilon-greedy: with a population of copies of it,
+    # every stored action is its greedy one unless the explorers have a rate.
+    for rate in (0.0, 0.5):
+        merl = small_merl(ea={"rl_explore": 2, "rl_explore_epsilon": rate})
+        merl.population[:] = merl.model.parameters_to_vector()
+        merl.evaluate_population()
+        buffer, n = merl.model.replay_buffer, merl.model.replay_buffer.n_transitions
+        greedy = merl.model.q_net(torch.as_tensor(buffer.observations[:n, 0])).argmax(-1)
+        off = int((torch.as_tensor(buffer.actions[:n, 0]) != greedy).sum())
+        assert off == 0 if rate == 0 else off > 0
+    none = small_merl(reward="none", ea={"rl_explore": 3})  # EA-only: no learner, nothing explores
+    none.evaluate_population()
+    assert none.env_steps == plain.env_steps
+
+
+def test_a_replay_ratio_trains_in_proportion_to_the_new_transitions():
+    merl = small_merl(learner="persistent", replay_ratio=0.1)
+    merl.evaluate_population()
+    stored = merl.new_transitions
+    assert stored == merl.model.replay_buffer.n_transitions > 0
+    merl.train_model()
+    assert merl.model._n_updates == round(0.1 * stored) and merl.new_transitions == 0
+    merl.learn(1)  # the migrant's transitions after training count towards the next one
+    assert merl.new_transitions > 0

@@ -102,6 +102,8 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
         (["reward="], "error: reward= is empty: give one of"),
         (["scenario=BROKEN"], "is not valid YAML"),
         (["ea.rl_every=-1"], "error: ea.rl_every=-1 is invalid"),
+        (["ea.rl_explore=-1"], "error: ea.rl_explore=-1 is invalid: must be >= 0"),
+        (["ea.rl_explore_epsilon=1.5"], "error: ea.rl_explore_epsilon=1.5 is invalid: must be a probability"),
     ],
 )
 def test_other_bad_values_exit_2_before_anything_is_written(args, message, tmp_path, capsys):

@@ -23,7 +23,7 @@ def homing_vector(
     q = model.q_net
     n = len(q.heads)
     layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
-    if len(q.heads[0]) != 1 + q.heading:
+    if len(q.heads[0]) != 1 + (q.heading or q.dueling):
         raise ValueError("homing_vector needs linear heads")
     if layers and (
         switch
@@ -48,15 +48,17 @@ def homing_vector(
                         layers[0].weight[col, 3 * i + d] = sign
             for layer in layers[1:]:
                 layer.weight.copy_(torch.eye(width))
-        # What a head outputs for a heading h: the 8 move values, or h itself (heading heads).
+        # What a head outputs for a heading h: the 8 move values, or h itself (heading heads); a
+        # dueling head's last output, V, stays 0.
         moves = torch.eye(2) if q.heading else action_directions().float()
+        m = len(moves)
         for i, head in enumerate(q.heads):
             lin = head[0]
             for d in range(2):
                 for col, sign in columns(i, d):
-                    lin.weight[:, col] = -sign * moves[:, d]
-            lin.bias.copy_(moves @ target[i])
+                    lin.weight[:m, col] = -sign * moves[:, d]
+            lin.bias[:m] = moves @ target[i]
             if switch and i in switch:
                 flag, second = switch[i]
-                lin.weight[:, 3 * n + flag] = moves @ (torch.as_tensor(second) - target[i])
+                lin.weight[:m, 3 * n + flag] = moves @ (torch.as_tensor(second) - target[i])
     return model.parameters_to_vector()

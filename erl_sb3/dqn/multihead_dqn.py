@@ -46,6 +46,9 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
       directly (as MERL does, with no env interaction) still updates the target network.
     * Per-agent epsilon-greedy exploration: each agent's action is replaced by a random one with
       probability ``exploration_rate``, independently.
+    * ``replay_ratio``: where data arrives from outside (MERL injects the EA's rollouts), the
+      gradient steps per new transition; :meth:`steps_for` turns a count of new transitions into
+      gradient steps. None keeps the fixed ``gradient_steps``.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MultiHeadDQNPolicy}
@@ -62,6 +65,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         train_trunk: bool | None = None,
         loss: str = "mse",
         double_q: bool = False,
+        replay_ratio: float | None = None,
         gamma: float = 0.99,
         target_update_interval: int = 1000,
         replay_buffer_class: type[MultiAgentReplayBuffer] | None = None,
@@ -72,6 +76,11 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
             raise ValueError(f"loss={loss!r} is not supported: use one of {sorted(LOSSES)}")
         self.loss = loss
         self.double_q = double_q
+        if replay_ratio is not None and not (
+            isinstance(replay_ratio, int | float) and 0 < replay_ratio < float("inf")
+        ):
+            raise ValueError(f"replay_ratio={replay_ratio!r} is invalid: expected None or a number > 0")
+        self.replay_ratio = replay_ratio
         policy_kwargs = dict(policy_kwargs or {})
         in_kwargs = policy_kwargs.get("train_trunk")
         if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
@@ -98,6 +107,13 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
     @property
     def train_trunk(self) -> bool:
         return self.policy.train_trunk
+
+    def steps_for(self, new_transitions: int) -> int:
+        """Gradient steps to take after ``new_transitions`` arrived: ``replay_ratio`` per transition
+        (rounded), or ``gradient_steps`` when no ratio is set."""
+        if self.replay_ratio is None:
+            return self.gradient_steps
+        return round(self.replay_ratio * new_transitions)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-head TD updates on batches from the replay buffer."""

@@ -24,14 +24,30 @@ def _check_action_space(action_space: spaces.Space) -> tuple[int, int]:
 
 class Heading(nn.Module):
     """Action values from a 2-D heading h: Q(a) = u_a . h for the unit move direction u_a of each
-    of the 8 actions, so the greedy action is the move closest to h. No parameters (a buffer)."""
+    of the 8 actions, so the greedy action is the move closest to h. No parameters (a buffer).
 
-    def __init__(self) -> None:
+    The 8 directions sum to zero, so Σ_a Q(s, a) = 0: alone, a heading cannot hold a state value.
+    With ``value=True`` the input is (h, v) and Q(a) = v + u_a . h (the dueling form)."""
+
+    def __init__(self, value: bool = False) -> None:
         super().__init__()
+        self.value = value
         self.register_buffer("directions", action_directions().float().T.contiguous(), persistent=False)
 
     def forward(self, heading: th.Tensor) -> th.Tensor:
+        if self.value:
+            return heading[..., :2] @ self.directions + heading[..., 2:]
         return heading @ self.directions
+
+
+class Dueling(nn.Module):
+    """Dueling action values (Wang et al. 2016) from (A(s, ·), V(s)), the last entry being V:
+    Q(s, a) = V(s) + A(s, a) - mean_a A(s, a). The greedy action is A's; V carries the state's
+    value, which TD targets need. No parameters."""
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        advantage, value = x[..., :-1], x[..., -1:]
+        return value + advantage - advantage.mean(-1, keepdim=True)
 
 
 class MultiHeadQNetwork(QNetwork):
@@ -42,6 +58,10 @@ class MultiHeadQNetwork(QNetwork):
     :class:`Heading` layer turns it into the 8 move values (MOP-BS actions are directions). A
     policy is then a heading field: 2 outputs per head instead of 8, and greedy homing on a point,
     the relay-chain plan, is exactly a linear head.
+
+    With ``dueling=True`` each head has one more output, a state value V(s): plain heads become
+    :class:`Dueling` (V + A - mean A), heading heads V + u_a . h. Greedy actions do not depend on
+    V, so for the EA it is a neutral extra output; for TD it is where the state's value goes.
     """
 
     action_space: spaces.MultiDiscrete
@@ -55,6 +75,7 @@ class MultiHeadQNetwork(QNetwork):
         net_arch: list[int] | None = None,
         head_arch: list[int] | None = None,
         heading: bool = False,
+        dueling: bool = False,
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_images: bool = True,
     ) -> None:
@@ -70,8 +91,10 @@ class MultiHeadQNetwork(QNetwork):
         self.net_arch = net_arch if net_arch is not None else [64, 64]
         self.head_arch = head_arch or []
         self.heading = heading
-        if not isinstance(heading, bool):
-            raise TypeError(f"heading={heading!r} is invalid: expected true or false")
+        self.dueling = dueling
+        for name, flag in (("heading", heading), ("dueling", dueling)):
+            if not isinstance(flag, bool):
+                raise TypeError(f"{name}={flag!r} is invalid: expected true or false")
         if heading and self.n_actions != 8:
             raise ValueError(f"heading=True needs the 8 MOP-BS move actions, got {self.n_actions} actions")
         self.activation_fn = activation_fn
@@ -82,9 +105,9 @@ class MultiHeadQNetwork(QNetwork):
         self.heads = nn.ModuleList(self._make_head(latent) for _ in range(self.n_agents))
 
     def _make_head(self, latent: int) -> nn.Sequential:
-        if self.heading:
-            return nn.Sequential(*create_mlp(latent, 2, self.head_arch, self.activation_fn), Heading())
-        return nn.Sequential(*create_mlp(latent, self.n_actions, self.head_arch, self.activation_fn))
+        out = (2 if self.heading else self.n_actions) + self.dueling
+        last = [Heading(value=self.dueling)] if self.heading else [Dueling()] if self.dueling else []
+        return nn.Sequential(*create_mlp(latent, out, self.head_arch, self.activation_fn), *last)
 
     def latent(self, obs: th.Tensor) -> th.Tensor:
         """The trunk's output (batch, latent)."""
@@ -102,7 +125,7 @@ class MultiHeadQNetwork(QNetwork):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(head_arch=self.head_arch, heading=self.heading)
+        data.update(head_arch=self.head_arch, heading=self.heading, dueling=self.dueling)
         return data
 
 
@@ -118,17 +141,21 @@ class MultiHeadDQNPolicy(DQNPolicy):
         *args: Any,
         head_arch: list[int] | None = None,
         heading: bool = False,
+        dueling: bool = False,
         train_trunk: bool = False,
         **kwargs: Any,
     ) -> None:
         self.head_arch = head_arch
         self.heading = heading
+        self.dueling = dueling
         self.train_trunk = train_trunk
         super().__init__(*args, **kwargs)
 
     def make_q_net(self) -> MultiHeadQNetwork:
         net_args = self._update_features_extractor(self.net_args, features_extractor=None)
-        return MultiHeadQNetwork(head_arch=self.head_arch, heading=self.heading, **net_args).to(self.device)
+        return MultiHeadQNetwork(
+            head_arch=self.head_arch, heading=self.heading, dueling=self.dueling, **net_args
+        ).to(self.device)
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
@@ -139,7 +166,9 @@ class MultiHeadDQNPolicy(DQNPolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(head_arch=self.head_arch, heading=self.heading, train_trunk=self.train_trunk)
+        data.update(
+            head_arch=self.head_arch, heading=self.heading, dueling=self.dueling, train_trunk=self.train_trunk
+        )
         return data
 
 

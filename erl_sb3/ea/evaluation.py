@@ -9,7 +9,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from erl_sb3.dqn.policies import Heading
+from erl_sb3.dqn.policies import Dueling, Heading
 from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances
 
@@ -75,9 +75,10 @@ class PopulationEvaluator:
         self.shapes = [p.shape for p in q_net.parameters()]
         self.sizes = [p.numel() for p in q_net.parameters()]
         self.dim = sum(self.sizes)
-        # Linear heads (optionally followed by the fixed Heading layer) fuse into one product.
+        # Linear heads (optionally followed by a fixed Heading or Dueling layer) fuse into one product.
         self.fused_heads = all(
-            isinstance(h[0], nn.Linear) and (len(h) == 1 or (len(h) == 2 and isinstance(h[1], Heading)))
+            isinstance(h[0], nn.Linear)
+            and (len(h) == 1 or (len(h) == 2 and isinstance(h[1], Heading | Dueling)))
             for h in q_net.heads
         )
         for module in [*q_net.trunk, *(m for h in q_net.heads for m in h)]:
@@ -107,7 +108,9 @@ class PopulationEvaluator:
 
         trunk = layers("trunk", self.net.trunk)
         heads = [layers(f"heads.{j}", h) for j, h in enumerate(self.net.heads)]
-        if self.fused_heads:  # N linear heads -> one (k, hidden, N * out) product, then any Heading
+        if (
+            self.fused_heads
+        ):  # N linear heads -> one (k, hidden, N * out) product, then any Heading or Dueling
             fused = (torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))
             heads = [[fused, *heads[0][1:]]]
         return trunk, heads
@@ -139,7 +142,7 @@ class PopulationEvaluator:
         computations over blocks of steps cost less than one per step; blocks keep the memory
         bounded (a whole 10^5-episode history at once took gigabytes)."""
         b, n, k = history[0].pos.shape[0], history[0].pos.shape[1], tasks.shape[1]
-        steps = max(1, PopulationEvaluator.REACH_BLOCK // (b * n * k))
+        steps = max(1, PopulationEvaluator.REACH_BLOCK // max(1, b * n * k))  # b = 0: nothing to do
         closest = torch.full((b, k), math.inf, device=tasks.device)
         for i in range(0, len(history), steps):
             pos = torch.stack([h.pos for h in history[i : i + steps]])  # (S, B, N, 2)
@@ -157,17 +160,19 @@ class PopulationEvaluator:
         return self.q_values(layers, obs.view(k, episodes, -1)).max(-1).indices.view(k * episodes, -1)
 
     def _rollout(
-        self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int, epsilon: float,
-        generator: torch.Generator | None, collect: bool = True,
+        self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int,
+        epsilon: float | torch.Tensor, generator: torch.Generator | None, collect: bool = True,
     ) -> tuple[list[MOPBSState], list[torch.Tensor], list[torch.Tensor]]:  # fmt: skip
         """(states, observations, actions) of the rollout, step by step until every agent is lost
-        or the horizon. Without ``collect`` only the last observation is kept and no action: only
-        collected transitions need them."""
+        or the horizon; ``epsilon`` is one rate or a (k * E, 1) rate per episode. Without
+        ``collect`` only the last observation is kept and no action: only collected transitions
+        need them."""
         sim = self.sim
         history, obs, actions_t = [state], [sim.observe(state)], []
+        explores = bool((torch.as_tensor(epsilon) > 0).any())
         while not sim.truncated(state) and bool(state.alive.any()):
             actions = self._act(layers, obs[-1], k, episodes)  # max() is faster than argmax() here
-            if epsilon > 0:
+            if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
                 random = torch.randint(N_ACTIONS, actions.shape, generator=generator)
                 actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
@@ -235,23 +240,30 @@ class PopulationEvaluator:
         pop: torch.Tensor,
         episodes: int,
         generator: torch.Generator,
-        epsilon: float = 0.0,
+        epsilon: float | torch.Tensor = 0.0,
         collect: bool = False,
         keep_history: bool = False,
         tasks: torch.Tensor | None = None,
     ) -> Evaluation:
         """Roll every policy of ``pop`` (k, D) for ``episodes`` episodes in one batch. The episodes'
-        task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`)."""
+        task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`).
+        Each agent acts at random with probability ``epsilon``: one rate, or (k,) one per policy."""
         sim, k = self.sim, pop.shape[0]
         if collect and self.reward is None:
             raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
+        if isinstance(epsilon, torch.Tensor):
+            if epsilon.shape != (k,):
+                raise ValueError(f"epsilon has shape {tuple(epsilon.shape)}, expected one rate or ({k},)")
+            epsilon = (
+                epsilon.float().cpu().repeat_interleave(episodes)[:, None]
+            )  # (k * E, 1): rows are policy-major
         layers = self.stacked_layers(pop.to(sim.device, torch.float32))
         if tasks is None:
             tasks = self.draw_tasks(episodes, generator)
         tasks = tasks.repeat(k, 1, 1)  # the same E task draws for every policy
         # seed=0: the positions drawn here are replaced, and no fresh seed touches torch's global RNG.
         state = sim.reset(k * episodes, seed=0)._replace(tasks=tasks)
-        if self._compiled is not None and epsilon == 0:
+        if self._compiled is not None and not bool((torch.as_tensor(epsilon) > 0).any()):
             history, obs, actions_t = self._rollout_compiled(layers, state, k, episodes)
         else:
             history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator, collect)

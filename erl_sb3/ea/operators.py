@@ -35,6 +35,8 @@ class EAConfig:
     rl_slot: str = "child"
     rl_learner: str = "clone"  # a name in erl_sb3.merl.LEARNERS or module:Class
     epsilon: float = 0.0
+    rl_explore: int = 0  # the learner's own epsilon-greedy rollouts per generation (data only)
+    rl_explore_epsilon: float = 0.2
     reach_bonus: float = 0.0
     reevaluate: bool = False
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
@@ -53,6 +55,8 @@ class EAConfig:
             bad("tournament_size", "must be >= 1")
         if not 0 <= self.hold_position <= self.population_size:
             bad("hold_position", f"must be in [0, population_size={self.population_size}]")
+        if self.rl_explore < 0:
+            bad("rl_explore", "must be >= 0 (the learner's exploration rollouts per generation)")
         if self.rl_every < 0:
             bad("rl_every", "must be >= 0 (0 never migrates)")
         if self.rl_slot not in ("child", "worst"):
@@ -73,6 +77,7 @@ class EAConfig:
             "super_mutation_prob",
             "reset_prob",
             "epsilon",
+            "rl_explore_epsilon",
         ):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 bad(key, "must be a probability in [0, 1]")

@@ -35,12 +35,13 @@ class Learner(abc.ABC):
 
 
 class CloneLearner(Learner):
-    """Paper Algorithm 1: load the champion into the DQN, take ``model.gradient_steps`` TD steps on
-    batches of ``model.batch_size``, and return the trained copy."""
+    """Paper Algorithm 1: load the champion into the DQN, take its TD steps
+    (:meth:`MERL.train_model`: ``dqn.gradient_steps``, or ``dqn.replay_ratio`` per new transition),
+    and return the trained copy."""
 
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         merl.model.vector_to_parameters(champion)
-        merl.model.train(merl.model.gradient_steps, merl.model.batch_size)
+        merl.train_model()
         return merl.model.parameters_to_vector()
 
 
@@ -51,7 +52,7 @@ class PersistentLearner(Learner):
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         if merl.model._n_updates == 0:
             merl.model.vector_to_parameters(champion)
-        merl.model.train(merl.model.gradient_steps, merl.model.batch_size)
+        merl.train_model()
         return merl.model.parameters_to_vector()
 
 

@@ -29,6 +29,7 @@ from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import (
     EAConfig,
     PopulationEvaluator,
+    Transitions,
     elite_indices,
     next_generation,
     row_ids,
@@ -120,6 +121,7 @@ class MERL:
         self.migrant_index: int | None = None
         self.num_generations = 0  # generations done
         self.env_steps = 0  # every simulated episode-step: population and migrant rollouts
+        self.new_transitions = 0  # transitions stored since the learner last trained
         self.wall_time = 0.0  # seconds spent in learn(), over every call and resume
         self._t0 = time.perf_counter()
 
@@ -181,17 +183,36 @@ class MERL:
 
     def evaluate_population(self) -> None:
         """Score every unevaluated member (all of them with ``ea.reevaluate``) in one batched
-        simulation; with a dense reward its transitions go into the replay buffer."""
+        simulation; with a dense reward its transitions go into the replay buffer. The learner's
+        ``ea.rl_explore`` epsilon-greedy rollouts ride in the same batch: data only, never scored,
+        counted in ``env_steps`` like every rollout."""
         todo = (self.scores[:, 0].isnan() | self.ea.reevaluate).nonzero().squeeze(1)
         self.episode_tasks = self.evaluator.draw_tasks(self.ea.episodes, self.generator)
-        ev = self.evaluator.evaluate(
-            self.population[todo.to(self.device)], self.ea.episodes, self.generator, self.ea.epsilon,
-            collect=self.reward.dense, tasks=self.episode_tasks,
-        )  # fmt: skip
-        self.scores[todo] = ev.scores
+        members = self.population[todo.to(self.device)]
+        epsilon: float | torch.Tensor = self.ea.epsilon
+        explore = self.ea.rl_explore if self.reward.dense and self.ea.rl_every > 0 else 0
+        if explore:  # the learner's current network, as it stands after its last training
+            learner = self.model.parameters_to_vector().to(self.device)
+            members = torch.cat([members, learner.expand(explore, -1)])
+            epsilon = torch.tensor([self.ea.epsilon] * len(todo) + [self.ea.rl_explore_epsilon] * explore)
+        ev = self.evaluator.evaluate(members, self.ea.episodes, self.generator, epsilon,
+                                     collect=self.reward.dense, tasks=self.episode_tasks)  # fmt: skip
+        self.scores[todo] = ev.scores[: len(todo)]
         self.env_steps += ev.env_steps
         if ev.transitions is not None:
-            self.model.replay_buffer.extend_batch(*ev.transitions)
+            self.store(ev.transitions)
+
+    def store(self, transitions: Transitions) -> None:
+        """Put a rollout's transitions into the learner's replay buffer."""
+        self.model.replay_buffer.extend_batch(*transitions)
+        self.new_transitions += len(transitions.actions)
+
+    def train_model(self) -> None:
+        """The learner's TD steps on its buffer: ``model.steps_for`` the transitions stored since it
+        last trained (``dqn.replay_ratio`` per transition, or ``dqn.gradient_steps``), in batches
+        of ``model.batch_size``. The built-in learners train through this."""
+        self.model.train(self.model.steps_for(self.new_transitions), self.model.batch_size)
+        self.new_transitions = 0
 
     def champion(self) -> int:
         """The index of the generation's best member (by selection fitness); it may become the best ever."""
@@ -219,7 +240,7 @@ class MERL:
         ev = self.evaluator.evaluate(vector[None], self.ea.episodes, self.generator, self.ea.epsilon,
                                      collect=True, tasks=self.episode_tasks)  # fmt: skip
         self.env_steps += ev.env_steps
-        self.model.replay_buffer.extend_batch(*ev.transitions)
+        self.store(ev.transitions)
         self._offer_best(vector, ev.scores[0])
         return vector, ev.scores[0], getattr(self.model, "last_loss", math.nan)
 
@@ -255,7 +276,7 @@ class MERL:
         state = {
             "format": CHECKPOINT_FORMAT, "generation": self.num_generations, "population": self.population.cpu(),
             "scores": self.scores, "best_vector": self.best_vector.cpu(), "best_scores": self.best_scores,
-            "env_steps": self.env_steps, "wall_time": self.wall_time, "generator": self.generator.get_state(),
+            "env_steps": self.env_steps, "new_transitions": self.new_transitions, "wall_time": self.wall_time, "generator": self.generator.get_state(),
             "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
             "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer) if replay_buffer else None,
             "migrant_index": self.migrant_index,
@@ -316,6 +337,7 @@ class MERL:
             ckpt["wall_time"],
         )
         self.migrant_index = ckpt.get("migrant_index", self._format_1_migrant_index())
+        self.new_transitions = ckpt.get("new_transitions", 0)
         self.generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
         np.random.set_state(ckpt["numpy_rng"])  # noqa: NPY002 - SB3 draws from the global generator

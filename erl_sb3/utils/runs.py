@@ -25,7 +25,7 @@ METRICS = [
 ]  # fmt: skip
 DQN_KEYS = [
     "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
-    "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q",
+    "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q", "replay_ratio", "dueling",
 ]  # fmt: skip
 CHECKPOINT = "checkpoint.pt"
 #: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
@@ -64,6 +64,8 @@ DQN_RULES: dict[str, tuple[Any, str]] = {
     "max_grad_norm": (_number(0.0, low_open=True), "a number > 0"),
     "train_trunk": (lambda v: isinstance(v, bool), "true or false"),
     "double_q": (lambda v: isinstance(v, bool), "true or false"),
+    "replay_ratio": (lambda v: v is None or _number(0.0, low_open=True)(v), "null or a number > 0"),
+    "dueling": (lambda v: isinstance(v, bool), "true or false"),
 }
 
 
@@ -131,8 +133,9 @@ def make_model(
         learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
         gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
         target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"], loss=d["loss"],
-        train_trunk=d["train_trunk"], double_q=d["double_q"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
-        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"]},
+        train_trunk=d["train_trunk"], double_q=d["double_q"], replay_ratio=d["replay_ratio"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
+        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"],
+                       "dueling": d["dueling"]},
         seed=cfg["seed"], device=device,
     )  # fmt: skip
     env = env if env is not None else MOPBSEnv(scenario=scenario, reward=reward)
