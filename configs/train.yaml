@@ -28,11 +28,17 @@ ea:
   reset_prob: 0.05
   weight_limit: 1000000.0
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
-  rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); or module:Class (a Learner)
+  rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); distill: persistent, the migrant is the champion distilled towards it; or module:Class (a Learner)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
   rl_explore: 0             # the learner's own epsilon-greedy rollouts per generation, batched with the population's (data only, counted in env steps)
   rl_explore_epsilon: 0.2   # their per-agent random-action probability
+  variation: ssne           # ssne; qfilter (PDERL's Q-filtered distillation crossover) or critic (children distilled towards the critic's greedy actions) on variation_share of the children; or module:Class (a Variation)
+  variation_share: 0.5
+  distill_steps: 50         # margin-loss distillation (variation, rl_learner=distill): Adam steps,
+  distill_lr: 0.01          # step size as a share of each network's RMS weight,
+  distill_margin: 0.05      # the target action's required lead as a share of the state's Q spread,
+  distill_batch: 256        # stored states the targets are set on
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
   hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)

@@ -1,6 +1,6 @@
 """Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation] [scaling] [vector]
-[threads] [compile] [device=cpu|cuda|auto] [threads=auto|N]`` (all by default, with the train
-config's ``threads=auto``).
+[threads] [compile] [operators] [device=cpu|cuda|auto] [threads=auto|N]`` (every speed benchmark by
+default, with the train config's ``threads=auto``).
 
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
   the process's resident-memory growth while filling it).
@@ -17,6 +17,8 @@ config's ``threads=auto``).
   kept busy by another process, for threads=auto and 2 threads.
 * vector: env-steps per second through the native Gymnasium VectorEnv and SB3 VecEnv at B = 1024
   (random actions), against SB3's DummyVecEnv of 8 single envs.
+* operators (only when named; a learning diagnostic, not a speed benchmark): offspring-improvement
+  rates of the critic-guided variation operators against mutation and SSNE on the same parents.
 """
 
 from __future__ import annotations
@@ -412,6 +414,44 @@ def bench_vector(
     }
 
 
+#: The run the ``operators`` benchmark trains its critic in: the budget benchmark's MERL settings
+#: with the persistent critic of issue 18, on a tuning seed.
+OPERATOR_RUN = (
+    "scenario=paper_flags", "reward=events", "ea.population_size=100", "ea.elites=5", "ea.rl_learner=persistent",
+    "ea.rl_slot=worst", "dqn.double_q=true", "dqn.dueling=true", "dqn.tau=0.005", "dqn.target_update_interval=1",
+    "seed=100", "progress=false",
+)  # fmt: skip
+
+
+def bench_operators(
+    at: Sequence[int] = (10, 30, 60),
+    pairs: int = 200,
+    overrides: Sequence[str] = OPERATOR_RUN,
+    threads: Any = None,
+) -> dict[str, Any]:
+    """Offspring-improvement rates of each variation operator against plain mutation and SSNE on
+    the same parents (:func:`erl_sb3.merl.variation.offspring_improvement`), at each generation
+    of ``at`` of one MERL run with a persistent critic. Not a speed benchmark: a learning
+    diagnostic, which is why it lives with the others' command line."""
+    from erl_sb3.config import compose
+    from erl_sb3.merl.variation import offspring_improvement
+    from erl_sb3.train import build
+    from erl_sb3.utils.runs import set_threads
+
+    cfg = compose(list(overrides))
+    before = torch.get_num_threads()
+    set_threads(cfg["threads"] if threads is None else threads)
+    try:
+        merl, out = build(cfg), {}
+        for g in at:
+            merl.learn(g - merl.num_generations)
+            merl.evaluate_population()  # the last generation's children
+            out[f"generation {g}"] = offspring_improvement(merl, pairs, seed=g)
+        return out
+    finally:
+        torch.set_num_threads(before)
+
+
 BENCHES = {
     "buffer": bench_buffer,
     "eval": bench_eval,
@@ -421,7 +461,10 @@ BENCHES = {
     "vector": bench_vector,
     "threads": bench_threads,
     "compile": bench_compile,
+    "operators": bench_operators,
 }
+#: Benchmarks that measure learning, not speed: run only when named.
+LEARNING_BENCHES = {"operators"}
 
 
 def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
@@ -443,7 +486,7 @@ def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
             )
     options["device"] = resolve_device(options["device"])
     resolve_threads(options["threads"])
-    return names or list(BENCHES), options
+    return names or [n for n in BENCHES if n not in LEARNING_BENCHES], options
 
 
 def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:

@@ -146,7 +146,7 @@ def test_a_learner_instance_or_class_is_used():
 
 def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch, readme_blocks):
     monkeypatch.chdir(tmp_path)
-    example, _ = readme_blocks("### MERL from Python")
+    example, *_ = readme_blocks("### MERL from Python")
     namespace = {}
     exec(compile(example, "README.md", "exec"), namespace)
     merl = namespace["merl"]
@@ -156,19 +156,22 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch, readme
     )
 
 
-def test_the_readme_learner_runs_from_the_cli(tmp_path, monkeypatch, readme_blocks):
-    _, learner = readme_blocks("### MERL from Python")
+def test_the_readme_learner_and_variation_run_from_the_cli(tmp_path, monkeypatch, readme_blocks):
+    _, learner, variation = readme_blocks("### MERL from Python")
     (tmp_path / "my_learners.py").write_text(learner)
+    (tmp_path / "my_variations.py").write_text(variation)
     monkeypatch.syspath_prepend(str(tmp_path))
     args = [*RECORDED[:-2], "generations=3", "reward=l2", f"runs_dir={tmp_path}", "name=mine"]
     try:
-        assert main([*args, "ea.rl_learner=my_learners:ReplayRatioLearner"]) == 0
+        assert main([*args, "ea.rl_learner=my_learners:ReloadEvery",
+                     "ea.variation=my_variations:CriticPicksMutant"]) == 0  # fmt: skip
         resumed = MERL.load(tmp_path / "mine", device="cpu")
     finally:
         sys.modules.pop("my_learners", None)
-    assert type(resumed.learner).__name__ == "ReplayRatioLearner"
-    assert 0 < resumed.learner.seen < resumed.env_steps  # pickled with the checkpoint, state and all
-    assert resumed.model._n_updates >= 3
+        sys.modules.pop("my_variations", None)
+    assert type(resumed.learner).__name__ == "ReloadEvery"
+    assert type(resumed.variation).__name__ == "CriticPicksMutant"
+    assert resumed.learner.migrations == 3  # pickled with the checkpoint, state and all
 
 
 @pytest.mark.parametrize(

@@ -9,10 +9,15 @@ from the ``generator`` passed in, so a run is reproducible and resumable.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import NamedTuple
 
 import torch
 from torch import nn
+
+#: A hook that rewrites children: (children, first parents, second parents, first fitness,
+#: second fitness) -> children, all row for row.
+Vary = Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +42,12 @@ class EAConfig:
     epsilon: float = 0.0
     rl_explore: int = 0  # the learner's own epsilon-greedy rollouts per generation (data only)
     rl_explore_epsilon: float = 0.2
+    variation: str = "ssne"  # a name in erl_sb3.merl.VARIATIONS or module:Class
+    variation_share: float = 0.5  # of the children, rewritten by the critic-guided variation
+    distill_steps: int = 50  # margin-loss distillation (critic-guided variation, rl_learner=distill)
+    distill_lr: float = 0.01
+    distill_margin: float = 0.05
+    distill_batch: int = 256
     reach_bonus: float = 0.0
     reevaluate: bool = False
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
@@ -65,11 +76,21 @@ class EAConfig:
                 "must be 'child' (the RL copy takes a child's slot) or 'worst' (it replaces the worst)",
             )
         from erl_sb3.merl.learners import LEARNERS, learner_choices  # the learners live with MERL
+        from erl_sb3.merl.variation import VARIATIONS, variation_choices
 
-        if not isinstance(self.rl_learner, str) or (
-            self.rl_learner not in LEARNERS and ":" not in self.rl_learner
+        for key, table, choices in (
+            ("rl_learner", LEARNERS, learner_choices),
+            ("variation", VARIATIONS, variation_choices),
         ):
-            bad("rl_learner", learner_choices())
+            value = getattr(self, key)
+            if not isinstance(value, str) or (value not in table and ":" not in value):
+                bad(key, choices())
+        for key in ("distill_steps", "distill_batch"):
+            if getattr(self, key) < 1:
+                bad(key, "must be >= 1")
+        for key in ("distill_lr", "distill_margin"):
+            if not getattr(self, key) > 0:
+                bad(key, "must be > 0")
         for key in (
             "crossover_prob",
             "mutation_prob",
@@ -78,6 +99,7 @@ class EAConfig:
             "reset_prob",
             "epsilon",
             "rl_explore_epsilon",
+            "variation_share",
         ):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 bad(key, "must be a probability in [0, 1]")
@@ -144,18 +166,23 @@ def breed(
     cfg: EAConfig,
     rows: torch.Tensor,
     generator: torch.Generator,
+    vary: Vary | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """(n, D) children and the (2n,) indices of their parents: two tournament-selected parents
     each, row-wise crossover (with ``crossover_prob``, else a copy of the first parent), then
-    mutation."""
+    mutation, then ``vary`` (children, first parents, second parents, their fitness) if given."""
     if n == 0:
         return pop[:0].clone(), torch.zeros(0, dtype=torch.long)
     first = tournament_select(fitness, n, cfg.tournament_size, generator)
     second = tournament_select(fitness, n, cfg.tournament_size, generator)
     a, b = pop[first.to(pop.device)], pop[second.to(pop.device)]
     crossed = torch.rand(n, 1, generator=generator) < cfg.crossover_prob
-    children = torch.where(crossed.to(pop.device), crossover(a, b, rows, generator), a)
-    return mutate(children, cfg, generator), torch.cat([first, second])
+    children = mutate(
+        torch.where(crossed.to(pop.device), crossover(a, b, rows, generator), a), cfg, generator
+    )
+    if vary is not None:
+        children = vary(children, a, b, fitness[first], fitness[second])
+    return children, torch.cat([first, second])
 
 
 def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
@@ -195,6 +222,7 @@ def next_generation(
     rows: torch.Tensor,
     generator: torch.Generator,
     judge: int | None = None,
+    vary: Vary | None = None,
 ) -> NextGeneration:
     """The next population and its known scores, and the fate of an earlier migrant.
 
@@ -204,6 +232,7 @@ def next_generation(
     its index is passed as ``judge``) or first replaces the worst member, so it competes for elite
     and parent places in this very selection (``"worst"``: it is the one judged). The judged member
     is an ``elite``, else ``selected`` if a tournament picked it as a parent, else ``discarded``.
+    ``vary`` rewrites the children as in :func:`breed`.
     """
     k = pop.shape[0]
     if rl_vector is not None and cfg.rl_slot == "worst":
@@ -215,7 +244,7 @@ def next_generation(
     elites = elite_indices(fitness, cfg.elites)
     migrants = [] if rl_vector is None else [rl_vector.reshape(1, -1)]
     n_children = k - cfg.elites - len(migrants)
-    children, parents = breed(pop, fitness, n_children, cfg, rows, generator)
+    children, parents = breed(pop, fitness, n_children, cfg, rows, generator, vary)
     new_pop = torch.cat([pop[elites.to(pop.device)], *migrants, children])
     unknown = torch.full((n_children, scores.shape[1]), float("nan"))
     new_scores = torch.cat([scores[elites], *([rl_scores.reshape(1, -1)] if migrants else []), unknown])

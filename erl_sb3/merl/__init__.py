@@ -1,4 +1,5 @@
-"""MERL as an object: the EA wrapper around MultiHeadDQN, its callbacks and its pluggable learners."""
+"""MERL as an object: the EA wrapper around MultiHeadDQN, its callbacks, its pluggable learners and
+critic-guided variation operators."""
 
 from erl_sb3.merl.callbacks import (
     CallbackList,
@@ -10,15 +11,26 @@ from erl_sb3.merl.callbacks import (
     ProgressBarCallback,
     StopOnSignal,
 )
-from erl_sb3.merl.learners import LEARNERS, CloneLearner, Learner, PersistentLearner, make_learner
+from erl_sb3.merl.learners import (
+    LEARNERS,
+    CloneLearner,
+    DistillLearner,
+    Learner,
+    PersistentLearner,
+    make_learner,
+)
 from erl_sb3.merl.merl import MERL, initial_population
+from erl_sb3.merl.variation import VARIATIONS, CriticSteps, QFilteredCrossover, Variation, make_variation
 
 __all__ = [
     "LEARNERS",
     "MERL",
+    "VARIATIONS",
     "CallbackList",
     "CheckpointCallback",
     "CloneLearner",
+    "CriticSteps",
+    "DistillLearner",
     "FunctionCallback",
     "Learner",
     "LogTableCallback",
@@ -26,7 +38,10 @@ __all__ = [
     "MetricsCallback",
     "PersistentLearner",
     "ProgressBarCallback",
+    "QFilteredCrossover",
     "StopOnSignal",
+    "Variation",
     "initial_population",
     "make_learner",
+    "make_variation",
 ]

@@ -1,19 +1,21 @@
 """The RL half of MERL behind one small interface: a :class:`Learner` turns the generation's champion
 into a migrant, the vector that joins the next population.
 
-Built-ins: ``clone`` (paper Algorithm 1: the DQN starts from the champion every generation) and
-``persistent`` (ERL: the DQN starts from the first champion and trains on across generations).
+Built-ins: ``clone`` (paper Algorithm 1: the DQN starts from the champion every generation),
+``persistent`` (ERL: the DQN starts from the first champion and trains on across generations) and
+``distill`` (a persistent critic whose migrant is the champion distilled towards it).
 A config names one of these or a class of its own as ``package.module:Class``.
 """
 
 from __future__ import annotations
 
 import abc
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
-from erl_sb3.utils.imports import import_object
+from erl_sb3.merl.variation import towards_critic
+from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
     from erl_sb3.merl.merl import MERL
@@ -56,10 +58,21 @@ class PersistentLearner(Learner):
         return merl.model.parameters_to_vector()
 
 
+class DistillLearner(PersistentLearner):
+    """A persistent critic whose migrant is the champion distilled towards the critic's greedy
+    actions on stored states (a margin loss in a trust region, ``ea.distill_*``): the champion's
+    behaviour, moved where the critic disagrees with it, instead of the critic's own weights."""
+
+    def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
+        super().migrate(merl, champion)
+        return towards_critic(merl, champion[None].to(merl.device))[0]
+
+
 #: The learners a config names by a short name, with what each does.
 LEARNERS: dict[str, tuple[type[Learner], str]] = {
     "clone": (CloneLearner, "loaded with the champion every generation"),
     "persistent": (PersistentLearner, "loaded once, then trains on across generations"),
+    "distill": (DistillLearner, "a persistent critic; the migrant is the champion distilled towards it"),
 }
 
 LearnerSpec = str | Learner | type[Learner]
@@ -67,22 +80,9 @@ LearnerSpec = str | Learner | type[Learner]
 
 def learner_choices() -> str:
     """The valid values of ``ea.rl_learner``, for error messages."""
-    names = ", ".join(f"{name!r} ({doc})" for name, (_, doc) in LEARNERS.items())
-    return f"must be one of {names} or 'package.module:Class' naming a Learner subclass"
+    return plugin_choices(LEARNERS, Learner)
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
     """A learner from a name in :data:`LEARNERS`, ``module:Class``, a Learner class or an instance."""
-    if isinstance(spec, Learner):
-        return spec
-    obj: Any = spec
-    if isinstance(spec, str):
-        if spec in LEARNERS:
-            obj = LEARNERS[spec][0]
-        elif ":" in spec:
-            obj = import_object(spec)
-        else:
-            raise ValueError(f"ea.rl_learner={spec!r} is invalid: {learner_choices()}")
-    if not (isinstance(obj, type) and issubclass(obj, Learner)):
-        raise TypeError(f"ea.rl_learner={spec!r} is {obj!r}, not a Learner subclass ({learner_choices()})")
-    return obj()
+    return make_plugin(spec, LEARNERS, Learner, "ea.rl_learner")

@@ -38,6 +38,7 @@ from erl_sb3.ea import (
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
+from erl_sb3.merl.variation import Variation, VariationSpec, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
@@ -83,8 +84,11 @@ class MERL:
     :param ea: the EA's settings.
     :param reward: labels the rollouts' transitions; None takes the env's (a scenario given as
         such takes the model env's). A reward without a dense signal runs EA-only.
-    :param learner: ``clone``, ``persistent``, ``module:Class``, a Learner class or instance;
-        None takes ``ea.rl_learner``.
+    :param learner: ``clone``, ``persistent``, ``distill``, ``module:Class``, a Learner class or
+        instance; None takes ``ea.rl_learner``.
+    :param variation: a critic-guided variation (``qfilter``, ``critic``, ``module:Class``, a
+        Variation class or instance) for ``ea.variation_share`` of the children; None takes
+        ``ea.variation`` (``ssne``: none).
     :param seed: seeds the EA's generator (episodes, selection, variation); None: the model's seed.
     """
 
@@ -96,12 +100,17 @@ class MERL:
         reward: RewardSpec = None,
         learner: LearnerSpec | None = None,
         seed: int | None = None,
+        variation: VariationSpec = None,
     ) -> None:
         self.model = model
         self.ea = ea if ea is not None else EAConfig()
         self.scenario, env_reward = _scenario_and_reward(model, env)
         self.reward: RewardFunction = make_reward(reward) if reward is not None else env_reward
         self.learner: Learner = make_learner(learner if learner is not None else self.ea.rl_learner)
+        self.variation: Variation | None = make_variation(
+            variation if variation is not None else self.ea.variation
+        )
+        self.distill = distill_config(self.ea)
         self.seed = seed if seed is not None else (model.seed or 0)
         self.device = model.device
         self.sim = MOPBSSimulator(self.scenario, device=self.device)
@@ -170,7 +179,7 @@ class MERL:
         rl_vector, rl_scores, loss = self.learner_step(self.population[champ])
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
-            judge=self.migrant_index,
+            judge=self.migrant_index, vary=self._vary if self.critic_guides() else None,
         )  # fmt: skip
         self.wall_time = time.perf_counter() - self._t0
         row = {
@@ -244,6 +253,25 @@ class MERL:
         self._offer_best(vector, ev.scores[0])
         return vector, ev.scores[0], getattr(self.model, "last_loss", math.nan)
 
+    def critic_guides(self) -> bool:
+        """Whether this generation's children meet the critic-guided variation: one is set, the
+        reward is dense and the learner has trained."""
+        return self.variation is not None and self.reward.dense and self.model._n_updates > 0
+
+    def _vary(self, children: torch.Tensor, first: torch.Tensor, second: torch.Tensor,
+              first_fitness: torch.Tensor, second_fitness: torch.Tensor) -> torch.Tensor:  # fmt: skip
+        """The children with their first ``ea.variation_share`` rewritten by the variation (the
+        tournaments drew them in random order, so these are a random share)."""
+        m = round(self.ea.variation_share * len(children))
+        if m == 0:
+            return children
+        assert self.variation is not None
+        out = children.clone()
+        out[:m] = self.variation.vary(
+            self, children[:m], first[:m], second[:m], first_fitness[:m], second_fitness[:m]
+        )
+        return out
+
     def _format_1_migrant_index(self) -> int | None:
         """Where the last generation's migrant sits, for a checkpoint that did not record it."""
         g = self.num_generations - 1
@@ -281,7 +309,8 @@ class MERL:
             "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer) if replay_buffer else None,
             "migrant_index": self.migrant_index,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
-                         "reward": _picklable(self.reward), "learner": _picklable(self.learner), "seed": self.seed},
+                         "reward": _picklable(self.reward), "learner": _picklable(self.learner), "seed": self.seed,
+                         "variation": _picklable(self.variation)},
         }  # fmt: skip
         return atomic_torch_save(state, Path(run_dir) / CHECKPOINT)
 
@@ -292,9 +321,10 @@ class MERL:
         device: str = "auto",
         reward: RewardSpec = None,
         learner: LearnerSpec | None = None,
+        variation: VariationSpec = None,
     ) -> MERL:
-        """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. A reward or
-        learner that could not be pickled must be given again."""
+        """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. A reward,
+        learner or variation that could not be pickled must be given again."""
         path = Path(run_dir) / CHECKPOINT
         ckpt = read_checkpoint(path, get_device(device))
         settings = ckpt.get("settings")
@@ -305,12 +335,18 @@ class MERL:
             )
         reward = reward if reward is not None else settings["reward"]
         learner = learner if learner is not None else settings["learner"]
+        variation = variation if variation is not None else settings.get("variation")
+        ea = EAConfig(**settings["ea"])
+        if variation is None and make_variation(ea.variation) is not None:
+            raise ValueError(
+                f"{path}: its variation could not be pickled; pass MERL.load(..., variation=...)"
+            )
         for name, value in (("reward", reward), ("learner", learner)):
             if value is None:
                 raise ValueError(f"{path}: its {name} could not be pickled; pass MERL.load(..., {name}=...)")
         model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), device=device)  # restore() resets the RNGs
         scenario = make_scenario(settings["scenario"])
-        merl = cls(model, scenario, EAConfig(**settings["ea"]), reward, learner, settings["seed"])
+        merl = cls(model, scenario, ea, reward, learner, settings["seed"], variation)
         merl.restore(ckpt)
         return merl
 

@@ -15,3 +15,31 @@ def import_object(spec: str) -> Any:
         return getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as e:
         raise ImportError(f"cannot load {spec!r}: {e}") from e
+
+
+def make_plugin(spec: Any, table: dict[str, tuple[type | None, str]], base: type, key: str) -> Any:
+    """An instance of ``base`` from ``spec``: a name in ``table`` ({name: (class or None, what it
+    does)}), ``module:Class``, a subclass or an instance. A name whose class is None gives None."""
+    if spec is None or isinstance(spec, base):
+        return spec
+    obj: Any = spec
+    if isinstance(spec, str):
+        if spec in table:
+            obj = table[spec][0]
+            if obj is None:
+                return None
+        elif ":" in spec:
+            obj = import_object(spec)
+        else:
+            raise ValueError(f"{key}={spec!r} is invalid: {plugin_choices(table, base)}")
+    if not (isinstance(obj, type) and issubclass(obj, base)):
+        raise TypeError(
+            f"{key}={spec!r} is {obj!r}, not a {base.__name__} subclass ({plugin_choices(table, base)})"
+        )
+    return obj()
+
+
+def plugin_choices(table: dict[str, tuple[type | None, str]], base: type) -> str:
+    """The valid values of a key that names one of ``table`` or a ``base`` subclass, for errors."""
+    names = ", ".join(f"{name!r} ({doc})" for name, (_, doc) in table.items())
+    return f"must be one of {names} or 'package.module:Class' naming a {base.__name__} subclass"

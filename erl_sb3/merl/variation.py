@@ -1,0 +1,169 @@
+"""Critic-guided variation: the RL half's critic improves children, behind one small interface.
+
+A :class:`Variation` rewrites a share (``ea.variation_share``) of each generation's children once
+the learner has trained. Built-ins (both distill with a margin loss, :mod:`erl_sb3.merl.distill`):
+
+* ``qfilter`` -- PDERL's Q-filtered distillation crossover (Bodnar et al. 2020): the child starts
+  as the fitter parent and imitates, per stored state and agent, the parent whose action the
+  critic values more. It replaces that child's SSNE crossover and mutation.
+* ``critic`` -- CEM-RL's gradient steps on a share of the actors (Pourchot & Sigaud 2019), for
+  discrete actions: the SSNE child is distilled towards the critic's greedy actions.
+
+``ea.variation=ssne`` (the default) adds nothing to SSNE; a config may name a class of its own as
+``package.module:Class``.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING, Any
+
+import torch
+
+from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions
+from erl_sb3.utils.imports import make_plugin, plugin_choices
+
+if TYPE_CHECKING:
+    from erl_sb3.merl.merl import MERL
+
+
+class Variation(abc.ABC):
+    """How the critic changes children after SSNE made them.
+
+    ``vary`` gets SSNE's ``children`` (n, D) and, row for row, their parents (the first and second
+    tournament winners, (n, D) each, with their selection fitness (n,)), and returns the n
+    children that join the population. It runs only on generations where ``merl.model`` (the
+    critic) has trained; like a learner it is pickled into checkpoints, so keep it small.
+    """
+
+    @abc.abstractmethod
+    def vary(
+        self,
+        merl: MERL,
+        children: torch.Tensor,
+        first: torch.Tensor,
+        second: torch.Tensor,
+        first_fitness: torch.Tensor,
+        second_fitness: torch.Tensor,
+    ) -> torch.Tensor:
+        """The (n, D) children that replace ``children``."""
+
+
+def sample_states(merl: MERL) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, obs_dim) stored observations and (B, N) alive flags from the learner's replay buffer."""
+    data = merl.model.replay_buffer.sample(merl.distill.batch)
+    return data.observations.to(merl.device), data.alive.to(merl.device).bool()
+
+
+def fit(
+    merl: MERL, start: torch.Tensor, obs: torch.Tensor, target: torch.Tensor, alive: torch.Tensor
+) -> torch.Tensor:
+    """``start`` distilled towards ``target`` with the run's settings, within ``ea.weight_limit``."""
+    out = distill(merl.evaluator, start, obs, target, alive, merl.distill)
+    return out.clamp(-merl.ea.weight_limit, merl.ea.weight_limit)
+
+
+def towards_critic(merl: MERL, vectors: torch.Tensor) -> torch.Tensor:
+    """``vectors`` (n, D) distilled towards the critic's greedy actions on stored states."""
+    obs, alive = sample_states(merl)
+    with torch.no_grad():
+        target = merl.model.q_net(obs).argmax(-1).expand(len(vectors), -1, -1)
+    return fit(merl, vectors, obs, target, alive)
+
+
+class QFilteredCrossover(Variation):
+    """PDERL's Q-filtered distillation crossover (see the module docstring)."""
+
+    def vary(self, merl, children, first, second, first_fitness, second_fitness):  # noqa: D102
+        obs, alive = sample_states(merl)
+        actions = greedy_actions(merl.evaluator, torch.cat([first, second]), obs).view(
+            2, len(first), *alive.shape
+        )
+        with torch.no_grad():
+            critic = merl.model.q_net(obs).expand(len(first), -1, -1, -1)  # (n, B, N, A)
+            q_first, q_second = (critic.gather(-1, a.unsqueeze(-1)).squeeze(-1) for a in actions)
+        target = torch.where(q_second > q_first, actions[1], actions[0])
+        fitter = torch.where((second_fitness > first_fitness)[:, None].to(first.device), second, first)
+        return fit(merl, fitter, obs, target, alive)
+
+
+class CriticSteps(Variation):
+    """CEM-RL-style critic steps on SSNE children (see the module docstring)."""
+
+    def vary(self, merl, children, first, second, first_fitness, second_fitness):  # noqa: D102
+        return towards_critic(merl, children)
+
+
+#: The variations a config names by a short name, with what each does.
+VARIATIONS: dict[str, tuple[type[Variation] | None, str]] = {
+    "ssne": (None, "SSNE crossover and mutation only"),
+    "qfilter": (QFilteredCrossover, "PDERL's Q-filtered distillation crossover"),
+    "critic": (CriticSteps, "children distilled towards the critic's greedy actions (CEM-RL)"),
+}
+
+VariationSpec = str | Variation | type[Variation] | None
+
+
+def variation_choices() -> str:
+    """The valid values of ``ea.variation``, for error messages."""
+    return plugin_choices(VARIATIONS, Variation)
+
+
+def make_variation(spec: VariationSpec) -> Variation | None:
+    """A variation from a name in :data:`VARIATIONS`, ``module:Class``, a class or an instance;
+    None (or ``ssne``) for SSNE alone."""
+    return make_plugin(spec, VARIATIONS, Variation, "ea.variation")
+
+
+def distill_config(ea: Any) -> DistillConfig:
+    """The distillation settings of an :class:`EAConfig`."""
+    return DistillConfig(
+        steps=ea.distill_steps, lr=ea.distill_lr, margin=ea.distill_margin, batch=ea.distill_batch
+    )
+
+
+def offspring_improvement(merl: MERL, pairs: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
+    """Each operator's offspring against the better of its two parents, on the same parents.
+
+    ``pairs`` parent pairs are drawn by the EA's tournaments from ``merl``'s evaluated population;
+    each pair gets one child per operator: ``mutation`` (the fitter parent, mutated), ``ssne``
+    (crossover, then mutation), ``qfilter`` (Q-filtered distillation crossover), ``critic`` (the
+    SSNE child distilled towards the critic) and ``critic_parent`` (the fitter parent distilled
+    towards the critic, as ``rl_learner=distill`` migrates). Children and parents are evaluated
+    together on one episode draw. Returns per operator the share of children whose selection
+    fitness beats the fitter parent's (``improved``), at least equals it (``not_worse``), and the
+    mean difference (``mean_delta``). Uses its own generator: ``merl``'s run is left as it was,
+    but for the replay buffer's sampling.
+    """
+    from erl_sb3.ea.operators import crossover, mutate, selection_fitness, tournament_select
+
+    gen = torch.Generator().manual_seed(seed)
+    pop, ea = merl.population, merl.ea
+    known = ~merl.scores[:, 0].isnan()
+    fitness = torch.where(known, selection_fitness(merl.scores.nan_to_num(-1e9), ea), -torch.inf)
+    first = tournament_select(fitness, pairs, ea.tournament_size, gen)
+    second = tournament_select(fitness, pairs, ea.tournament_size, gen)
+    a, b = pop[first.to(pop.device)], pop[second.to(pop.device)]
+    fa, fb = fitness[first], fitness[second]
+    fitter = torch.where((fb > fa)[:, None].to(pop.device), b, a)
+    ssne = mutate(crossover(a, b, merl.rows, gen), ea, gen)
+    children = {
+        "mutation": mutate(fitter, ea, gen),
+        "ssne": ssne,
+        "qfilter": QFilteredCrossover().vary(merl, ssne, a, b, fa, fb),
+        "critic": CriticSteps().vary(merl, ssne, a, b, fa, fb),
+        "critic_parent": towards_critic(merl, fitter),
+    }
+    batch = torch.cat([fitter, *children.values()])
+    tasks = merl.evaluator.draw_tasks(ea.episodes, gen)
+    scores = merl.evaluator.evaluate(batch, ea.episodes, gen, tasks=tasks).scores
+    judged = selection_fitness(scores, ea).view(len(children) + 1, pairs)
+    out = {}
+    for i, name in enumerate(children, start=1):
+        delta = judged[i] - judged[0]
+        out[name] = {
+            "improved": round(float((delta > 0).float().mean()), 3),
+            "not_worse": round(float((delta >= 0).float().mean()), 3),
+            "mean_delta": round(float(delta.mean()), 3),
+        }
+    return out

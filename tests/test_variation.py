@@ -1,0 +1,129 @@
+"""Critic-guided variation: the margin loss, distillation, PDERL's Q-filtered crossover, CEM-RL-style
+critic steps, the distilling learner, and the offspring-improvement diagnostic."""
+
+import pytest
+import torch
+
+from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
+from erl_sb3.ea import EAConfig, PopulationEvaluator
+from erl_sb3.merl import initial_population
+from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions, margin_loss
+from erl_sb3.merl.variation import (
+    CriticSteps,
+    QFilteredCrossover,
+    Variation,
+    make_variation,
+    offspring_improvement,
+)
+from erl_sb3.sim import MOPBSSimulator
+
+
+def setup(seed=0):
+    torch.manual_seed(seed)
+    env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
+    model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": []}, buffer_size=5000, seed=seed,
+                         gradient_steps=20, batch_size=32)  # fmt: skip
+    evaluator = PopulationEvaluator(MOPBSSimulator(env.scenario), model.q_net)
+    return model, evaluator
+
+
+def test_the_margin_loss_is_zero_once_the_target_leads_by_the_margin_at_any_scale():
+    q = torch.tensor([[[[1.0, 0.0, 0.5]]]])  # (k, B, N, A): spread 1, action 0 leads action 2 by 0.5
+    on = torch.ones(1, 1, dtype=torch.bool)
+    zero = torch.zeros(1, 1, 1, dtype=torch.long)
+    assert float(margin_loss(q, zero, on, 0.4)) == 0.0
+    assert float(margin_loss(q, zero, on, 0.6)) == pytest.approx(0.1)
+    assert float(margin_loss(1000 * q, zero, on, 0.6)) == pytest.approx(0.1)  # relative to the spread
+    assert float(margin_loss(q, torch.ones_like(zero), on, 0.0)) == pytest.approx(1.0)  # 1 is the worst
+    assert float(margin_loss(q, torch.ones_like(zero), ~on, 0.0)) == 0.0  # masked out
+
+
+def test_distillation_fits_a_network_to_anothers_greedy_actions():
+    model, evaluator = setup()
+    student, teacher = initial_population(model, 2)
+    obs = torch.randn(256, evaluator.net.features_dim)
+    target = greedy_actions(evaluator, teacher[None], obs)
+    alive = torch.ones(256, 4, dtype=torch.bool)
+    before = (greedy_actions(evaluator, student[None], obs) == target).float().mean()
+    fitted = distill(evaluator, student[None], obs, target, alive, DistillConfig(steps=150, lr=0.05))
+    after = (greedy_actions(evaluator, fitted, obs) == target).float().mean()
+    assert before < 0.3 and after > 0.9
+    # A trust region: few, small steps stay close to the start.
+    near = distill(evaluator, student[None], obs, target, alive, DistillConfig(steps=1, lr=0.01))
+    assert float((near - student).abs().max()) <= 0.011 * float(student.pow(2).mean().sqrt())
+
+
+def small_merl(variation=None, learner="persistent", **ea):
+    model, _ = setup()
+    env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
+    cfg = EAConfig(population_size=10, elites=2, rl_slot="worst", distill_steps=5, **ea)
+    return MERL(model, env, ea=cfg, learner=learner, variation=variation)
+
+
+def test_q_filtered_crossover_imitates_the_parent_the_critic_prefers():
+    merl = small_merl()
+    merl.learn(1)  # stored states
+    a, b = initial_population(merl.model, 2)[:, None]  # two unrelated parents, (1, D) each
+    # A critic equal to parent b values b's greedy actions most, so every target is b's action.
+    merl.model.vector_to_parameters(b[0])
+    qf = QFilteredCrossover()
+    obs = torch.as_tensor(merl.model.replay_buffer.observations[:256, 0])
+    b_actions = greedy_actions(merl.evaluator, b, obs)
+    merl.distill = DistillConfig(steps=150, lr=0.05)
+    fa, fb = torch.ones(1), torch.zeros(1)  # a is fitter: the child starts as a
+    child = qf.vary(merl, a.clone(), a, b, fa, fb)
+    before = (greedy_actions(merl.evaluator, a, obs) == b_actions).float().mean()
+    after = (greedy_actions(merl.evaluator, child, obs) == b_actions).float().mean()
+    assert after > before + 0.3
+
+
+@pytest.mark.parametrize(("variation", "learner"), [("qfilter", "persistent"), ("critic", "distill")])
+def test_critic_guided_runs_resume_exactly(tmp_path, variation, learner):
+    straight = small_merl(variation, learner).learn(3)
+    first = small_merl(variation, learner).learn(2)
+    first.save(tmp_path)
+    resumed = MERL.load(tmp_path, device="cpu").learn(1)
+    assert isinstance(resumed.variation, type(make_variation(variation)))
+    assert torch.equal(resumed.population, straight.population)
+    assert torch.equal(resumed.scores.nan_to_num(-7), straight.scores.nan_to_num(-7))
+    # The variation changed the run: SSNE alone gives another population.
+    assert not torch.equal(small_merl(None, learner).learn(3).population, straight.population)
+
+
+def test_only_the_share_of_children_is_varied_and_only_once_the_critic_trained():
+    calls = []
+
+    class Spy(Variation):
+        def vary(self, merl, children, first, second, first_fitness, second_fitness):
+            calls.append((merl.model._n_updates, len(children)))
+            return children
+
+    merl = small_merl(Spy(), learner="persistent", variation_share=0.25)
+    merl.learn(2)
+    # 10 members: 2 elites, 8 children (the migrant replaces the worst); a quarter of 8 is 2.
+    assert calls and all(n > 0 and k == 2 for n, k in calls)
+    ea = EAConfig(population_size=10, elites=2)
+    ea_only = MERL(
+        setup()[0], make_scenario("paper_flags", horizon=30), ea=ea, reward="none", variation=Spy()
+    )
+    calls.clear()
+    ea_only.learn(2)
+    assert calls == []  # no critic: nothing to guide the children
+
+
+def test_offspring_improvement_compares_every_operator_on_the_same_parents():
+    merl = small_merl()
+    merl.learn(2)
+    merl.evaluate_population()
+    rates = offspring_improvement(merl, pairs=16)
+    assert set(rates) == {"mutation", "ssne", "qfilter", "critic", "critic_parent"}
+    for r in rates.values():
+        assert 0.0 <= r["improved"] <= r["not_worse"] <= 1.0
+
+
+def test_a_bad_variation_names_the_choices():
+    with pytest.raises(ValueError, match="ea.variation='pderl' is invalid: must be one of 'ssne'"):
+        EAConfig(variation="pderl")
+    with pytest.raises(TypeError, match="not a Variation subclass"):
+        make_variation("erl_sb3.merl:MERL")
+    assert make_variation("ssne") is None and isinstance(make_variation("critic"), CriticSteps)
