@@ -69,7 +69,7 @@ def test_q_filtered_crossover_imitates_the_parent_the_critic_prefers():
     qf = QFilteredCrossover()
     obs = torch.as_tensor(merl.model.replay_buffer.observations[:256, 0])
     b_actions = greedy_actions(merl.evaluator, b, obs)
-    merl.distill = DistillConfig(steps=150, lr=0.05)
+    merl.distillation = DistillConfig(steps=150, lr=0.05)
     fa, fb = torch.ones(1), torch.zeros(1)  # a is fitter: the child starts as a
     child = qf.vary(merl, a.clone(), a, b, fa, fb)
     before = (greedy_actions(merl.evaluator, a, obs) == b_actions).float().mean()

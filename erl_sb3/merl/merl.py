@@ -110,7 +110,7 @@ class MERL:
         self.variation: Variation | None = make_variation(
             variation if variation is not None else self.ea.variation
         )
-        self.distill = distill_config(self.ea)
+        self.distillation = distill_config(self.ea)
         self.seed = seed if seed is not None else (model.seed or 0)
         self.device = model.device
         self.sim = MOPBSSimulator(self.scenario, device=self.device)

@@ -51,7 +51,7 @@ class Variation(abc.ABC):
 
 def sample_states(merl: MERL) -> tuple[torch.Tensor, torch.Tensor]:
     """(B, obs_dim) stored observations and (B, N) alive flags from the learner's replay buffer."""
-    data = merl.model.replay_buffer.sample(merl.distill.batch)
+    data = merl.model.replay_buffer.sample(merl.distillation.batch)
     return data.observations.to(merl.device), data.alive.to(merl.device).bool()
 
 
@@ -59,7 +59,7 @@ def fit(
     merl: MERL, start: torch.Tensor, obs: torch.Tensor, target: torch.Tensor, alive: torch.Tensor
 ) -> torch.Tensor:
     """``start`` distilled towards ``target`` with the run's settings, within ``ea.weight_limit``."""
-    out = distill(merl.evaluator, start, obs, target, alive, merl.distill)
+    out = distill(merl.evaluator, start, obs, target, alive, merl.distillation)
     return out.clamp(-merl.ea.weight_limit, merl.ea.weight_limit)
 
 
