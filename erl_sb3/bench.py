@@ -23,12 +23,13 @@ default, with the train config's ``threads=auto``).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import resource
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,20 @@ from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
 from erl_sb3.sim import MOPBSSimulator, make_scenario
 from erl_sb3.utils.cli import run_cli
+
+
+@contextlib.contextmanager
+def _threads(threads: Any) -> Iterator[None]:
+    """Run the block with torch's CPU threads set from a ``threads`` config value, then put the
+    process's own count back (the benchmarks after this one use it)."""
+    from erl_sb3.utils.runs import set_threads
+
+    before = torch.get_num_threads()
+    set_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _rss_mib() -> float:
@@ -185,15 +200,10 @@ def bench_generation(
     ``checkpoint_every`` generations."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
-    from erl_sb3.utils.runs import set_threads
 
     cfg = compose([f"device={device}", *overrides])
-    before = torch.get_num_threads()
-    set_threads(cfg["threads"] if threads is None else threads)
-    try:
+    with _threads(cfg["threads"] if threads is None else threads):
         return _generation_parts(build(cfg), cfg, generations)
-    finally:
-        torch.set_num_threads(before)
 
 
 def _generation_parts(merl: Any, cfg: dict[str, Any], generations: int) -> dict[str, Any]:
@@ -289,17 +299,16 @@ def bench_threads(repeats: int = 3) -> dict[str, Any]:
         MOPBSSimulator(make_scenario(cfg["scenario"])), model.q_net, make_reward("l1")
     )
     out: dict[str, Any] = {}
-    before = torch.get_num_threads()  # put back afterwards: the benchmarks after this one use it
     for threads in (resolve_threads("auto"), 2):
         times = {}
         for load in ("idle", "loaded"):
             busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load == "loaded" else None
             try:
                 time.sleep(0.5 if busy else 0.0)
-                torch.set_num_threads(threads)
-                times[f"eval {load}"] = _timed(evaluator, pop, cfg["ea"]["episodes"], repeats, collect=True)[
-                    0
-                ]
+                with _threads(threads):
+                    times[f"eval {load}"] = _timed(
+                        evaluator, pop, cfg["ea"]["episodes"], repeats, collect=True
+                    )[0]
                 times[f"generation {load}"] = bench_generation(3, threads=threads)["seconds_per_generation"]
             finally:
                 if busy is not None:
@@ -309,7 +318,6 @@ def bench_threads(repeats: int = 3) -> dict[str, Any]:
         out[name] = {k: round(v, 4) for k, v in times.items()}
         for part in ("eval", "generation"):
             out[name][f"{part} loaded/idle"] = round(times[f"{part} loaded"] / times[f"{part} idle"], 2)
-    torch.set_num_threads(before)
     return out
 
 
@@ -436,20 +444,16 @@ def bench_operators(
     from erl_sb3.config import compose
     from erl_sb3.merl.variation import offspring_improvement
     from erl_sb3.train import build
-    from erl_sb3.utils.runs import set_threads
 
     cfg = compose(list(overrides))
-    before = torch.get_num_threads()
-    set_threads(cfg["threads"] if threads is None else threads)
-    try:
-        merl, out = build(cfg), {}
+    out = {}
+    with _threads(cfg["threads"] if threads is None else threads):
+        merl = build(cfg)
         for g in at:
             merl.learn(g - merl.num_generations)
             merl.evaluate_population()  # the last generation's children
             out[f"generation {g}"] = offspring_improvement(merl, pairs, seed=g)
-        return out
-    finally:
-        torch.set_num_threads(before)
+    return out
 
 
 BENCHES = {

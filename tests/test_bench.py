@@ -53,6 +53,8 @@ def test_scaling_point_and_options():
     assert _parse(["eval", "threads=2"]) == (["eval"], {"device": "cpu", "threads": 2})
     with pytest.raises(ValueError, match="unknown benchmark or option 'evl'"):
         _parse(["evl"])
+    # The learning diagnostic runs only when named, not in a plain `python -m erl_sb3.bench`.
+    assert "operators" not in _parse([])[0] and _parse(["operators"])[0] == ["operators"]
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")

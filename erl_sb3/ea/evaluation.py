@@ -108,9 +108,8 @@ class PopulationEvaluator:
 
         trunk = layers("trunk", self.net.trunk)
         heads = [layers(f"heads.{j}", h) for j, h in enumerate(self.net.heads)]
-        if (
-            self.fused_heads
-        ):  # N linear heads -> one (k, hidden, N * out) product, then any Heading or Dueling
+        # N linear heads -> one (k, hidden, N * out) product, then any Heading or Dueling.
+        if self.fused_heads:
             fused = (torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))
             heads = [[fused, *heads[0][1:]]]
         return trunk, heads
