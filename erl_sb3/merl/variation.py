@@ -74,7 +74,7 @@ def towards_critic(merl: MERL, vectors: torch.Tensor) -> torch.Tensor:
 class QFilteredCrossover(Variation):
     """PDERL's Q-filtered distillation crossover (see the module docstring)."""
 
-    def vary(self, merl, children, first, second, first_fitness, second_fitness):  # noqa: D102
+    def vary(self, merl, children, first, second, first_fitness, second_fitness):
         obs, alive = sample_states(merl)
         actions = greedy_actions(merl.evaluator, torch.cat([first, second]), obs).view(
             2, len(first), *alive.shape
@@ -90,7 +90,7 @@ class QFilteredCrossover(Variation):
 class CriticSteps(Variation):
     """CEM-RL-style critic steps on SSNE children (see the module docstring)."""
 
-    def vary(self, merl, children, first, second, first_fitness, second_fitness):  # noqa: D102
+    def vary(self, merl, children, first, second, first_fitness, second_fitness):
         return towards_critic(merl, children)
 
 
