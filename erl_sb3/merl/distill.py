@@ -22,12 +22,13 @@ from erl_sb3.ea.evaluation import PopulationEvaluator
 
 @dataclasses.dataclass(frozen=True)
 class DistillConfig:
-    """How far and how hard a distillation moves a network (config keys ``ea.distill_*``)."""
+    """How far and how hard a distillation moves a network: the config keys ``ea.distill_*``,
+    whose defaults are :class:`erl_sb3.ea.EAConfig`'s."""
 
-    steps: int = 50  # Adam steps
-    lr: float = 0.01  # step size, as a share of each network's RMS weight
-    margin: float = 0.05  # the target action's required lead, as a share of the state's Q spread
-    batch: int = 256  # stored states the targets are set on
+    steps: int  # Adam steps
+    lr: float  # step size, as a share of each network's RMS weight
+    margin: float  # the target action's required lead, as a share of the state's Q spread
+    batch: int  # stored states the targets are set on
 
 
 def margin_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, margin: float) -> torch.Tensor:
