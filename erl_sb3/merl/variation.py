@@ -71,6 +71,13 @@ def towards_critic(merl: MERL, vectors: torch.Tensor) -> torch.Tensor:
     return fit(merl, vectors, obs, target, alive)
 
 
+def fitter_parent(
+    first: torch.Tensor, second: torch.Tensor, first_fitness: torch.Tensor, second_fitness: torch.Tensor
+) -> torch.Tensor:
+    """(n, D) row for row the fitter of two parents (the first on a tie)."""
+    return torch.where((second_fitness > first_fitness)[:, None].to(first.device), second, first)
+
+
 class QFilteredCrossover(Variation):
     """PDERL's Q-filtered distillation crossover (see the module docstring)."""
 
@@ -83,8 +90,7 @@ class QFilteredCrossover(Variation):
             critic = merl.model.q_net(obs).expand(len(first), -1, -1, -1)  # (n, B, N, A)
             q_first, q_second = (critic.gather(-1, a.unsqueeze(-1)).squeeze(-1) for a in actions)
         target = torch.where(q_second > q_first, actions[1], actions[0])
-        fitter = torch.where((second_fitness > first_fitness)[:, None].to(first.device), second, first)
-        return fit(merl, fitter, obs, target, alive)
+        return fit(merl, fitter_parent(first, second, first_fitness, second_fitness), obs, target, alive)
 
 
 class CriticSteps(Variation):
@@ -139,13 +145,16 @@ def offspring_improvement(merl: MERL, pairs: int = 200, seed: int = 0) -> dict[s
 
     gen = torch.Generator().manual_seed(seed)
     pop, ea = merl.population, merl.ea
-    known = ~merl.scores[:, 0].isnan()
-    fitness = torch.where(known, selection_fitness(merl.scores.nan_to_num(-1e9), ea), -torch.inf)
+    if bool(merl.scores[:, 0].isnan().any()):
+        raise ValueError(
+            "offspring_improvement needs an evaluated population: call merl.evaluate_population() first"
+        )
+    fitness = selection_fitness(merl.scores, ea)
     first = tournament_select(fitness, pairs, ea.tournament_size, gen)
     second = tournament_select(fitness, pairs, ea.tournament_size, gen)
     a, b = pop[first.to(pop.device)], pop[second.to(pop.device)]
     fa, fb = fitness[first], fitness[second]
-    fitter = torch.where((fb > fa)[:, None].to(pop.device), b, a)
+    fitter = fitter_parent(a, b, fa, fb)
     ssne = mutate(crossover(a, b, merl.rows, gen), ea, gen)
     children = {
         "mutation": mutate(fitter, ea, gen),
