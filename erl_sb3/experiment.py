@@ -76,7 +76,7 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
-PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps")
+PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "heldout")
 PRIMARY_TESTS = ("mannwhitney", "welch")
 
 
@@ -106,6 +106,11 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
     for key, ok, valid in checks:
         if not ok:
             raise ConfigError(f"primary.{key}={p.get(key)!r} is invalid: {valid}")
+    if p["metric"] == "heldout" and not cfg.get("evaluate"):
+        raise ConfigError(
+            "primary.metric='heldout' needs the held-out episodes it is measured on: "
+            "evaluate={scenario: ..., episodes: ..., seed: ...}"
+        )
     return p
 
 

@@ -159,8 +159,12 @@ def best_cell(exp_dir: Path, method: str, curves: dict[int, np.ndarray]) -> Path
     return None
 
 
-def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[str, Any], out: Path) -> None:
-    """Every cell's best policy on ``spec['episodes']`` held-out episodes, beside a random policy."""
+def heldout(
+    exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[str, Any], out: Path
+) -> dict[str, np.ndarray]:
+    """Every cell's best policy on ``spec['episodes']`` held-out episodes, beside a random policy:
+    the pooled table and histogram, ``heldout_seeds.csv`` (each cell's mean G) and, returned,
+    {method: its cells' mean held-out G, in seed order} (the ``heldout`` metric)."""
     from erl_sb3.dqn import MultiHeadDQN
     from erl_sb3.ea import PopulationEvaluator
     from erl_sb3.sim import MOPBSSimulator, make_scenario
@@ -171,15 +175,20 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
     # One batched simulation per method: its seeds share a network shape, but methods may not
     # (experiment=best compares linear heads with the paper's [64, 64] trunk).
     samples: dict[str, np.ndarray] = {}
+    per_cell: dict[str, np.ndarray] = {}
+    seed_rows = []
     for method, seeds in curves.items():
-        paths = [exp_dir / method / f"seed_{s}" / "best_policy.zip" for s in sorted(seeds)]
-        models = [MultiHeadDQN.load(p) for p in paths if p.exists()]
+        paths = {s: exp_dir / method / f"seed_{s}" / "best_policy.zip" for s in sorted(seeds)}
+        models = {s: MultiHeadDQN.load(p) for s, p in paths.items() if p.exists()}
         if models:
-            pop = torch.stack([m.parameters_to_vector() for m in models])
-            ev = PopulationEvaluator(sim, models[0].q_net).evaluate(
+            pop = torch.stack([m.parameters_to_vector() for m in models.values()])
+            ev = PopulationEvaluator(sim, next(iter(models.values())).q_net).evaluate(
                 pop, episodes, torch.Generator().manual_seed(seed)
             )
             samples[method] = ev.episode_fitness.numpy().ravel()
+            per_cell[method] = ev.episode_fitness.mean(1).numpy()
+            seed_rows += [{"method": method, "seed": s, "mean": float(g)}
+                          for s, g in zip(models, per_cell[method], strict=True)]  # fmt: skip
     rnd = _random_on_heldout(sim, episodes, seed)
     samples["random_policy"] = rnd
     rows = [{"method": m, "episodes": len(x), "mean": float(x.mean()), "std": float(x.std()),
@@ -197,6 +206,13 @@ def heldout(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[
     ax.legend()
     fig.tight_layout()
     atomic_save_figure(fig, out / "heldout.png")
+    if seed_rows:
+        _write_table(
+            seed_rows,
+            out / "heldout_seeds",
+            f"Mean held-out G of each cell's best policy ({episodes} episodes)",
+        )
+    return per_cell
 
 
 def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
@@ -332,9 +348,13 @@ def _markdown(rows: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
+def summary(
+    runs: Runs, cfg: dict[str, Any], out: Path, heldout_values: dict[str, np.ndarray] | None = None
+) -> str:
     """``summary.md``: the pre-registered test first (if the experiment declared one), then every other
-    comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV."""
+    comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV.
+    ``heldout_values`` are the cells' mean held-out G (:func:`heldout`), which ``metric=heldout`` tests
+    and which are otherwise compared as exploratory."""
     from erl_sb3.experiment import check_primary
 
     baseline = cfg.get("baseline", "ea_only")
@@ -350,7 +370,10 @@ def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
         lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
     if primary is not None:
         steps = primary["steps"]
-        missing = [m for m in [baseline, *primary["methods"]] if m not in runs]
+        values = (
+            heldout_values if primary["metric"] == "heldout" else per_seed(runs, primary["metric"], steps)
+        )
+        missing = [m for m in [baseline, *primary["methods"]] if m not in (values or {})]
         lines += ["## Pre-registered test", "",
                   f"Declared in the experiment config before the runs: {primary['metric']}"
                   + (f" at {steps:.3g} env steps" if steps else "")
@@ -359,7 +382,6 @@ def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
         if missing:
             lines += [f"Not computed: no runs of {missing}.", ""]
         else:
-            values = per_seed(runs, primary["metric"], steps)
             rows = comparison_table(
                 values, baseline, primary["methods"], primary["test"], primary["alternative"]
             )
@@ -375,6 +397,21 @@ def summary(runs: Runs, cfg: dict[str, Any], out: Path) -> str:
         rows = comparison_table(per_seed(runs, "final"), baseline, others, "mannwhitney", "two-sided")
         _write_table(rows, out / "comparisons", "exploratory comparisons")
         lines += [*_markdown(rows), ""]
+    held_others = [m for m in (heldout_values or {}) if m != baseline]
+    if (
+        heldout_values
+        and baseline in heldout_values
+        and held_others
+        and (primary or {}).get("metric") != "heldout"
+    ):
+        rows = comparison_table(heldout_values, baseline, held_others, "mannwhitney", "two-sided")
+        _write_table(rows, out / "heldout_comparisons", "exploratory comparisons of the mean held-out G")
+        lines += [
+            f"Mean held-out G of each cell's best policy against {baseline}, as above:",
+            "",
+            *_markdown(rows),
+            "",
+        ]
     budgets = budget_table(runs, budgets_of(runs, primary))
     _write_table(budgets, out / "budgets", "best G within each env-step budget")
     lines += ["## Best G within each env-step budget", "", *_markdown(budgets), ""]
@@ -415,7 +452,8 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     cfg = {**cfg, "unfinished": unfinished, "include_unfinished": include_unfinished}
     plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation")
     plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps")
-    summary(runs, cfg, out)
+    heldout_values = heldout(exp_dir, curves, cfg["evaluate"], out) if cfg.get("evaluate") else None
+    summary(runs, cfg, out, heldout_values)
     _write_table(
         final_table(runs, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"
     )
@@ -435,8 +473,6 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
             out / f"trajectory_{method}.png",
             0,
         )
-    if cfg.get("evaluate"):
-        heldout(exp_dir, curves, cfg["evaluate"], out)
     return out
 
 

@@ -124,6 +124,39 @@ def test_heldout_evaluation_beside_a_random_policy(tmp_path):
     assert (out / "heldout.png").exists()
 
 
+def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test(tmp_path):
+    evaluate = "evaluate={scenario: random, episodes: 6, seed: 99}"
+    methods = "methods={ea_only: {reward: none, scenario: random}, merl_l1: {reward: l1, scenario: random}}"
+    primary = "primary={metric: heldout, test: welch, alternative: greater}"
+    run_experiment(tiny_experiment(tmp_path, methods, evaluate, primary))
+    root = tmp_path / "paper"
+    out = report(root)
+    with open(out / "heldout_seeds.csv") as f:
+        cells = {(r["method"], int(r["seed"])): float(r["mean"]) for r in csv.DictReader(f)}
+    assert sorted(cells) == [("ea_only", 0), ("ea_only", 1), ("merl_l1", 0), ("merl_l1", 1)]
+    from erl_sb3.dqn import MultiHeadDQN
+    from erl_sb3.ea import PopulationEvaluator
+    from erl_sb3.sim import MOPBSSimulator, make_scenario
+
+    sim = MOPBSSimulator(make_scenario("random"))
+    for (method, seed), mean in cells.items():  # each cell alone meets the same held-out episodes
+        model = MultiHeadDQN.load(root / method / f"seed_{seed}" / "best_policy.zip")
+        ev = PopulationEvaluator(sim, model.q_net).evaluate(
+            model.parameters_to_vector()[None], 6, torch.Generator().manual_seed(99)
+        )
+        assert mean == pytest.approx(float(ev.episode_fitness.mean()))
+    with open(out / "primary.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    merl, ea = ([cells[m, s] for s in (0, 1)] for m in ("merl_l1", "ea_only"))
+    assert float(row["mean"]) == pytest.approx(np.mean(merl))
+    assert float(row["baseline_mean"]) == pytest.approx(np.mean(ea))
+    if np.var(merl) + np.var(ea) > 0:
+        assert float(row["p"]) == pytest.approx(
+            stats.ttest_ind(merl, ea, equal_var=False, alternative="greater").pvalue
+        )
+    assert "heldout" in (out / "summary.md").read_text()
+
+
 def test_heldout_evaluation_of_methods_with_different_networks(tmp_path):
     methods = ("methods={small: {reward: none, scenario: random}, "
                "linear: {reward: none, scenario: random, dqn.net_arch: [], dqn.heading: true}}")  # fmt: skip

@@ -91,6 +91,7 @@ def test_primary_parsing_fills_defaults_and_refuses_bad_values():
         ("primary={metric: final, alpha: 1.5}", "primary.alpha=1.5 is invalid"),
         ("primary={metric: final, test: ttest}", "primary.test='ttest' is invalid"),
         ("primary={metric: final, tails: 1}", "unknown key 'tails' in primary"),
+        ("primary={metric: heldout}", "primary.metric='heldout' needs the held-out episodes"),
     ]:
         with pytest.raises((ConfigError, KeyError), match=re.escape(message)):
             load_experiment(["experiment=budget", bad])
