@@ -16,6 +16,7 @@ from scipy import stats
 
 from erl_sb3.experiment import load_experiment, main, make_cells, run_experiment, seeds_of
 from erl_sb3.report import final_table, load_curves, load_runs, report
+from erl_sb3.utils.config_files import config_dir
 from erl_sb3.utils.io import read_metrics
 from erl_sb3.utils.runs import METRICS
 
@@ -168,6 +169,13 @@ def test_heldout_evaluation_of_methods_with_different_networks(tmp_path):
         rows = {r["method"]: r for r in csv.DictReader(f)}
     assert set(rows) == {"small", "linear", "random_policy"}
     assert int(rows["small"]["episodes"]) == int(rows["linear"]["episodes"]) == 10
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in config_dir().joinpath("experiment").glob("*.yaml")))
+def test_every_shipped_experiment_builds_valid_cells(name, tmp_path):
+    # One seed: a method's cells differ only in it. make_cells composes and validates each.
+    cfg = load_experiment([f"experiment={name}", f"runs_dir={tmp_path}", "workers=1", "seeds=[0]"])
+    assert [c.method for c in make_cells(cfg)] == list(cfg["methods"])
 
 
 def test_bad_experiment_configs(tmp_path, capsys):
