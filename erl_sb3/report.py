@@ -16,7 +16,8 @@ Reads the cells' ``metrics.csv`` (no training), and writes into ``<experiment>/r
   G within fixed env-step budgets (``budgets.csv``) and the migrants' fates (``migrant_fates.csv``);
 * ``trajectory_<method>.png``: each method's best policy (over its seeds), as in Figs. 6-8;
 * with ``evaluate`` in the experiment config: ``heldout.md`` / ``.csv`` and ``heldout.png``, the G
-  distribution of every best policy on held-out episodes beside a uniform random policy.
+  distribution of every best policy on held-out episodes beside a uniform random policy, and
+  ``heldout_seeds.csv``, each cell's mean there (the ``heldout`` metric of the pre-registered test).
 
 "Best G" at a generation is the best fitness seen so far in that run.
 """
