@@ -13,7 +13,9 @@ Reads the cells' ``metrics.csv`` (no training), and writes into ``<experiment>/r
 * ``summary.md``: the experiment's pre-registered test first (``primary`` in its config;
   ``primary.csv``), then every other comparison, labelled exploratory (``comparisons.csv``: mean
   difference with Welch's CI, P(X > Y) with a bootstrap CI, Mann-Whitney p, Holm-adjusted), the best
-  G within fixed env-step budgets (``budgets.csv``) and the migrants' fates (``migrant_fates.csv``);
+  G within fixed env-step budgets (``budgets.csv``), the env steps each method took to reach the
+  baseline's final G, paired by seed (``steps_to_baseline.csv``), and the migrants' fates
+  (``migrant_fates.csv``);
 * ``trajectory_<method>.png``: each method's best policy (over its seeds), as in Figs. 6-8;
 * with ``evaluate`` in the experiment config: ``heldout.md`` / ``.csv`` and ``heldout.png``, the G
   distribution of every best policy on held-out episodes beside a uniform random policy, and
@@ -45,6 +47,7 @@ from erl_sb3.utils.io import (
     g_at_steps,
     pyplot,
     read_metrics,
+    steps_to_reach,
 )
 from erl_sb3.utils.stats import (
     BOOTSTRAP_RESAMPLES,
@@ -328,6 +331,23 @@ def comparison_table(
     return rows
 
 
+def steps_to_baseline(runs: Runs, baseline: str) -> list[dict[str, Any]]:
+    """Per method, paired with the baseline's run of the same seed: the env steps it took to reach
+    that run's final best G, as a share of what the baseline spent (inf: never). The median over
+    seeds is issue 18's stretch measure (MERL at EA-only's final G in at most half its env steps)."""
+    rows = []
+    for method, seeds in runs.items():
+        pairs = sorted(set(seeds) & set(runs.get(baseline, {})))
+        if method == baseline or not pairs:
+            continue
+        base = [runs[baseline][s] for s in pairs]
+        share = np.array([steps_to_reach(seeds[s], best_so_far(b)[-1]) / final_env_steps(b)
+                          for s, b in zip(pairs, base, strict=True)])  # fmt: skip
+        rows.append({"method": method, "pairs": len(pairs), "median_share": float(np.median(share)),
+                     "within_half": int((share <= 0.5).sum()), "never": int(np.isinf(share).sum())})  # fmt: skip
+    return rows
+
+
 def migrant_fates(runs: Runs) -> list[dict[str, Any]]:
     """Per method, over its seeds: how often a migrant was judged, and how often it became an elite,
     a parent (selected) or was discarded (ERL's bookkeeping)."""
@@ -416,6 +436,12 @@ def summary(
     budgets = budget_table(runs, budgets_of(runs, primary))
     _write_table(budgets, out / "budgets", "best G within each env-step budget")
     lines += ["## Best G within each env-step budget", "", *_markdown(budgets), ""]
+    reach = steps_to_baseline(runs, baseline)
+    if reach:
+        _write_table(reach, out / "steps_to_baseline", f"env steps to reach {baseline}'s final best G")
+        lines += [f"## Env steps to reach {baseline}'s final best G (exploratory)", "",
+                  f"Each seed paired with {baseline}'s run of the same seed; the share is of what that run spent "
+                  "(inf: never reached).", "", *_markdown(reach), ""]  # fmt: skip
     fates = migrant_fates(runs)
     if fates:
         _write_table(fates, out / "migrant_fates", "migrant fates")

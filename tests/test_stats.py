@@ -12,7 +12,7 @@ from scipy import stats
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
 from erl_sb3.report import report, step_grid_curves
-from erl_sb3.utils.io import g_at_steps
+from erl_sb3.utils.io import g_at_steps, read_metrics, steps_to_reach
 from erl_sb3.utils.runs import METRICS
 from erl_sb3.utils.stats import (
     holm,
@@ -145,3 +145,11 @@ def test_report_states_the_pre_registered_test_first(tmp_path):
     assert float(budgets[("2e+03", "merl")]["mean"]) == 2.0  # the largest budget every run reaches
     assert budgets[("2e+03", "merl")]["runs_reaching"] == "6"
     assert (out / "env_step_curves.png").read_bytes()[:4] == b"\x89PNG"
+    # MERL reaches EA-only's final G at 3000 env steps (1.5x EA-only's 2000), or at 1000 on seed 3,
+    # where EA-only ends at 2 (0.5x).
+    with open(out / "steps_to_baseline.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert (row["method"], row["pairs"], row["within_half"], row["never"]) == ("merl", "6", "1", "0")
+    assert float(row["median_share"]) == 1.5
+    rows = read_metrics(tmp_path / "merl" / "seed_0" / "metrics.csv")
+    assert steps_to_reach(rows, 2.0) == 1000.0 and steps_to_reach(rows, 99.0) == float("inf")

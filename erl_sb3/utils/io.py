@@ -129,6 +129,12 @@ def g_at_steps(rows: list[dict[str, str]], steps: float) -> float:
     return float(best_so_far(rows)[i - 1]) if i > 0 else float("nan")
 
 
+def steps_to_reach(rows: list[dict[str, str]], g: float) -> float:
+    """The env steps at which a run's best G first reached ``g`` (inf if it never did)."""
+    reached = best_so_far(rows) >= g
+    return float(rows[int(reached.argmax())]["env_steps"]) if reached.any() else float("inf")
+
+
 CURVE_SCORES = {
     "final": lambda curve: curve[-1],  # the best G reached
     "mean": lambda curve: curve.mean(),  # the normalized area under the learning curve
