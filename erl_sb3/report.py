@@ -334,10 +334,12 @@ def comparison_table(
 def steps_to_baseline(runs: Runs, baseline: str) -> list[dict[str, Any]]:
     """Per method, paired with the baseline's run of the same seed: the env steps it took to reach
     that run's final best G, as a share of what the baseline spent (inf: never). The median over
-    seeds is issue 18's stretch measure (MERL at EA-only's final G in at most half its env steps)."""
+    seeds is issue 18's stretch measure (MERL at EA-only's final G in at most half its env steps).
+    Baseline runs that recorded no env steps (metrics without costs) are left out."""
     rows = []
+    spent = {s: r for s, r in runs.get(baseline, {}).items() if final_env_steps(r) > 0}
     for method, seeds in runs.items():
-        pairs = sorted(set(seeds) & set(runs.get(baseline, {})))
+        pairs = sorted(set(seeds) & set(spent))
         if method == baseline or not pairs:
             continue
         base = [runs[baseline][s] for s in pairs]
