@@ -183,7 +183,7 @@ def heldout(
     seed_rows = []
     for method, seeds in curves.items():
         paths = {s: exp_dir / method / f"seed_{s}" / "best_policy.zip" for s in sorted(seeds)}
-        models = {s: MultiHeadDQN.load(p) for s, p in paths.items() if p.exists()}
+        models = {s: MultiHeadDQN.load(p) for s, p in paths.items() if p.exists()}  # cells with a policy
         if models:
             pop = torch.stack([m.parameters_to_vector() for m in models.values()])
             ev = PopulationEvaluator(sim, next(iter(models.values())).q_net).evaluate(
@@ -333,8 +333,8 @@ def comparison_table(
 
 def steps_to_baseline(runs: Runs, baseline: str) -> list[dict[str, Any]]:
     """Per method, paired with the baseline's run of the same seed: the env steps it took to reach
-    that run's final best G, as a share of what the baseline spent (inf: never). The median over
-    seeds is issue 18's stretch measure (MERL at EA-only's final G in at most half its env steps).
+    that run's final best G, as a share of what the baseline spent (inf: never). Its median is a
+    speed-up measure: at most 0.5 means the baseline's result at half its cost or less.
     Baseline runs that recorded no env steps (metrics without costs) are left out."""
     rows = []
     spent = {s: r for s, r in runs.get(baseline, {}).items() if final_env_steps(r) > 0}
@@ -342,9 +342,8 @@ def steps_to_baseline(runs: Runs, baseline: str) -> list[dict[str, Any]]:
         pairs = sorted(set(seeds) & set(spent))
         if method == baseline or not pairs:
             continue
-        base = [runs[baseline][s] for s in pairs]
-        share = np.array([steps_to_reach(seeds[s], best_so_far(b)[-1]) / final_env_steps(b)
-                          for s, b in zip(pairs, base, strict=True)])  # fmt: skip
+        share = np.array([steps_to_reach(seeds[s], best_so_far(spent[s])[-1]) / final_env_steps(spent[s])
+                          for s in pairs])  # fmt: skip
         rows.append({"method": method, "pairs": len(pairs), "median_share": float(np.median(share)),
                      "within_half": int((share <= 0.5).sum()), "never": int(np.isinf(share).sum())})  # fmt: skip
     return rows
@@ -421,12 +420,7 @@ def summary(
         _write_table(rows, out / "comparisons", "exploratory comparisons")
         lines += [*_markdown(rows), ""]
     held_others = [m for m in (heldout_values or {}) if m != baseline]
-    if (
-        heldout_values
-        and baseline in heldout_values
-        and held_others
-        and (primary or {}).get("metric") != "heldout"
-    ):
+    if baseline in (heldout_values or {}) and held_others and (primary or {}).get("metric") != "heldout":
         rows = comparison_table(heldout_values, baseline, held_others, "mannwhitney", "two-sided")
         _write_table(rows, out / "heldout_comparisons", "exploratory comparisons of the mean held-out G")
         lines += [

@@ -151,10 +151,6 @@ def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test
     merl, ea = ([cells[m, s] for s in (0, 1)] for m in ("merl_l1", "ea_only"))
     assert float(row["mean"]) == pytest.approx(np.mean(merl))
     assert float(row["baseline_mean"]) == pytest.approx(np.mean(ea))
-    if np.var(merl) + np.var(ea) > 0:
-        assert float(row["p"]) == pytest.approx(
-            stats.ttest_ind(merl, ea, equal_var=False, alternative="greater").pvalue
-        )
     assert "heldout" in (out / "summary.md").read_text()
 
 

@@ -11,7 +11,7 @@ from scipy import stats
 
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
-from erl_sb3.report import report, step_grid_curves
+from erl_sb3.report import load_runs, report, step_grid_curves, summary
 from erl_sb3.utils.io import g_at_steps, read_metrics, steps_to_reach
 from erl_sb3.utils.runs import METRICS
 from erl_sb3.utils.stats import (
@@ -153,3 +153,29 @@ def test_report_states_the_pre_registered_test_first(tmp_path):
     assert float(row["median_share"]) == 1.5
     rows = read_metrics(tmp_path / "merl" / "seed_0" / "metrics.csv")
     assert steps_to_reach(rows, 2.0) == 1000.0 and steps_to_reach(rows, 99.0) == float("inf")
+
+
+def test_a_heldout_primary_test_runs_on_the_held_out_means_not_on_training(tmp_path):
+    for seed in range(4):  # in training MERL is ahead on every seed
+        write_cell(tmp_path, "ea_only", seed, [1000, 2000], [1.0, 3.0], ["", ""])
+        write_cell(tmp_path, "merl", seed, [1000, 2000], [1.0, 7.0], ["", ""])
+    cfg = {"name": "fixture", "baseline": "ea_only", "methods": {"ea_only": {}, "merl": {}},
+           "evaluate": {"scenario": "random", "episodes": 5, "seed": 1},
+           "primary": {"metric": "heldout", "test": "mannwhitney", "alternative": "greater"}}  # fmt: skip
+    held = {"ea_only": np.array([5.0, 6.0, 5.5, 6.5]), "merl": np.array([4.0, 6.2, 5.0, 4.5])}
+    out = tmp_path / "report"
+    out.mkdir()
+    text = summary(load_runs(tmp_path), cfg, out, held)
+    with open(out / "primary.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert float(row["mean"]) == pytest.approx(held["merl"].mean())
+    assert float(row["p"]) == pytest.approx(
+        stats.mannwhitneyu(held["merl"], held["ea_only"], alternative="greater").pvalue
+    )
+    assert row["significant"] == "False" and "heldout" in text
+    assert not (out / "heldout_comparisons.csv").exists()  # the test itself is the held-out comparison
+    # Without a held-out primary test, the same means are compared as exploratory (two-sided).
+    summary(load_runs(tmp_path), {**cfg, "primary": None}, out, held)
+    with open(out / "heldout_comparisons.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert float(row["p"]) == pytest.approx(stats.mannwhitneyu(held["merl"], held["ea_only"]).pvalue)
