@@ -142,7 +142,7 @@ def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseS
         return JournalStorage(JournalFileBackend(str(study_dir / "journal.log")))
     if url is None:
         url = f"sqlite:///{study_dir / 'study.db'}"
-    from sqlalchemy.exc import IntegrityError, OperationalError
+    from sqlalchemy.exc import IntegrityError, OperationalError, ProgrammingError
 
     engine = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else None
     for attempt in range(10):
@@ -154,8 +154,10 @@ def make_storage(tune: dict[str, Any], study_dir: Path) -> optuna.storages.BaseS
                 grace_period=tune["grace_period"],
                 heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=tune["max_retry"]),
             )
-        except (IntegrityError, OperationalError):
+        except (IntegrityError, OperationalError, ProgrammingError):
             # Workers started together race to create the schema: the loser retries and finds it.
+            # PostgreSQL reports the lost race as DuplicateTable, a ProgrammingError; a real one
+            # is raised after the last attempt.
             if attempt == 9:
                 raise
             time.sleep(0.5 + attempt * 0.5)
