@@ -3,7 +3,10 @@
 
 ``configs/<entry>.yaml`` is the base (``train.yaml`` for training); ``config=<file>`` (anywhere on
 the line) replaces it with a whole resolved config. Its group keys (``reward``, ``scenario``) name
-an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them. Values and files are
+an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them. A preset key
+(``learner``) names an option file whose keys (``ea.*``, ``dqn.*``) are set over the base's values,
+before the command line's ``a.b=value`` overrides; a ``config=<file>`` has its presets applied
+already, so only a preset given on the command line is applied over it. Values and files are
 parsed by OmegaConf (YAML 1.2 numbers: ``3e-4`` is a float), and ``${a.b}`` interpolations are
 resolved once everything is composed. An unknown key, a value whose type does not match the
 default's, or a missing group option is an error that names the key and what would be valid.
@@ -30,6 +33,8 @@ from erl_sb3.utils.config_files import (
 )
 
 GROUPS = ("reward", "scenario")
+#: Keys that name a preset: an option file ``configs/<key>/<option>.yaml`` of other keys' values.
+PRESETS = ("learner",)
 
 
 class ConfigError(ValueError):
@@ -82,6 +87,29 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
             # A plugin without a config file: its declared defaults, so each is settable and shown.
             return {"name": option, **{k: p.default for k, p in load_reward_class(option).params.items()}}
     return _load(config_path(group, option), group)
+
+
+def apply_preset(cfg: dict[str, Any], preset: str, option: Any) -> None:
+    """Set in ``cfg`` every key that ``preset=option`` gives (``configs/<preset>/<option>.yaml`` or a
+    YAML file). Each must be a key of the base with its type; a group or preset key is refused."""
+    if not isinstance(option, str):
+        raise ConfigError(
+            f"{preset}={option!r} is invalid: give one of {config_options(preset)} or a YAML file"
+        )
+    path = Path(option) if option.endswith((".yaml", ".yml")) else None
+    try:
+        values = dotted_items(_load(path or config_path(preset, option)))
+    except ValueError as e:
+        raise ConfigError(str(e)) from e
+    for key, value in values.items():
+        if key.split(".")[0] in (*GROUPS, *PRESETS):
+            raise ConfigError(
+                f"{preset}={option}: a {preset} option cannot set {key!r} (select it on its own)"
+            )
+        try:
+            set_key(cfg, key, value)
+        except (ConfigError, KeyError) as e:
+            raise ConfigError(f"{preset}={option}: {e}") from e
 
 
 def check_integer(name: str, value: Any, low: int) -> int:
@@ -196,6 +224,8 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
     base, overrides = _split(list(overrides), entry)
     cfg = _load(base)
     required = set(dotted_items({k: v for k, v in cfg.items() if k not in GROUPS}))
+    # A whole config (config=<file>) has its presets applied already; the base's are applied now.
+    presets = {} if base != config_dir() / f"{entry}.yaml" else {k: cfg[k] for k in PRESETS if k in cfg}
     pending: list[tuple[str, str, Any]] = []  # (how: "=", "+", "++" or "~", key, value)
     for item in overrides:
         if item.startswith("~"):
@@ -218,11 +248,16 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
                 plugin = " or module:Class" if key == "reward" else ""
                 raise ConfigError(f"{key}={raw} is empty: give one of {options}, a YAML file{plugin}")
             cfg[key] = value  # selected now, loaded below, before dotted overrides
+        elif key in PRESETS and how == "=" and key in cfg:
+            cfg[key] = presets[key] = value  # applied below, before dotted overrides
         else:
             pending.append((how, key, value))
     for group in GROUPS:
         if cfg.get(group) is not None:
             cfg[group] = load_group(group, cfg[group])
+    for preset, option in presets.items():
+        if option is not None:
+            apply_preset(cfg, preset, option)
     interpolated: dict[str, Any] = {}  # key -> the default its resolved value must match
     for how, key, value in pending:
         if how == "~":
@@ -245,6 +280,7 @@ def to_yaml(cfg: Mapping[str, Any]) -> str:
 
 __all__ = [
     "GROUPS",
+    "PRESETS",
     "ConfigError",
     "check_integer",
     "check_keys",

@@ -20,7 +20,16 @@ from typing import Any
 import yaml
 from stable_baselines3.common.utils import set_random_seed
 
-from erl_sb3.config import GROUPS, ConfigError, check_integer, check_keys, compose, dotted_items, to_yaml
+from erl_sb3.config import (
+    GROUPS,
+    PRESETS,
+    ConfigError,
+    check_integer,
+    check_keys,
+    compose,
+    dotted_items,
+    to_yaml,
+)
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
@@ -220,7 +229,7 @@ def _run(cfg: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(__doc__, argv, _parse, _run, options=lambda: config_help("train", GROUPS))
+    return run_cli(__doc__, argv, _parse, _run, options=lambda: config_help("train", (*GROUPS, *PRESETS)))
 
 
 if __name__ == "__main__":

@@ -71,7 +71,7 @@ def test_a_typo_in_a_tune_key_gets_a_did_you_mean():
 @pytest.mark.parametrize(
     "command, listed",
     [
-        ("train", ["population_size: 2000", "reward=<option>:", "paper_flags", "l1"]),
+        ("train", ["population_size: 2000", "reward=<option>:", "paper_flags", "l1", "learner=<option>: critic"]),
         ("tune", ["n_trials: 40", "space=<option>:", "quality"]),
         ("experiment", ["experiment=<option>:", "budget", "seeds"]),
         ("bench", ["benchmarks: buffer, eval"]),
@@ -84,3 +84,46 @@ def test_help_lists_keys_groups_and_options(command, listed, capsys):
     assert importlib.import_module(f"erl_sb3.{command}").main(["--help"]) == 0
     out = capsys.readouterr().out
     assert all(item in out for item in listed), out
+
+
+def test_a_learner_preset_sets_its_keys_before_the_overrides():
+    critic = compose(["learner=critic"])
+    assert critic["learner"] == "critic"
+    assert critic["ea"]["variation"] == "qfilter" and critic["dqn"]["dueling"] is True
+    assert compose([])["ea"]["variation"] == "ssne"  # learner: null keeps train.yaml's values
+    # A key=value override wins wherever it stands on the line.
+    assert compose(["dqn.replay_ratio=0.1", "learner=critic"])["dqn"]["replay_ratio"] == 0.1
+    assert compose(["learner=critic", "dqn.replay_ratio=0.1"])["dqn"]["replay_ratio"] == 0.1
+
+
+def test_a_bad_learner_preset_names_the_option_and_the_key(tmp_path):
+    with pytest.raises(ConfigError, match=r"unknown learner 'critc'.*Did you mean \['critic'\]"):
+        compose(["learner=critc"])
+    (tmp_path / "typo.yaml").write_text("dqn: {duelling: true}\n")
+    with pytest.raises(ConfigError, match=r"learner=.*typo.yaml: unknown key 'dqn.duelling'.*'dqn.dueling'"):
+        compose([f"learner={tmp_path / 'typo.yaml'}"])
+    (tmp_path / "typed.yaml").write_text("dqn: {dueling: 1}\n")
+    with pytest.raises(ConfigError, match="dqn.dueling=1 has the wrong type"):
+        compose([f"learner={tmp_path / 'typed.yaml'}"])
+    (tmp_path / "group.yaml").write_text("reward: {name: l2}\n")
+    with pytest.raises(ConfigError, match="cannot set 'reward.name'"):
+        compose([f"learner={tmp_path / 'group.yaml'}"])
+    with pytest.raises(ConfigError, match="learner=3 is invalid: give one of \\['critic'\\]"):
+        compose(["learner=3"])
+
+
+def test_a_whole_config_file_keeps_its_values_under_its_learner_preset(tmp_path):
+    saved = compose(["learner=critic", "dqn.replay_ratio=0.1"])  # what a run's config.yaml holds
+    (tmp_path / "run.yaml").write_text(__import__("yaml").safe_dump(saved))
+    assert compose([f"config={tmp_path / 'run.yaml'}"]) == saved  # the preset is not applied again
+    again = compose([f"config={tmp_path / 'run.yaml'}", "learner=critic"])  # given on the line: applied
+    assert again["dqn"]["replay_ratio"] == 0.005
+
+
+def test_the_critic_preset_is_the_arm_measured_on_the_default_configuration():
+    from erl_sb3.experiment import load_experiment, make_cells
+
+    cells = make_cells(load_experiment(["experiment=default_critic", "seeds=[0]"]))
+    measured = compose(next(c for c in cells if c.method == "merl_critic_qfilter").overrides)
+    preset = compose(["learner=critic"])
+    assert (preset["ea"], preset["dqn"]) == (measured["ea"], measured["dqn"])

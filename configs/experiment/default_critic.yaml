@@ -3,7 +3,7 @@
 # generation of about 1-2e5 env steps: a replay ratio of 0.005 (about 500-900 TD steps a
 # generation, as on critic) and qfilter on a twentieth of the children (95, as on critic). Against
 # EA-only at the same defaults. The test and the rule for the defaults were declared before any cell
-# ran (docs/results.md, session 12).
+# ran (docs/results.md, session 12). Result: the test failed (6.60 against 7.00), so the defaults stay.
 name: default_critic
 seeds: 10
 generations: 100
