@@ -71,7 +71,10 @@ def test_a_typo_in_a_tune_key_gets_a_did_you_mean():
 @pytest.mark.parametrize(
     "command, listed",
     [
-        ("train", ["population_size: 2000", "reward=<option>:", "paper_flags", "l1", "learner=<option>: critic"]),
+        (
+            "train",
+            ["population_size: 2000", "reward=<option>:", "paper_flags", "l1", "learner=<option>: critic"],
+        ),
         ("tune", ["n_trials: 40", "space=<option>:", "quality"]),
         ("experiment", ["experiment=<option>:", "budget", "seeds"]),
         ("bench", ["benchmarks: buffer, eval"]),
