@@ -58,10 +58,19 @@ def test_same_seed_same_metrics(tmp_path):
     assert a != c
 
 
-@pytest.mark.parametrize("learner", ["clone", "persistent"])
+@pytest.mark.parametrize(
+    "learner",
+    [
+        ["ea.rl_learner=clone"],
+        ["ea.rl_learner=persistent"],
+        # A preset with an override of one of its keys: the resumed run keeps the override.
+        ["learner=critic", "reward=events", "ea.variation_share=0.5"],
+    ],
+    ids=["clone", "persistent", "critic_preset"],
+)
 def test_resume_gives_the_uninterrupted_metrics(tmp_path, learner):
-    straight = metrics(run(tmp_path, "straight", "generations=4", f"ea.rl_learner={learner}"))
-    half = run(tmp_path, "half", "generations=2", f"ea.rl_learner={learner}")
+    straight = metrics(run(tmp_path, "straight", "generations=4", *learner))
+    half = run(tmp_path, "half", "generations=2", *learner)
     assert len(metrics(half)) == 2
     assert main([f"resume={half}", "generations=4"]) == 0
     assert metrics(half) == straight
