@@ -76,7 +76,9 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
     if isinstance(option, Mapping):
         return dict(option)
     if not isinstance(option, str):
-        raise ConfigError(f"{group}={option!r} is invalid: give the name of a {group} option")
+        raise ConfigError(
+            f"{group}={option!r} is invalid: give one of the {group} options {config_options(group)} or a YAML file"
+        )
     if option.endswith((".yaml", ".yml")):
         return _load(Path(option), group)
     if group == "reward":
@@ -90,15 +92,10 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
 
 
 def apply_preset(cfg: dict[str, Any], preset: str, option: Any) -> None:
-    """Set in ``cfg`` every key that ``preset=option`` gives (``configs/<preset>/<option>.yaml`` or a
-    YAML file). Each must be a key of the base with its type; a group or preset key is refused."""
-    if not isinstance(option, str):
-        raise ConfigError(
-            f"{preset}={option!r} is invalid: give one of {config_options(preset)} or a YAML file"
-        )
-    path = Path(option) if option.endswith((".yaml", ".yml")) else None
+    """Set in ``cfg`` every key that ``preset=option`` gives (an option file, as :func:`load_group`
+    finds it). Each must be a key of the base with its type; a group or preset key is refused."""
     try:
-        values = dotted_items(_load(path or config_path(preset, option)))
+        values = dotted_items(load_group(preset, option))
     except ValueError as e:
         raise ConfigError(str(e)) from e
     for key, value in values.items():

@@ -111,7 +111,9 @@ def test_a_bad_learner_preset_names_the_option_and_the_key(tmp_path):
     (tmp_path / "group.yaml").write_text("reward: {name: l2}\n")
     with pytest.raises(ConfigError, match="cannot set 'reward.name'"):
         compose([f"learner={tmp_path / 'group.yaml'}"])
-    with pytest.raises(ConfigError, match="learner=3 is invalid: give one of \\['critic'\\]"):
+    with pytest.raises(
+        ConfigError, match=r"learner=3 is invalid: give one of the learner options \['critic'\]"
+    ):
         compose(["learner=3"])
 
 
