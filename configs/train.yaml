@@ -1,4 +1,4 @@
-# MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>.
+# MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>; preset: learner=<configs/learner/*>.
 reward: l1
 scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
 learner: null         # a preset of the ea/dqn learner keys below, set before key=value overrides: critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values: the paper's Algorithm 1 learner)

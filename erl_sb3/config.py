@@ -4,7 +4,8 @@
 ``configs/<entry>.yaml`` is the base (``train.yaml`` for training); ``config=<file>`` (anywhere on
 the line) replaces it with a whole resolved config. Its group keys (``reward``, ``scenario``) name
 an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them. A preset key
-(``learner``) names an option file whose keys (``ea.*``, ``dqn.*``) are set over the base's values,
+(``learner``) names an option file whose keys (any but group and preset keys; ``learner=critic``
+sets ``ea.*`` and ``dqn.*`` ones) are set over the base's values,
 before the command line's ``a.b=value`` overrides; a ``config=<file>`` has its presets applied
 already, so only a preset given on the command line is applied over it. Values and files are
 parsed by OmegaConf (YAML 1.2 numbers: ``3e-4`` is a float), and ``${a.b}`` interpolations are
