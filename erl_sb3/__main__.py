@@ -1,7 +1,7 @@
 """``erl-sb3 <command> [key=value ...]`` (or ``python -m erl_sb3 <command>``): one entry point for
 every command; ``python -m erl_sb3.<command>`` runs the same one.
 
-Commands: train, evaluate, tune, experiment, report, bench, rewards.
+Commands: train, evaluate, tune, experiment, report, bench, rewards, convert.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ COMMANDS = {
     "report": "erl_sb3.report",
     "bench": "erl_sb3.bench",
     "rewards": "erl_sb3.rewards.__main__",
+    "convert": "erl_sb3.convert",
 }
 
 

@@ -14,8 +14,9 @@ from typing import Any
 import torch
 
 from erl_sb3.config import check_integer, compose, to_yaml
-from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.dqn.weights import load_policy, zip_settings
 from erl_sb3.ea import PopulationEvaluator
+from erl_sb3.envs import MOPBSEnv
 from erl_sb3.sim import MOPBSSimulator, make_scenario
 from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.runs import draw_policy, resolve_device
@@ -36,11 +37,10 @@ def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
         check_integer(key, cfg[key], low)
     device = resolve_device(cfg["device"])
     path = policy_path(target)
-    model = MultiHeadDQN.load(path, device=device)
-    scenario_spec = (
-        cfg["scenario"] if cfg["scenario"] is not None else getattr(model, "mopbs_scenario", "paper")
-    )
-    scenario = make_scenario(scenario_spec)
+    # The zip's own scenario gives the network's spaces; the one evaluated on may differ.
+    own = zip_settings(path).get("mopbs_scenario", cfg["scenario"] or "paper")
+    model = load_policy(path, env=MOPBSEnv(scenario=own), device=device)
+    scenario = make_scenario(cfg["scenario"] if cfg["scenario"] is not None else own)
     obs_dim = model.observation_space.shape[0]
     if scenario.obs_dim != obs_dim or scenario.n_agents != len(model.action_space.nvec):
         raise ValueError(

@@ -240,7 +240,7 @@ def check_cells(cfg: dict[str, Any], cells: list[Cell]) -> list[Cell]:
 def plan_cell(cell: Cell) -> str:
     """What running the cell will do: ``skipped`` (done), ``resumed`` (stopped, with a checkpoint)
     or ``ran`` (from the start: new, or stopped before its first checkpoint, or RL-only)."""
-    from erl_sb3.utils.runs import CHECKPOINT
+    from erl_sb3.merl.checkpoint import CHECKPOINT
 
     status = cell_status(cell)
     if status == "done":

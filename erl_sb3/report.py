@@ -169,7 +169,7 @@ def heldout(
     """Every cell's best policy on ``spec['episodes']`` held-out episodes, beside a random policy:
     the pooled table and histogram, ``heldout_seeds.csv`` (each cell's mean G) and, returned,
     {method: its cells' mean held-out G, in seed order} (the ``heldout`` metric)."""
-    from erl_sb3.dqn import MultiHeadDQN
+    from erl_sb3.dqn.weights import load_policy
     from erl_sb3.ea import PopulationEvaluator
     from erl_sb3.sim import MOPBSSimulator, make_scenario
 
@@ -183,7 +183,7 @@ def heldout(
     seed_rows = []
     for method, seeds in curves.items():
         paths = {s: exp_dir / method / f"seed_{s}" / "best_policy.zip" for s in sorted(seeds)}
-        models = {s: MultiHeadDQN.load(p) for s, p in paths.items() if p.exists()}  # cells with a policy
+        models = {s: load_policy(p) for s, p in paths.items() if p.exists()}  # cells with a policy
         if models:
             pop = torch.stack([m.parameters_to_vector() for m in models.values()])
             ev = PopulationEvaluator(sim, next(iter(models.values())).q_net).evaluate(
@@ -480,7 +480,7 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     _write_table(
         final_table(runs, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"
     )
-    from erl_sb3.dqn import MultiHeadDQN
+    from erl_sb3.dqn.weights import load_policy
     from erl_sb3.ea import PopulationEvaluator
     from erl_sb3.sim import MOPBSSimulator, make_scenario
 
@@ -488,7 +488,7 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
         path = best_cell(exp_dir, method, seeds)
         if path is None:
             continue
-        model = MultiHeadDQN.load(path)
+        model = load_policy(path)
         sim = MOPBSSimulator(make_scenario(model.mopbs_scenario))
         draw_policy(
             PopulationEvaluator(sim, model.q_net),

@@ -33,15 +33,14 @@ from erl_sb3.config import (
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
+from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.learners import make_learner
-from erl_sb3.merl.merl import read_checkpoint
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import config_help, run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.runs import (
-    CHECKPOINT,
     RESUME_KEYS,
     check_dqn,
     make_model,
@@ -90,7 +89,7 @@ def resume_checkpoint(cfg: dict[str, Any]) -> dict[str, Any] | None:
             f"resume={cfg['resume']}: there is no {CHECKPOINT} to continue from (its metrics.csv and "
             "best_policy.zip would be overwritten): rerun under a new name, or restore the checkpoint"
         )
-    return read_checkpoint(path, resolve_device(cfg["device"]))
+    return read_checkpoint(path)
 
 
 def build(cfg: dict[str, Any]) -> MERL:

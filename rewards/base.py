@@ -9,13 +9,14 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
+from erl_sb3.utils.cli import InputError
 from erl_sb3.utils.config_files import check_keys
 
 if TYPE_CHECKING:
     from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
 
 
-class RewardError(RuntimeError):
+class RewardError(InputError, RuntimeError):
     """A reward plugin returned something that cannot go into a replay buffer."""
 
 

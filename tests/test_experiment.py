@@ -266,7 +266,7 @@ def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(tmp_p
     time.sleep(0.5)
     assert not [p for p in pids if _alive(p)]  # no cell outlives the driver
     for c in CELLS[:2]:
-        ckpt = torch.load(root / c / "checkpoint.pt", weights_only=False)
+        ckpt = torch.load(root / c / "checkpoint.pt", weights_only=True)
         assert ckpt["generation"] == len(read_metrics(root / c / "metrics.csv")) >= 2
     assert not (root / CELLS[2] / "metrics.csv").exists()  # no new cell started after the signal
 
@@ -283,7 +283,7 @@ def test_cells_die_with_a_killed_driver(tmp_path):
         time.sleep(0.2)
     assert not [p for p in pids if _alive(p)]
     for c in CELLS[:2]:  # they were told (SIGTERM) and checkpointed on the way out
-        assert torch.load(root / c / "checkpoint.pt", weights_only=False)["generation"] >= 2
+        assert torch.load(root / c / "checkpoint.pt", weights_only=True)["generation"] >= 2
 
 
 def test_a_failing_cell_fails_alone(tmp_path, monkeypatch, capsys):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from erl_sb3.utils.io import atomic_torch_save, atomic_write_bytes, curve_score
+from erl_sb3.merl.checkpoint import bytes_tensor, write_checkpoint
+from erl_sb3.utils.io import atomic_write_bytes, curve_score
 
 
 class Unpicklable:
@@ -17,18 +18,19 @@ class Unpicklable:
 
 def test_failed_save_keeps_the_old_file(tmp_path):
     path = tmp_path / "checkpoint.pt"
-    atomic_torch_save({"generation": 1}, path)
+    write_checkpoint({"generation": 1}, path)
     with pytest.raises(RuntimeError, match="cannot pickle"):
-        atomic_torch_save({"generation": 2, "bad": Unpicklable()}, path)
-    assert torch.load(path, weights_only=False) == {"generation": 1}
+        write_checkpoint({"generation": 2, "bad": Unpicklable()}, path)
+    assert torch.load(path, weights_only=True) == {"generation": 1}
     assert [p.name for p in tmp_path.iterdir()] == ["checkpoint.pt"]
 
 
-def test_torch_save_stores_bytes_raw(tmp_path):
-    """Protocol 4 writes a pickled buffer's bytes as they are (protocol 2 would inflate them as text)."""
+def test_a_checkpoint_stores_bytes_raw_and_reads_back_as_data(tmp_path):
+    """Bytes go in as a uint8 tensor (protocol 2 would inflate ``bytes`` as text), and the file loads
+    with ``weights_only=True``."""
     blob = bytes(range(256)) * 4096  # 1 MiB, half of it non-ASCII
-    path = atomic_torch_save({"replay_buffer": blob}, tmp_path / "c.pt")
-    assert torch.load(path, weights_only=False)["replay_buffer"] == blob
+    path = write_checkpoint({"model": bytes_tensor(blob)}, tmp_path / "c.pt")
+    assert bytes(torch.load(path, weights_only=True)["model"].numpy()) == blob
     assert path.stat().st_size < 1.05 * len(blob)
 
 

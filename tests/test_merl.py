@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
+from erl_sb3.convert import main as convert_main
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import CloneLearner, Learner, MERLCallback, make_learner
 from erl_sb3.train import main
@@ -41,22 +42,49 @@ def metrics(path, like=None):
     return rows
 
 
+def _number(v):
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def assert_as_recorded(path, recorded):
+    """``path``'s metrics equal the ``recorded`` file's, numbers to a relative 1e-6: they were recorded
+    on another CPU, whose float reductions round the DQN loss differently in its last bits (3e-8)."""
+    rows = [{k: _number(v) for k, v in r.items()} for r in metrics(path, like=recorded)]
+    want = [
+        {k: pytest.approx(_number(v), rel=1e-6, nan_ok=True) for k, v in r.items()} for r in metrics(recorded)
+    ]
+    assert rows == want
+
+
 @pytest.mark.parametrize("name", sorted(RECORDED_RUNS))
 def test_cli_metrics_equal_those_recorded_before_the_change(tmp_path, name):
     assert main([*RECORDED, *RECORDED_RUNS[name], f"runs_dir={tmp_path}", f"name={name}"]) == 0
-    recorded = DATA / "regression" / f"{name}.csv"
-    assert metrics(tmp_path / name / "metrics.csv", like=recorded) == metrics(recorded)
+    assert_as_recorded(tmp_path / name / "metrics.csv", DATA / "regression" / f"{name}.csv")
 
 
-def test_a_format_1_checkpoint_resumes_from_the_cli_and_ends_as_recorded(tmp_path):
+def test_a_format_1_checkpoint_is_refused_converted_on_trust_and_ends_as_recorded(tmp_path, capsys):
     run_dir = tmp_path / "old"
     shutil.copytree(DATA / "checkpoint_v1", run_dir)
-    assert torch.load(run_dir / "checkpoint.pt", weights_only=False).get("format") is None
-    with pytest.raises(ValueError, match="checkpoint format 1 .* resume it with `python -m erl_sb3.train"):
+    old = (run_dir / "checkpoint.pt").read_bytes()
+    assert main([f"resume={run_dir}", "generations=4"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "holds pickled Python objects" in err
+        and f"python -m erl_sb3.convert {run_dir} trust_pickle=true" in err
+    )
+    assert convert_main([str(run_dir)]) == 2  # converting unpickles: only on the user's word
+    assert "pass trust_pickle=true" in capsys.readouterr().err
+    assert (run_dir / "checkpoint.pt").read_bytes() == old
+    assert convert_main([str(run_dir), "trust_pickle=true"]) == 0
+    assert (run_dir / "checkpoint.pt.pickled").read_bytes() == old  # the original is kept
+    assert torch.load(run_dir / "checkpoint.pt", weights_only=True)["format"] == 3
+    with pytest.raises(ValueError, match=r"converted from checkpoint format 1, .*`python -m erl_sb3.train"):
         MERL.load(run_dir)
     assert main([f"resume={run_dir}", "generations=4"]) == 0
-    recorded = DATA / "checkpoint_v1" / "straight_metrics.csv"
-    assert metrics(run_dir / "metrics.csv", like=recorded) == metrics(recorded)
+    assert_as_recorded(run_dir / "metrics.csv", DATA / "checkpoint_v1" / "straight_metrics.csv")
 
 
 def small_merl(reward="l2", learner=None, seed=1, k=8, ea=None, **model_kw):

@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from erl_sb3 import MultiHeadDQN
+from erl_sb3.dqn.weights import load_policy
 from erl_sb3.train import main, parse_cli, train
 
 TINY = [
@@ -94,7 +95,7 @@ def test_resume_drops_rows_past_the_checkpoint(tmp_path):
     run_dir = run(tmp_path, "r", "generations=3", "checkpoint_every=100")
     rows = metrics(run_dir)
     # Simulate a crash after a row was written but before its checkpoint: roll the checkpoint back.
-    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
     assert ckpt["generation"] == 3
     with open(run_dir / "metrics.csv", "a") as f:
         f.write("3,9,9,9,9,9,9,9,9,9,9,9\n")
@@ -107,10 +108,8 @@ def test_reward_none_takes_no_gradient_step(tmp_path):
     rows = metrics(run_dir)
     assert all(np.isnan(float(r["dqn_loss"])) and np.isnan(float(r["rl_fitness"])) for r in rows)
     assert all(r["buffer_size"] == "0" for r in rows)
-    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
-    import io
-
-    assert MultiHeadDQN.load(io.BytesIO(ckpt["model"]))._n_updates == 0
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    assert load_policy(bytes(ckpt["model"].numpy()))._n_updates == 0
 
 
 @pytest.mark.parametrize(
@@ -188,7 +187,7 @@ def test_sigterm_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     err, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     assert "stopped by signal 15" in err and "resume=" in err
-    ckpt = torch.load(tmp_path / "sig" / "checkpoint.pt", weights_only=False)
+    ckpt = torch.load(tmp_path / "sig" / "checkpoint.pt", weights_only=True)
     done = ckpt["generation"]
     assert done == len(metrics(tmp_path / "sig")) >= 2
     assert main([f"resume={tmp_path / 'sig'}", f"generations={done + 1}"]) == 0
@@ -342,8 +341,8 @@ def test_sigkill_at_random_moments_then_resume_ends_as_an_uninterrupted_run(tmp_
 def test_checkpoint_policy_light_and_delete(tmp_path, capsys):
     keep = run(tmp_path, "keep", "generations=2", "reward=l2")
     light = run(tmp_path, "light", "generations=2", "reward=l2", "checkpoint=light")
-    full = torch.load(keep / "checkpoint.pt", weights_only=False)
-    slim = torch.load(light / "checkpoint.pt", weights_only=False)
+    full = torch.load(keep / "checkpoint.pt", weights_only=True)
+    slim = torch.load(light / "checkpoint.pt", weights_only=True)
     assert full["replay_buffer"] is not None and slim["replay_buffer"] is None
     assert (light / "checkpoint.pt").stat().st_size < (keep / "checkpoint.pt").stat().st_size
     assert torch.equal(full["population"], slim["population"])  # the EA's state is all there

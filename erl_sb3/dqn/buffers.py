@@ -79,6 +79,31 @@ class MultiAgentReplayBuffer(ReplayBuffer):
                 state[key] = full
         self.__dict__.update(state)
 
+    def state_dict(self) -> dict[str, Any]:
+        """The buffer as tensors and plain values (its filled rows, write position and sampling
+        generator), for a checkpoint that loads with ``torch.load(weights_only=True)``."""
+        rows = self.buffer_size if self.full else self.pos
+        return {
+            "rows": {key: th.from_numpy(getattr(self, key)[:rows]) for key in self._ROWS},
+            "pos": self.pos,
+            "full": self.full,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`state_dict`'s ``state``; rows of another shape, type or number than
+        this buffer holds are a ValueError."""
+        for key in self._ROWS:
+            rows, into = state["rows"][key].numpy(), getattr(self, key)
+            if rows.shape[1:] != into.shape[1:] or rows.dtype != into.dtype or len(rows) > self.buffer_size:
+                raise ValueError(
+                    f"replay buffer {key}: the checkpoint has {rows.dtype} rows of shape {rows.shape}, "
+                    f"this buffer holds {into.dtype} rows of shape {into.shape}"
+                )
+            into[: len(rows)] = rows
+        self.pos, self.full = int(state["pos"]), bool(state["full"])
+        self.rng.bit_generator.state = state["rng"]
+
     @property
     def n_transitions(self) -> int:
         """Transitions held (rows times envs)."""

@@ -17,8 +17,9 @@ from stable_baselines3.common.logger import HParam, HumanOutputFormat, Logger, T
 from tqdm import tqdm
 
 from erl_sb3.config import check_integer
+from erl_sb3.merl.checkpoint import CHECKPOINT
 from erl_sb3.utils.io import MetricsCSV
-from erl_sb3.utils.runs import CHECKPOINT, METRICS, draw_policy, save_policy
+from erl_sb3.utils.runs import METRICS, draw_policy, save_policy
 from erl_sb3.utils.signals import StopSignals
 
 if TYPE_CHECKING:

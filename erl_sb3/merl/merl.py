@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import io
 import math
-import pickle
 import random
 import time
 import warnings
@@ -22,10 +21,10 @@ from typing import Any
 
 import numpy as np
 import torch
-from stable_baselines3.common.utils import get_device
 
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.dqn.homing import homing_vector
+from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
     PopulationEvaluator,
@@ -37,17 +36,22 @@ from erl_sb3.ea import (
 )
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
+from erl_sb3.merl.checkpoint import (
+    CHECKPOINT,
+    CHECKPOINT_FORMAT,
+    bytes_tensor,
+    numpy_rng_state,
+    plugin_from_state,
+    plugin_state,
+    read_checkpoint,
+    set_numpy_rng_state,
+    write_checkpoint,
+)
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
 from erl_sb3.merl.variation import Variation, VariationSpec, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
-from erl_sb3.utils.io import atomic_torch_save
-from erl_sb3.utils.runs import CHECKPOINT
-
-#: The checkpoint layout :meth:`MERL.save` writes. Format 1 (erl_sb3 before MERL was an object)
-#: lacks the MERL settings: the CLI resumes it from the run's config.yaml.
-CHECKPOINT_FORMAT = 2
 
 
 def initial_population(model: MultiHeadDQN, k: int) -> torch.Tensor:
@@ -113,6 +117,7 @@ class MERL:
         self.distillation = distill_config(self.ea)
         self.seed = seed if seed is not None else (model.seed or 0)
         self.device = model.device
+        model.mopbs_scenario = self.scenario.to_dict()  # saved in every zip, so a policy knows its scenario
         self.sim = MOPBSSimulator(self.scenario, device=self.device)
         self.evaluator = PopulationEvaluator(self.sim, model.q_net, self.reward)
         self.rows = row_ids(model.q_net)
@@ -288,31 +293,32 @@ class MERL:
         """A new MultiHeadDQN holding the best member found so far (the learner is left as it is)."""
         model_zip = io.BytesIO()
         self.model.save(model_zip, exclude=["replay_buffer"])
-        model_zip.seek(0)
         with preserved_rng():
-            policy = MultiHeadDQN.load(model_zip, device=self.device)
+            policy = load_policy(model_zip, env=self.model.get_env(), device=self.device)
         policy.vector_to_parameters(self.best_vector)
         return policy
 
     # --- checkpoints ----------------------------------------------------------------------------
     def save(self, run_dir: str | Path, replay_buffer: bool = True) -> Path:
         """Write ``run_dir/checkpoint.pt`` atomically: everything :meth:`load` needs to go on
-        exactly as if the run had not stopped. Without the ``replay_buffer`` (most of its size) a
+        exactly as if the run had not stopped, as tensors and plain values
+        (:mod:`erl_sb3.merl.checkpoint`). Without the ``replay_buffer`` (most of its size) a
         resume goes on with an empty buffer, so the learner's data restarts. Returns its path."""
         model_zip = io.BytesIO()
         self.model.save(model_zip, exclude=["replay_buffer"])
         state = {
             "format": CHECKPOINT_FORMAT, "generation": self.num_generations, "population": self.population.cpu(),
             "scores": self.scores, "best_vector": self.best_vector.cpu(), "best_scores": self.best_scores,
-            "env_steps": self.env_steps, "new_transitions": self.new_transitions, "wall_time": self.wall_time, "generator": self.generator.get_state(),
-            "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state(),  # noqa: NPY002
-            "model": model_zip.getvalue(), "replay_buffer": pickle.dumps(self.model.replay_buffer) if replay_buffer else None,
+            "env_steps": self.env_steps, "new_transitions": self.new_transitions, "wall_time": self.wall_time,
+            "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(), "numpy_rng": numpy_rng_state(),
+            "model": bytes_tensor(model_zip.getvalue()),
+            "replay_buffer": self.model.replay_buffer.state_dict() if replay_buffer else None,
             "migrant_index": self.migrant_index,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
-                         "reward": _picklable(self.reward), "learner": _picklable(self.learner), "seed": self.seed,
-                         "variation": _picklable(self.variation)},
+                         "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
+                         "variation": plugin_state(self.variation)},
         }  # fmt: skip
-        return atomic_torch_save(state, Path(run_dir) / CHECKPOINT)
+        return write_checkpoint(state, Path(run_dir) / CHECKPOINT)
 
     @classmethod
     def load(
@@ -323,47 +329,58 @@ class MERL:
         learner: LearnerSpec | None = None,
         variation: VariationSpec = None,
     ) -> MERL:
-        """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. A reward,
-        learner or variation that could not be pickled must be given again."""
+        """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. Nothing
+        is unpickled: a reward, learner or variation that could not be saved as data (a lambda, a
+        class made inside a function) must be given again."""
         path = Path(run_dir) / CHECKPOINT
-        ckpt = read_checkpoint(path, get_device(device))
+        ckpt = read_checkpoint(path)
         settings = ckpt.get("settings")
         if settings is None:
             raise ValueError(
-                f"{path} has checkpoint format 1 (erl_sb3 before MERL.save), which does not hold the MERL "
-                f"settings: resume it with `python -m erl_sb3.train resume={Path(run_dir)}`"
+                f"{path} does not hold the MERL settings (it was converted from checkpoint format 1, erl_sb3 "
+                f"before MERL.save): resume it with `python -m erl_sb3.train resume={Path(run_dir)}`"
             )
-        reward = reward if reward is not None else settings["reward"]
-        learner = learner if learner is not None else settings["learner"]
-        variation = variation if variation is not None else settings.get("variation")
+        saved = {
+            "reward": (reward, settings["reward"], RewardFunction),
+            "learner": (learner, settings["learner"], Learner),
+            "variation": (variation, settings["variation"], Variation),
+        }
+        given = {}
+        for name, (value, data, base) in saved.items():
+            given[name] = value if value is not None or data is None else plugin_from_state(data, base, name)
         ea = EAConfig(**settings["ea"])
-        if variation is None and make_variation(ea.variation) is not None:
+        if given["variation"] is None and make_variation(ea.variation) is not None:
             raise ValueError(
-                f"{path}: its variation could not be pickled; pass MERL.load(..., variation=...)"
+                f"{path}: its variation could not be saved as data; pass MERL.load(..., variation=...)"
             )
-        for name, value in (("reward", reward), ("learner", learner)):
-            if value is None:
-                raise ValueError(f"{path}: its {name} could not be pickled; pass MERL.load(..., {name}=...)")
-        model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), device=device)  # restore() resets the RNGs
+        for name in ("reward", "learner"):
+            if given[name] is None:
+                raise ValueError(
+                    f"{path}: its {name} could not be saved as data; pass MERL.load(..., {name}=...)"
+                )
         scenario = make_scenario(settings["scenario"])
-        merl = cls(model, scenario, ea, reward, learner, settings["seed"], variation)
+        env = MOPBSEnv(scenario=scenario, reward=given["reward"])
+        model = load_policy(bytes(ckpt["model"].numpy()), env=env, device=device)  # restore() resets the RNGs
+        merl = cls(
+            model, scenario, ea, given["reward"], given["learner"], settings["seed"], given["variation"]
+        )
         merl.restore(ckpt)
         return merl
 
     def restore(self, checkpoint: str | Path | dict[str, Any]) -> None:
-        """Continue from a checkpoint (a path or its loaded dict; format 1 or 2) of a run with this
-        MERL's settings: the DQN, its buffer, the population, the counters and every generator."""
-        ckpt = checkpoint if isinstance(checkpoint, dict) else read_checkpoint(Path(checkpoint), self.device)
+        """Continue from a checkpoint (a path or its loaded dict) of a run with this MERL's settings:
+        the DQN, its buffer, the population, the counters and every generator."""
+        ckpt = checkpoint if isinstance(checkpoint, dict) else read_checkpoint(Path(checkpoint))
         built = self.model
-        self.model = MultiHeadDQN.load(io.BytesIO(ckpt["model"]), env=built.get_env(), device=self.device)
-        # A format-1 zip has SB3's default gradient_steps (1): the learner's is this MERL's setting.
+        self.model = load_policy(bytes(ckpt["model"].numpy()), env=built.get_env(), device=self.device)
+        # A zip converted from format 1 has SB3's default gradient_steps (1): the learner's is this MERL's.
         self.model.gradient_steps = built.gradient_steps
+        self.model.replay_buffer = built.replay_buffer
         if ckpt["replay_buffer"] is not None:
-            self.model.replay_buffer = pickle.loads(ckpt["replay_buffer"])
+            self.model.replay_buffer.load_state_dict(ckpt["replay_buffer"])
         else:
             warnings.warn("the checkpoint has no replay buffer (checkpoint=light): the learner's data restarts, "
                           "so this resume is not exact", stacklevel=2)  # fmt: skip
-            self.model.replay_buffer = built.replay_buffer
         self.evaluator = PopulationEvaluator(self.sim, self.model.q_net, self.reward)
         self.population, self.scores = ckpt["population"].to(self.device), ckpt["scores"]
         self.best_vector, self.best_scores = ckpt["best_vector"].to(self.device), ckpt["best_scores"]
@@ -376,7 +393,7 @@ class MERL:
         self.new_transitions = ckpt.get("new_transitions", 0)
         self.generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
-        np.random.set_state(ckpt["numpy_rng"])  # noqa: NPY002 - SB3 draws from the global generator
+        set_numpy_rng_state(ckpt["numpy_rng"])  # SB3 draws from NumPy's global generator
 
 
 def _scenario_and_reward(model: MultiHeadDQN, env: Any) -> tuple[Scenario, RewardFunction]:
@@ -390,33 +407,3 @@ def _scenario_and_reward(model: MultiHeadDQN, env: Any) -> tuple[Scenario, Rewar
             raise ValueError("the model has no env: give MERL an env (a MOPBSEnv or a scenario)")
         return vec_env.get_attr("scenario")[0], own
     return make_scenario(env), own
-
-
-def _picklable(obj: Any) -> Any:
-    """``obj`` if it pickles (a plugin instance does; a lambda reward does not), else None."""
-    try:
-        pickle.dumps(obj)
-    except (pickle.PicklingError, AttributeError, TypeError):
-        return None
-    return obj
-
-
-def read_checkpoint(path: Path, device: Any = "cpu") -> dict[str, Any]:
-    """The checkpoint at ``path``; a missing, corrupt or too new file is an error that names it."""
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no checkpoint there")
-    try:
-        ckpt = torch.load(path, weights_only=False, map_location=device)
-    except Exception as e:  # torch raises RuntimeError, pickle UnpicklingError or EOFError, by damage
-        raise ValueError(
-            f"{path} cannot be read ({type(e).__name__}: {e}): it is damaged or not a checkpoint; "
-            "restore it from a copy, or delete the run directory to start again"
-        ) from e
-    if not isinstance(ckpt, dict) or "population" not in ckpt:
-        raise ValueError(f"{path} is not an erl_sb3 checkpoint")
-    if ckpt.get("format", 1) > CHECKPOINT_FORMAT:
-        raise ValueError(
-            f"{path} has checkpoint format {ckpt['format']}, newer than this erl_sb3 reads "
-            f"({CHECKPOINT_FORMAT}): upgrade erl_sb3"
-        )
-    return ckpt

@@ -11,6 +11,11 @@ from typing import Any
 USER_ERRORS = (ValueError, KeyError, TypeError, ImportError, FileNotFoundError, FileExistsError)
 
 
+class InputError(Exception):
+    """Bad input that shows only once the work runs (a reward plugin that returns NaN, a saved file
+    that cannot be read as data): reported like a bad command line, in one line with exit status 2."""
+
+
 def run_cli(
     doc: str,
     argv: Sequence[str] | None,
@@ -20,7 +25,8 @@ def run_cli(
     options: Callable[[], str] | None = None,
 ) -> int:
     """``--help`` prints ``doc`` and what ``options()`` lists (keys, groups, choices); ``parse(argv)`` checks the input (its user errors exit 2); then
-    ``run(parsed)`` does the work, outside that net so that real bugs keep their tracebacks. A
+    ``run(parsed)`` does the work, outside that net (but for an :class:`InputError`) so that real
+    bugs keep their tracebacks. A
     stop by SIGINT/SIGTERM (checkpoints written) prints ``stopped`` and exits with the stop's
     ``exit_status`` (0 for a single run, 128 + the signal for an experiment)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -36,6 +42,9 @@ def run_cli(
         return 2
     try:
         return run(parsed) or 0
+    except InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as e:
         print(stopped.format(e), file=sys.stderr)
         return getattr(e, "exit_status", 0)

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
-import torch
 
 
 @contextmanager
@@ -95,16 +94,6 @@ def atomic_save_figure(fig: Any, path: str | Path) -> Path:
     finally:
         if getattr(fig.canvas, "manager", None) is not None:  # a pyplot figure; others need no closing
             pyplot().close(fig)
-    return Path(path)
-
-
-def atomic_torch_save(obj: Any, path: str | Path) -> Path:
-    """``torch.save`` written atomically. Pickle protocol 4, not torch's default 2: protocol 2 stores a
-    ``bytes`` object (a checkpoint's pickled replay buffer) as latin-1 text, about 25% larger and 4x slower
-    to write and to read. torch's older non-zip format: its zip writer checksums every record, which
-    made a checkpoint with a full replay buffer about 3x slower to write (``torch.load`` reads both)."""
-    with atomic_open(path) as f:
-        torch.save(obj, f, pickle_protocol=4, _use_new_zipfile_serialization=False)
     return Path(path)
 
 

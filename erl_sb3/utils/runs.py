@@ -27,7 +27,6 @@ DQN_KEYS = [
     "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q", "replay_ratio", "dueling",
 ]  # fmt: skip
-CHECKPOINT = "checkpoint.pt"
 #: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
 #: ``threads`` could change reductions, so it is not one: a run resumes exactly.)
 RESUME_KEYS = {"resume", "generations", "progress", "log_interval", "checkpoint_every", "checkpoint", "device",
