@@ -48,7 +48,7 @@ from erl_sb3.utils.cli import run_cli
 def _threads(threads: Any) -> Iterator[None]:
     """Run the block with torch's CPU threads set from a ``threads`` config value, then put the
     process's own count back (the benchmarks after this one use it)."""
-    from erl_sb3.utils.runs import set_threads
+    from erl_sb3.utils.threads import set_threads
 
     before = torch.get_num_threads()
     set_threads(threads)
@@ -291,7 +291,7 @@ def bench_threads(repeats: int = 3) -> dict[str, Any]:
     import subprocess
 
     from erl_sb3.config import compose
-    from erl_sb3.utils.runs import resolve_threads
+    from erl_sb3.utils.threads import resolve_threads
 
     cfg = compose([])
     model, pop = _population(cfg["ea"]["population_size"], cfg["scenario"])
@@ -474,7 +474,8 @@ LEARNING_BENCHES = {"operators"}
 def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
     """(benchmarks, options): ``device=cpu|cuda|auto`` (for the benchmarks that take one) and
     ``threads=auto|N`` (the train config's default, auto, unless given)."""
-    from erl_sb3.utils.runs import resolve_device, resolve_threads
+    from erl_sb3.utils.runs import resolve_device
+    from erl_sb3.utils.threads import resolve_threads
 
     options: dict[str, Any] = {"device": "cpu", "threads": "auto"}
     names = []
@@ -496,7 +497,7 @@ def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
 def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:
     import inspect
 
-    from erl_sb3.utils.runs import set_threads
+    from erl_sb3.utils.threads import set_threads
 
     names, options = parsed
     set_threads(options["threads"])

@@ -29,9 +29,10 @@ from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
-from erl_sb3.utils.runs import RESUME_KEYS, resolve_threads
+from erl_sb3.utils.runs import RESUME_KEYS
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.stats import ALTERNATIVES
+from erl_sb3.utils.threads import resolve_threads
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
                    "baseline", "evaluate", "progress", "primary", "retrain"]  # fmt: skip
@@ -292,14 +293,42 @@ def run_cell_remote(cell: Cell, files: dict[str, bytes]) -> tuple[tuple[str, int
 
 
 class ExperimentStopped(KeyboardInterrupt):
-    """The driver was stopped by a signal; every running cell wrote its checkpoint first."""
+    """The driver was stopped by a signal; ``results`` are the cells' statuses, those it stopped
+    among them (``stopped``: with a checkpoint; ``stopped_early``: before its first one)."""
 
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"experiment stopped by signal {signum}; rerun to resume")
+    def __init__(self, signum: int, results: list[tuple[str, int, str]] | None = None) -> None:
+        self.results = results or []
+        counts = {s: sum(r[2] == s for r in self.results) for s in STOP_STATUSES}
+        said = ", ".join(f"{n} {STOP_STATUSES[s]}" for s, n in counts.items() if n)
+        super().__init__(
+            f"experiment stopped by signal {signum}: {said or 'no cell was running'}; rerun to go on"
+        )
         self.exit_status = 128 + signum  # the shell's convention: 130 for SIGINT, 143 for SIGTERM
 
-    def __reduce__(self) -> tuple[type, tuple[int]]:
-        return type(self), (self.exit_status - 128,)
+    def __reduce__(self) -> tuple[type, tuple[int, list[tuple[str, int, str]]]]:
+        return type(self), (self.exit_status - 128, self.results)
+
+
+#: What became of the cells that a stopped driver was running, as its exit line says it.
+STOP_STATUSES = {
+    "stopped": "stopped with a checkpoint (a rerun resumes them)",
+    "stopped_early": "stopped before their first checkpoint (a rerun starts them over)",
+    "failed": "failed",
+}
+
+
+def cell_result(cell: Cell, exitcode: int | None, planned: str, told: bool) -> str:
+    """A cell process's status from its exit code: ``planned`` on 0; stopped when it stopped itself
+    (:data:`STOPPED_EXIT`) or, once ``told`` to stop, died of the driver's SIGTERM while it was
+    starting up (before its handler was in place): ``stopped`` if it has a checkpoint to resume,
+    else ``stopped_early``; anything else ``failed``."""
+    from erl_sb3.merl.checkpoint import CHECKPOINT
+
+    if exitcode == 0:
+        return planned
+    if exitcode == STOPPED_EXIT or (told and exitcode == -signal.SIGTERM):
+        return "stopped" if (Path(cell.run_dir) / CHECKPOINT).exists() else "stopped_early"
+    return "failed"
 
 
 def run_experiment(cfg: dict[str, Any]) -> list[tuple[str, int, str]]:
@@ -375,7 +404,7 @@ def _run_local(cells: list[Cell], workers: int, bar: tqdm) -> list[tuple[str, in
             for sentinel in wait(list(running), timeout=0.2):
                 proc, cell, planned = running.pop(sentinel)
                 proc.join()
-                status = {0: planned, STOPPED_EXIT: "stopped"}.get(proc.exitcode, "failed")
+                status = cell_result(cell, proc.exitcode, planned, told)
                 if status == "failed":
                     tqdm.write(
                         f"cell {proc.name} failed (exit status {proc.exitcode}); the other cells go on"
@@ -388,7 +417,7 @@ def _run_local(cells: list[Cell], workers: int, bar: tqdm) -> list[tuple[str, in
             proc.kill()
             proc.join()
     if stop.signal is not None:
-        raise ExperimentStopped(stop.signal)
+        raise ExperimentStopped(stop.signal, results)
     return results
 
 
@@ -450,8 +479,7 @@ def _help() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    stopped = "experiment stopped: the running cells wrote checkpoints; rerun to resume"
-    return run_cli(__doc__, argv, _parse, _run, stopped=stopped, options=_help)
+    return run_cli(__doc__, argv, _parse, _run, options=_help)
 
 
 if __name__ == "__main__":

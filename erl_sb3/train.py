@@ -11,6 +11,9 @@ Every key is documented in configs/train.yaml; ``print_config=true`` prints the 
 from __future__ import annotations
 
 import dataclasses
+import errno
+import re
+import shutil
 import sys
 from collections.abc import Sequence
 from datetime import datetime
@@ -38,16 +41,15 @@ from erl_sb3.merl.learners import make_learner
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
-from erl_sb3.utils.cli import config_help, run_cli
+from erl_sb3.utils.cli import ReportedError, config_help, run_cli
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.runs import (
     RESUME_KEYS,
     check_dqn,
     make_model,
     resolve_device,
-    resolve_threads,
-    set_threads,
 )
+from erl_sb3.utils.threads import resolve_threads
 
 
 class TrainingStopped(KeyboardInterrupt):
@@ -66,10 +68,13 @@ class TrainingStopped(KeyboardInterrupt):
 
 
 def run_directory(cfg: dict[str, Any]) -> Path:
-    """The run's directory; a new run never takes one that already holds a run's files."""
+    """The run's directory; a new run never takes one that already holds a run's files. A default
+    name is ``<reward>-seed<seed>-<time>`` with anything but letters, digits, ``.``, ``_`` and ``-``
+    as ``_`` (a reward ``package.module:Class`` has a colon, which Windows and some tools refuse)."""
     if cfg.get("resume"):
         return Path(cfg["resume"])
-    name = cfg["name"] or f"{cfg['reward']['name']}-seed{cfg['seed']}-{datetime.now():%Y%m%d-%H%M%S-%f}"
+    reward = re.sub(r"[^A-Za-z0-9._-]+", "_", str(cfg["reward"]["name"]))
+    name = cfg["name"] or f"{reward}-seed{cfg['seed']}-{datetime.now():%Y%m%d-%H%M%S-%f}"
     run_dir = Path(cfg["runs_dir"]) / name
     if (run_dir / CHECKPOINT).exists() or (run_dir / "metrics.csv").exists():
         raise FileExistsError(
@@ -101,25 +106,69 @@ def build(cfg: dict[str, Any]) -> MERL:
     reward = make_reward(cfg["reward"])
     set_random_seed(cfg["seed"])
     model = make_model(cfg, scenario, reward, device)
-    return MERL(model, ea=ea, seed=cfg["seed"])
+    return MERL(model, ea=ea, seed=cfg["seed"], threads=cfg["threads"])
 
 
 def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
     """Run ``cfg`` (a composed train config) into its run directory, resuming it if it holds a
     checkpoint; returns the run directory. ``callback`` (a MERLCallback, a list, or a function
     ``fn(merl, row)``) runs after each generation's row is written; returning False stops the run
-    there, with its checkpoint and best policy written."""
+    there, with its checkpoint and best policy written. A new run that stops or fails before its
+    first generation is written leaves no directory behind; a full disk or a deleted run directory
+    is a :class:`RunStorageError`, with the last checkpoint left as it was."""
     run_dir = run_directory(cfg)
     ckpt = resume_checkpoint(cfg)
-    with run_lock(run_dir):
-        atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
-        if cfg["algorithm"] == "dqn":
-            return train_dqn(cfg, run_dir)
-        return _train_merl(cfg, run_dir, ckpt, callback)
+    if ckpt is not None and ckpt["generation"] >= cfg["generations"]:
+        print(f"{run_dir} has run {ckpt['generation']} generations and generations={cfg['generations']}: "
+              f"nothing to do (give generations= above {ckpt['generation']} to go on)", file=sys.stderr)  # fmt: skip
+        return run_dir
+    fresh = not run_dir.exists()
+    print(f"run directory: {run_dir}", flush=True)
+    try:
+        with run_lock(run_dir):
+            atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
+            if cfg["algorithm"] == "dqn":
+                return train_dqn(cfg, run_dir)
+            return _train_merl(cfg, run_dir, ckpt, callback)
+    except BaseException as e:
+        storage = isinstance(e, OSError) and (e.errno in STORAGE_ERRNOS or not run_dir.exists())
+        error = RunStorageError(run_dir, e) if storage else None  # before a clean-up below
+        if fresh and not (run_dir / CHECKPOINT).exists() and not _has_rows(run_dir):
+            shutil.rmtree(run_dir, ignore_errors=True)
+        if error is not None:
+            raise error from e
+        raise
+
+
+#: OS errors that the machine, not the run, caused: a full disk or quota, a read-only or failing one.
+STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO}
+
+
+class RunStorageError(ReportedError, OSError):
+    """Writing a run's files failed (a full disk, a deleted run directory): the run stopped, and its
+    last checkpoint, written atomically, is as it was."""
+
+    exit_status = 1
+
+    def __init__(self, run_dir: Path, error: OSError) -> None:
+        if not run_dir.exists():
+            what = f"the run directory {run_dir} was deleted while the run ran: stopped"
+        elif (run_dir / CHECKPOINT).exists():
+            what = (f"writing {run_dir} failed ({error.strerror or error}): stopped; its last checkpoint is "
+                    f"intact, go on with resume={run_dir}")  # fmt: skip
+        else:
+            what = (
+                f"writing {run_dir} failed ({error.strerror or error}): stopped before its first checkpoint"
+            )
+        super().__init__(what)
+
+
+def _has_rows(run_dir: Path) -> bool:
+    metrics = run_dir / "metrics.csv"
+    return metrics.exists() and len(metrics.read_text().splitlines()) > 1
 
 
 def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None, callback: Any) -> Path:
-    set_threads(cfg["threads"])
     merl = build(cfg)
     if ckpt is not None:
         merl.restore(ckpt)

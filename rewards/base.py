@@ -9,14 +9,14 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
-from erl_sb3.utils.cli import InputError
+from erl_sb3.utils.cli import ReportedError
 from erl_sb3.utils.config_files import check_keys
 
 if TYPE_CHECKING:
     from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
 
 
-class RewardError(InputError, RuntimeError):
+class RewardError(ReportedError, RuntimeError):
     """A reward plugin returned something that cannot go into a replay buffer."""
 
 
@@ -95,7 +95,14 @@ class RewardFunction:
     def __call__(
         self, sim: MOPBSSimulator, prev: MOPBSState, actions: torch.Tensor, state: MOPBSState
     ) -> torch.Tensor:
-        out = self.compute(sim, prev, actions, state)
+        try:
+            out = self.compute(sim, prev, actions, state)
+        except RewardError:
+            raise
+        except Exception as e:  # the plugin's own bug: name the plugin and step; the cause stays chained
+            raise RewardError(
+                f"reward {self.plugin_name!r} at step {state.t} raised {type(e).__name__}: {e}"
+            ) from e
         # The shape is checked on every call (cheap): a (B, 1) output would broadcast to every agent.
         wrong_shape = not isinstance(out, torch.Tensor) or out.shape != state.alive.shape
         if self.debug or self._calls < self.check_calls or wrong_shape:

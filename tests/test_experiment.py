@@ -14,7 +14,16 @@ import pytest
 import torch
 from scipy import stats
 
-from erl_sb3.experiment import load_experiment, main, make_cells, run_experiment, seeds_of
+from erl_sb3.experiment import (
+    STOPPED_EXIT,
+    ExperimentStopped,
+    cell_result,
+    load_experiment,
+    main,
+    make_cells,
+    run_experiment,
+    seeds_of,
+)
 from erl_sb3.report import final_table, load_curves, load_runs, report
 from erl_sb3.utils.config_files import config_dir
 from erl_sb3.utils.io import read_metrics
@@ -258,9 +267,9 @@ def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(tmp_p
     out, err = driver.communicate(timeout=120)
     assert driver.returncode == status, err
     assert time.time() - t0 < 60
-    assert (
-        err.strip().splitlines()[-1]
-        == "experiment stopped: the running cells wrote checkpoints; rerun to resume"
+    signum = {"ctrl-c": 2, "sigterm": 15}[how]
+    assert err.strip().splitlines()[-1] == (
+        f"experiment stopped by signal {signum}: 2 stopped with a checkpoint (a rerun resumes them); rerun to go on"
     )
     assert "Traceback" not in err
     time.sleep(0.5)
@@ -269,6 +278,24 @@ def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(tmp_p
         ckpt = torch.load(root / c / "checkpoint.pt", weights_only=True)
         assert ckpt["generation"] == len(read_metrics(root / c / "metrics.csv")) >= 2
     assert not (root / CELLS[2] / "metrics.csv").exists()  # no new cell started after the signal
+
+
+def test_a_cell_the_driver_stops_is_stopped_with_or_without_a_checkpoint_and_otherwise_failed(tmp_path):
+    cell = make_cells(tiny_experiment(tmp_path, "seeds=1"))[0]
+    term = -signal.SIGTERM  # a cell that dies of the driver's SIGTERM before its handler is in place
+    assert cell_result(cell, term, "ran", told=True) == "stopped_early"
+    assert cell_result(cell, STOPPED_EXIT, "ran", told=True) == "stopped_early"
+    assert cell_result(cell, term, "ran", told=False) == "failed"  # nobody asked it to stop
+    assert cell_result(cell, 1, "ran", told=True) == "failed"
+    assert cell_result(cell, 0, "resumed", told=True) == "resumed"
+    Path(cell.run_dir).mkdir(parents=True)
+    (Path(cell.run_dir) / "checkpoint.pt").write_bytes(b"")
+    assert cell_result(cell, term, "ran", told=True) == "stopped"
+    said = str(ExperimentStopped(2, [("a", 0, "stopped"), ("a", 1, "stopped_early"), ("b", 0, "ran")]))
+    assert said == (
+        "experiment stopped by signal 2: 1 stopped with a checkpoint (a rerun resumes them), "
+        "1 stopped before their first checkpoint (a rerun starts them over); rerun to go on"
+    )
 
 
 def test_cells_die_with_a_killed_driver(tmp_path):

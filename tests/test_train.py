@@ -99,8 +99,9 @@ def test_resume_drops_rows_past_the_checkpoint(tmp_path):
     assert ckpt["generation"] == 3
     with open(run_dir / "metrics.csv", "a") as f:
         f.write("3,9,9,9,9,9,9,9,9,9,9,9\n")
-    assert main([f"resume={run_dir}", "generations=3"]) == 0
-    assert metrics(run_dir) == rows
+    assert main([f"resume={run_dir}", "generations=4"]) == 0
+    resumed = metrics(run_dir)
+    assert resumed[:3] == rows and len(resumed) == 4 and resumed[3]["best_fitness"] != "9"
 
 
 def test_reward_none_takes_no_gradient_step(tmp_path):

@@ -23,10 +23,10 @@ from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.utils import get_device
 
 from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
-from erl_sb3.utils.cli import InputError
+from erl_sb3.utils.cli import ReportedError
 
 
-class UnsafeFileError(InputError, ValueError):
+class UnsafeFileError(ReportedError, ValueError):
     """A saved file that erl_sb3 refuses to read as data: it needs unpickling, or it is not one of
     erl_sb3's files."""
 

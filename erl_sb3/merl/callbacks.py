@@ -123,9 +123,9 @@ class _TqdmStream:
 
 
 class LogTableCallback(MERLCallback):
-    """Every ``log_interval`` generations, SB3's log table of the generation's row (``merl/*``) and
-    counters (``time/*``), through an SB3 ``Logger`` with ``formats`` (default: stdout; SB3's
-    ``HumanOutputFormat`` objects, or "stdout")."""
+    """Every ``log_interval`` generations, and after the last one, SB3's log table of the
+    generation's row (``merl/*``) and counters (``time/*``), through an SB3 ``Logger`` with
+    ``formats`` (default: stdout; SB3's ``HumanOutputFormat`` objects, or "stdout")."""
 
     def __init__(self, log_interval: int = 1, formats: list[Any] | None = None) -> None:
         self.log_interval = check_integer("log_interval", log_interval, 1)
@@ -133,25 +133,28 @@ class LogTableCallback(MERLCallback):
         self.logger = Logger(
             None, [HumanOutputFormat(_TqdmStream(sys.stdout)) if f == "stdout" else f for f in outputs]
         )
+        self.last: dict[str, float] | None = None
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        self.last = row
         if merl.num_generations % self.log_interval == 0:
-            for key in (
-                "best_fitness",
-                "mean_fitness",
-                "median_fitness",
-                "rl_fitness",
-                "rl_fate",
-                "dqn_loss",
-            ):
-                self.logger.record(f"merl/{key}", row[key])
-            self.logger.record("merl/best_ever", float(merl.best_scores[0]))
-            self.logger.record("time/generations", merl.num_generations)
-            self.logger.record("time/env_steps", merl.env_steps)
-            self.logger.record("time/generation_seconds", row["generation_seconds"])
-            self.logger.record("time/wall_seconds", row["wall_time"])
-            self.logger.dump(step=merl.env_steps)
+            self._dump(merl, row)
         return True
+
+    def on_training_end(self, merl: MERL) -> None:
+        if self.last is not None and merl.num_generations % self.log_interval != 0:
+            self._dump(merl, self.last)  # a run shorter than log_interval still ends with its table
+        self.last = None
+
+    def _dump(self, merl: MERL, row: dict[str, float]) -> None:
+        for key in ("best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "rl_fate", "dqn_loss"):
+            self.logger.record(f"merl/{key}", row[key])
+        self.logger.record("merl/best_ever", float(merl.best_scores[0]))
+        self.logger.record("time/generations", merl.num_generations)
+        self.logger.record("time/env_steps", merl.env_steps)
+        self.logger.record("time/generation_seconds", row["generation_seconds"])
+        self.logger.record("time/wall_seconds", row["wall_time"])
+        self.logger.dump(step=merl.env_steps)
 
 
 class ProgressBarCallback(MERLCallback):

@@ -52,6 +52,7 @@ from erl_sb3.merl.variation import Variation, VariationSpec, distill_config, mak
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.utils.threads import set_threads
 
 
 def initial_population(model: MultiHeadDQN, k: int) -> torch.Tensor:
@@ -94,6 +95,8 @@ class MERL:
         Variation class or instance) for ``ea.variation_share`` of the children; None takes
         ``ea.variation`` (``ssne``: none).
     :param seed: seeds the EA's generator (episodes, selection, variation); None: the model's seed.
+    :param threads: torch's CPU threads for this process, by the command line's rule: ``auto`` (1,
+        measured fastest on a shared machine), an integer, or None to leave torch's setting alone.
     """
 
     def __init__(
@@ -105,7 +108,9 @@ class MERL:
         learner: LearnerSpec | None = None,
         seed: int | None = None,
         variation: VariationSpec = None,
+        threads: int | str | None = "auto",
     ) -> None:
+        set_threads(threads)
         self.model = model
         self.ea = ea if ea is not None else EAConfig()
         self.scenario, env_reward = _scenario_and_reward(model, env)
@@ -328,10 +333,11 @@ class MERL:
         reward: RewardSpec = None,
         learner: LearnerSpec | None = None,
         variation: VariationSpec = None,
+        threads: int | str | None = "auto",
     ) -> MERL:
         """The MERL that :meth:`save` wrote into ``run_dir``; ``learn`` goes on from there. Nothing
         is unpickled: a reward, learner or variation that could not be saved as data (a lambda, a
-        class made inside a function) must be given again."""
+        class made inside a function) must be given again. ``threads`` as in the constructor."""
         path = Path(run_dir) / CHECKPOINT
         ckpt = read_checkpoint(path)
         settings = ckpt.get("settings")
@@ -362,7 +368,14 @@ class MERL:
         env = MOPBSEnv(scenario=scenario, reward=given["reward"])
         model = load_policy(bytes(ckpt["model"].numpy()), env=env, device=device)  # restore() resets the RNGs
         merl = cls(
-            model, scenario, ea, given["reward"], given["learner"], settings["seed"], given["variation"]
+            model,
+            scenario,
+            ea,
+            given["reward"],
+            given["learner"],
+            settings["seed"],
+            given["variation"],
+            threads,
         )
         merl.restore(ckpt)
         return merl

@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 #: What a bad command line raises (ConfigError, ConfigKeyError and RewardPluginError included):
 #: reported as "error: ..." with exit status 2, never as a traceback.
 USER_ERRORS = (ValueError, KeyError, TypeError, ImportError, FileNotFoundError, FileExistsError)
 
 
-class InputError(Exception):
-    """Bad input that shows only once the work runs (a reward plugin that returns NaN, a saved file
-    that cannot be read as data): reported like a bad command line, in one line with exit status 2."""
+class ReportedError(Exception):
+    """An error that is not a bug and shows only once the work runs: bad input (a reward plugin
+    that returns NaN, a saved file that cannot be read as data; exit status 2) or a machine that
+    fails the run (a full disk; exit status 1). Every command reports it in one line."""
+
+    exit_status: ClassVar[int] = 2
 
 
 def run_cli(
@@ -25,13 +29,13 @@ def run_cli(
     options: Callable[[], str] | None = None,
 ) -> int:
     """``--help`` prints ``doc`` and what ``options()`` lists (keys, groups, choices); ``parse(argv)`` checks the input (its user errors exit 2); then
-    ``run(parsed)`` does the work, outside that net (but for an :class:`InputError`) so that real
+    ``run(parsed)`` does the work, outside that net (but for an :class:`ReportedError`) so that real
     bugs keep their tracebacks. A
     stop by SIGINT/SIGTERM (checkpoints written) prints ``stopped`` and exits with the stop's
     ``exit_status`` (0 for a single run, 128 + the signal for an experiment)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if {"-h", "--help"} & set(argv):
-        print(doc.rstrip("\n"))
+        print(plain_text(doc).rstrip("\n"))
         if options is not None:
             print("\n" + options().rstrip("\n"))
         return 0
@@ -42,12 +46,21 @@ def run_cli(
         return 2
     try:
         return run(parsed) or 0
-    except InputError as e:
+    except ReportedError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return e.exit_status
     except KeyboardInterrupt as e:
         print(stopped.format(e), file=sys.stderr)
         return getattr(e, "exit_status", 0)
+
+
+def plain_text(doc: str) -> str:
+    """A docstring without its reST markup, for a terminal: ``:func:`~a.b.f``` -> ``f``,
+    double backticks dropped."""
+    doc = re.sub(
+        r":[a-z]+:`(~?)([^`<]*?)(?: <[^>]*>)?`", lambda m: m[2].split(".")[-1] if m[1] else m[2], doc
+    )
+    return doc.replace("``", "")
 
 
 def config_help(entry: str, groups: Sequence[str] = ()) -> str:

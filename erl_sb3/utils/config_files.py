@@ -91,12 +91,18 @@ class ConfigKeyError(KeyError):
         return str(self.args[0])
 
 
+#: Up to this many valid keys, an unknown-key error lists them all; past it, the closest and --help.
+LIST_KEYS = 12
+
+
 def unknown_key_error(where: str, key: str, valid: Iterable[str]) -> ConfigKeyError:
-    """An error naming the bad key, its nearest valid keys and all valid keys."""
+    """An error naming the bad key and its nearest valid keys; all valid keys when they are few,
+    else where to find them (``--help``)."""
     valid = sorted(valid)
     close = difflib.get_close_matches(str(key), valid, n=3, cutoff=0.5)
     hint = f" Did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-    return ConfigKeyError(f"unknown key {key!r} in {where}.{hint} Valid keys: {valid}")
+    rest = f"Valid keys: {valid}" if len(valid) <= LIST_KEYS else f"--help lists all {len(valid)} valid keys"
+    return ConfigKeyError(f"unknown key {key!r} in {where}.{hint} {rest}")
 
 
 def check_keys(where: str, given: Iterable[str], valid: Iterable[str]) -> None:
