@@ -27,8 +27,9 @@ class Learner(abc.ABC):
     ``migrate`` runs on the generations that migrate, after the population's rollouts are in
     ``merl.model.replay_buffer``. It returns a flat parameter vector of ``merl.model.q_net``'s
     shape; MERL then evaluates it, stores its rollout and lets it compete in the next generation.
-    A learner is pickled into the run's checkpoint, so keep its state small and picklable (the
-    DQN's weights and buffer are checkpointed already).
+    A learner's attributes go into the run's checkpoint as data (:func:`~erl_sb3.merl.checkpoint.plugin_state`),
+    so keep its state small, in plain values and tensors (the DQN's weights and buffer are
+    checkpointed already).
     """
 
     @abc.abstractmethod

@@ -33,7 +33,8 @@ class Variation(abc.ABC):
     ``vary`` gets SSNE's ``children`` (n, D) and, row for row, their parents (the first and second
     tournament winners, (n, D) each, with their selection fitness (n,)), and returns the n
     children that join the population. It runs only on generations where ``merl.model`` (the
-    critic) has trained; like a learner it is pickled into checkpoints, so keep it small.
+    critic) has trained; like a learner its attributes go into checkpoints as data, so keep them
+    small, in plain values and tensors.
     """
 
     @abc.abstractmethod
