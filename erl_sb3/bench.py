@@ -1,9 +1,11 @@
-"""Benchmarks: ``python -m erl_sb3.bench [buffer] [eval] [naive] [generation] [scaling] [vector]
+"""Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [eval] [naive] [generation] [scaling] [vector]
 [threads] [compile] [operators] [device=cpu|cuda|auto] [threads=auto|N]`` (every speed benchmark by
 default, with the train config's ``threads=auto``).
 
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
   the process's resident-memory growth while filling it).
+* checkpoint: seconds to save the default config's checkpoint after 3 generations (its replay
+  buffer included) and to load it with MERL.load.
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
   100 steps by default), with and without collecting transitions, for the default network (linear
   heads) and the paper's [64, 64] trunk.
@@ -456,8 +458,38 @@ def bench_operators(
     return out
 
 
+def bench_checkpoint(
+    generations: int = 3, repeats: int = 3, overrides: Sequence[str] = (), threads: Any = None
+) -> dict[str, Any]:
+    """Seconds to write a checkpoint of the default train config after ``generations`` generations
+    (its replay buffer full of their rollouts) and to load it again with ``MERL.load``, the whole
+    object rebuilt; the fastest and slowest of ``repeats``."""
+    import tempfile
+    from pathlib import Path
+
+    from erl_sb3.config import compose
+    from erl_sb3.merl import MERL
+    from erl_sb3.train import build
+
+    cfg = compose(["reward=l1", *overrides])
+    with _threads(cfg["threads"] if threads is None else threads), tempfile.TemporaryDirectory() as d:
+        merl = build(cfg).learn(generations)
+        save, load = [], []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            path = merl.save(d)
+            save.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            MERL.load(d, device="cpu", threads=None)
+            load.append(time.perf_counter() - t)
+        size = Path(path).stat().st_size
+    return {"transitions": merl.model.replay_buffer.n_transitions, "MiB": round(size / 2**20, 1),
+            "save_s": [round(min(save), 3), round(max(save), 3)], "load_s": [round(min(load), 3), round(max(load), 3)]}  # fmt: skip
+
+
 BENCHES = {
     "buffer": bench_buffer,
+    "checkpoint": bench_checkpoint,
     "eval": bench_eval,
     "naive": bench_naive,
     "generation": bench_generation,

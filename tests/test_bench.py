@@ -63,3 +63,10 @@ def test_the_benchmarks_run_on_cuda():
 
     result = bench_eval(k=4, episodes=2, repeats=1, device="cuda")
     assert all(r["env_steps_per_s"] > 0 for r in result.values())
+
+
+def test_checkpoint_bench_saves_and_loads_a_run():
+    from erl_sb3.bench import bench_checkpoint
+
+    result = bench_checkpoint(1, 1, ["ea.population_size=6", "ea.elites=1", "dqn.buffer_size=5000"])
+    assert result["transitions"] > 0 and result["MiB"] > 0 and len(result["save_s"]) == 2
