@@ -87,6 +87,27 @@ def test_a_format_1_checkpoint_is_refused_converted_on_trust_and_ends_as_recorde
     assert_as_recorded(run_dir / "metrics.csv", DATA / "checkpoint_v1" / "straight_metrics.csv")
 
 
+def test_a_format_2_checkpoint_of_merl_from_python_converts_and_resumes_as_recorded(tmp_path):
+    """tests/data/checkpoint_v2: a MERL from Python saved after 2 generations by erl_sb3 at commit
+    2b4ba60, with the rows of 2 more generations that it ran straight on."""
+    from erl_sb3.convert import convert
+    from erl_sb3.dqn.weights import UnsafeFileError
+
+    shutil.copytree(DATA / "checkpoint_v2", tmp_path / "v2")
+    with pytest.raises(UnsafeFileError, match="trust_pickle=true"):
+        MERL.load(tmp_path / "v2")
+    convert(tmp_path / "v2", trust_pickle=True)
+    merl = MERL.load(tmp_path / "v2", device="cpu")
+    assert merl.num_generations == 2 and type(merl.learner).__name__ == "PersistentLearner"
+    recorder = Recorder()
+    merl.learn(2, callback=recorder)
+    with open(tmp_path / "rows.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(recorder.rows[0]))
+        writer.writeheader()
+        writer.writerows(recorder.rows)
+    assert_as_recorded(tmp_path / "rows.csv", DATA / "checkpoint_v2" / "straight_metrics.csv")
+
+
 def small_merl(reward="l2", learner=None, seed=1, k=8, ea=None, **model_kw):
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward=reward)
     kw = {"policy_kwargs": {"net_arch": [16]}, "gradient_steps": 5, "batch_size": 32, **model_kw}
