@@ -41,7 +41,8 @@ from erl_sb3.merl.learners import make_learner
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.sim import make_scenario
-from erl_sb3.utils.cli import ReportedError, config_help, run_cli
+from erl_sb3.utils.cli import config_help, run_cli
+from erl_sb3.utils.errors import ReportedError
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.runs import (
     RESUME_KEYS,

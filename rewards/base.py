@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
-from erl_sb3.utils.cli import ReportedError
 from erl_sb3.utils.config_files import check_keys
+from erl_sb3.utils.errors import ReportedError
 
 if TYPE_CHECKING:
     from erl_sb3.sim.core import MOPBSSimulator, MOPBSState

@@ -23,7 +23,7 @@ from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.utils import get_device
 
 from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
-from erl_sb3.utils.cli import ReportedError
+from erl_sb3.utils.errors import ReportedError
 
 
 class UnsafeFileError(ReportedError, ValueError):
@@ -75,13 +75,13 @@ def load_policy(
     known = set(vars(model)) | {"mopbs_scenario"}
     # As SB3's load: the saved attributes, less those that name the env or were pickled.
     model.__dict__.update({k: v for k, v in settings.items() if k in known and k not in _FROM_ENV})
-    model._setup_model()
-    try:
+    try:  # a file's settings and weights are data: any value can be wrong, and that is the file's fault
+        model._setup_model()
         model.set_parameters(params, exact_match=True, device=device)
-    except (RuntimeError, ValueError, KeyError) as e:
+    except Exception as e:
         raise UnsafeFileError(
-            f"{_name(source)}: its weights do not fit a MultiHeadDQN of its policy_kwargs on this env's spaces "
-            f"({type(e).__name__}: {str(e).splitlines()[0]})"
+            f"{_name(source)}: its settings and weights do not make a MultiHeadDQN on this env's spaces "
+            f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
         ) from e
     for name, value in (variables or {}).items():
         setattr(model, name, value)

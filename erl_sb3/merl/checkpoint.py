@@ -74,6 +74,8 @@ def read_checkpoint(path: Path) -> dict[str, Any]:
     if not isinstance(ckpt, dict) or "population" not in ckpt:
         raise ValueError(f"{path} is not an erl_sb3 checkpoint")
     found = ckpt.get("format", 1)
+    if not isinstance(found, int):
+        raise ValueError(f"{path} is not an erl_sb3 checkpoint (its format is {found!r})")
     if found > CHECKPOINT_FORMAT:
         raise ValueError(
             f"{path} has checkpoint format {found}, newer than this erl_sb3 reads ({CHECKPOINT_FORMAT}): "

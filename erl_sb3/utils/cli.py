@@ -5,19 +5,13 @@ from __future__ import annotations
 import re
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any, ClassVar
+from typing import Any
+
+from erl_sb3.utils.errors import ReportedError
 
 #: What a bad command line raises (ConfigError, ConfigKeyError and RewardPluginError included):
 #: reported as "error: ..." with exit status 2, never as a traceback.
 USER_ERRORS = (ValueError, KeyError, TypeError, ImportError, FileNotFoundError, FileExistsError)
-
-
-class ReportedError(Exception):
-    """An error that is not a bug and shows only once the work runs: bad input (a reward plugin
-    that returns NaN, a saved file that cannot be read as data; exit status 2) or a machine that
-    fails the run (a full disk; exit status 1). Every command reports it in one line."""
-
-    exit_status: ClassVar[int] = 2
 
 
 def run_cli(

@@ -1,0 +1,97 @@
+"""No new import circle: the modules' imports (lazy ones inside functions and TYPE_CHECKING ones
+included), read with ``ast``, form no strongly connected component beyond the one known today."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).parent.parent
+#: Package folder -> the module name it installs as (pyproject's package-dir).
+PACKAGES = {"erl_sb3": ROOT / "erl_sb3", "erl_sb3.rewards": ROOT / "rewards"}
+#: The circle that EAConfig's name checks close (ea.operators imports MERL's registries); it is to
+#: be broken by moving the MERL-only settings out of EAConfig. No other circle may appear.
+KNOWN = {
+    frozenset({"erl_sb3.ea", "erl_sb3.ea.operators", "erl_sb3.merl.callbacks", "erl_sb3.merl.learners",
+               "erl_sb3.merl.merl", "erl_sb3.merl.variation", "erl_sb3.utils.runs"}),
+}  # fmt: skip
+
+
+def modules() -> dict[str, Path]:
+    found = {}
+    for base, folder in PACKAGES.items():
+        for path in folder.rglob("*.py"):
+            parts = list(path.relative_to(folder).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            found[".".join([base, *parts])] = path
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    """{module: the project modules it imports}; ``from a import b`` counts ``a.b`` when that is a
+    module, else ``a``."""
+    mods = modules()
+
+    def owner(name: str) -> str | None:
+        while name:
+            if name in mods:
+                return name
+            name = name.rpartition(".")[0]
+        return None
+
+    graph: dict[str, set[str]] = {}
+    for name, path in mods.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets |= {owner(a.name) for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join([*up, *([node.module] if node.module else [])])
+                targets |= {owner(f"{base}.{a.name}") or owner(base) for a in node.names}
+        graph[name] = {t for t in targets if t is not None and t != name}
+    return graph
+
+
+def circles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while not component or w != v:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+            if len(component) > 1:
+                found.append(frozenset(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_reader_finds_a_circle_when_there_is_one():
+    assert circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [frozenset("abc")]
+    assert circles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_import_circle_but_the_known_one():
+    graph = import_graph()
+    assert (
+        "erl_sb3.utils.errors" in graph and "erl_sb3.rewards.base" in graph
+    )  # the reader sees both packages
+    assert set(circles(graph)) <= KNOWN
