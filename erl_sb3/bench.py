@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [eval] [naive] [generation] [scaling] [vector]
+"""Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [learner] [eval] [naive] [generation] [scaling] [vector]
 [threads] [compile] [operators] [device=cpu|cuda|auto] [threads=auto|N]`` (every speed benchmark by
 default, with the train config's ``threads=auto``).
 
@@ -6,6 +6,9 @@ default, with the train config's ``threads=auto``).
   the process's resident-memory growth while filling it).
 * checkpoint: seconds to save the default config's checkpoint after 3 generations (its replay
   buffer included) and to load it with MERL.load.
+* learner: one TD step of learner=critic (ms), the Q-filtered crossover on 95 children (s), and a
+  critic generation against an EA-only one, at the default population and on scale at population
+  100, as ratios measured in one run.
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
   100 steps by default), with and without collecting transitions, for the default network (linear
   heads) and the paper's [64, 64] trunk.
@@ -204,7 +207,8 @@ def bench_generation(
     from erl_sb3.train import build
 
     cfg = compose([f"device={device}", *overrides])
-    with _threads(cfg["threads"] if threads is None else threads):
+    cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
+    with _threads(cfg["threads"]):
         return _generation_parts(build(cfg), cfg, generations)
 
 
@@ -449,7 +453,8 @@ def bench_operators(
 
     cfg = compose(list(overrides))
     out = {}
-    with _threads(cfg["threads"] if threads is None else threads):
+    cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
+    with _threads(cfg["threads"]):
         merl = build(cfg)
         for g in at:
             merl.learn(g - merl.num_generations)
@@ -472,7 +477,8 @@ def bench_checkpoint(
     from erl_sb3.train import build
 
     cfg = compose(["reward=l1", *overrides])
-    with _threads(cfg["threads"] if threads is None else threads), tempfile.TemporaryDirectory() as d:
+    cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
+    with _threads(cfg["threads"]), tempfile.TemporaryDirectory() as d:
         merl = build(cfg).learn(generations)
         save, load = [], []
         for _ in range(repeats):
@@ -487,6 +493,75 @@ def bench_checkpoint(
             "save_s": [round(min(save), 3), round(max(save), 3)], "load_s": [round(min(load), 3), round(max(load), 3)]}  # fmt: skip
 
 
+#: The ``scale_critic`` experiment's hybrid arm (configs/experiment/scale_critic.yaml), as overrides.
+SCALE_CRITIC = ["scenario=scale", "ea.population_size=100", "ea.elites=5", "reward=events", "ea.rl_learner=persistent",
+                "ea.rl_slot=worst", "ea.rl_explore=5", "dqn.replay_ratio=0.1", "dqn.dueling=true", "dqn.double_q=true",
+                "dqn.tau=0.005", "dqn.target_update_interval=1", "ea.variation=qfilter"]  # fmt: skip
+
+
+def bench_learner(
+    generations: int = 3,
+    td_steps: int = 300,
+    children: int = 95,
+    overrides: Sequence[str] = (),
+    device: str = "cpu",
+    threads: Any = None,
+) -> dict[str, Any]:
+    """What the RL half costs, measured in one run: one TD step of ``learner=critic`` at the
+    default configuration (milliseconds, batch ``dqn.batch_size``, the mean of ``td_steps``); the
+    Q-filtered crossover on ``children`` children (seconds, ``ea.distill_steps`` steps each); and
+    seconds per generation of the hybrid against EA-only (``reward=none``), at the default
+    population (``learner=critic reward=events``) and on ``scale`` at population 100 (the
+    ``scale_critic`` arm), as ratios. Each run first takes ``generations`` generations, so that the
+    critic has trained and the buffer holds data, then times ``generations`` more."""
+    from erl_sb3.config import compose
+    from erl_sb3.train import build
+
+    runs = {
+        "default_ea": ["reward=none"],
+        "default_critic": ["learner=critic", "reward=events"],
+        "scale_ea": [*SCALE_CRITIC[:3], "reward=none"],
+        "scale_critic": SCALE_CRITIC,
+    }
+    out: dict[str, Any] = {}
+    seconds = {}
+    for name, args in runs.items():
+        cfg = compose([*args, f"device={device}", *overrides])
+        cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
+        with _threads(cfg["threads"]):
+            merl = build(cfg).learn(generations)
+            t = time.perf_counter()
+            merl.learn(generations)
+            seconds[name] = (time.perf_counter() - t) / generations
+            if name == "default_critic":
+                out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+                out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
+    for where in ("default", "scale"):
+        ea, critic = seconds[f"{where}_ea"], seconds[f"{where}_critic"]
+        out[f"{where}_generation_s"] = {"ea_only": round(ea, 3), "critic": round(critic, 3)}
+        out[f"{where}_ratio"] = round(critic / ea, 1)
+    return out
+
+
+def _td_step_seconds(merl: Any, steps: int) -> float:
+    model = merl.model
+    model.train(10, model.batch_size)  # warm-up
+    t = time.perf_counter()
+    model.train(steps, model.batch_size)
+    return (time.perf_counter() - t) / steps
+
+
+def _qfilter_seconds(merl: Any, n: int) -> float:
+    """The run's variation (the Q-filtered crossover) on ``n`` children of random parents."""
+    pop, fitness = merl.population, merl.scores[:, 0]
+    g = torch.Generator().manual_seed(0)
+    first, second = (torch.randint(len(pop), (n,), generator=g) for _ in range(2))
+    args = (pop[first].clone(), pop[first], pop[second], fitness[first], fitness[second])
+    t = time.perf_counter()
+    merl.variation.vary(merl, *args)
+    return time.perf_counter() - t
+
+
 BENCHES = {
     "buffer": bench_buffer,
     "checkpoint": bench_checkpoint,
@@ -498,6 +573,7 @@ BENCHES = {
     "threads": bench_threads,
     "compile": bench_compile,
     "operators": bench_operators,
+    "learner": bench_learner,
 }
 #: Benchmarks that measure learning, not speed: run only when named.
 LEARNING_BENCHES = {"operators"}

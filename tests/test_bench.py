@@ -70,3 +70,18 @@ def test_checkpoint_bench_saves_and_loads_a_run():
 
     result = bench_checkpoint(1, 1, ["ea.population_size=6", "ea.elites=1", "dqn.buffer_size=5000"])
     assert result["transitions"] > 0 and result["MiB"] > 0 and len(result["save_s"]) == 2
+
+
+def test_learner_bench_times_the_td_step_qfilter_and_generations():
+    from erl_sb3.bench import bench_learner
+
+    small = [
+        "ea.population_size=12",
+        "ea.elites=2",
+        "dqn.buffer_size=5000",
+        "dqn.batch_size=16",
+        "scenario.horizon=20",
+    ]
+    result = bench_learner(1, td_steps=3, children=2, overrides=small)
+    assert result["td_step_ms"] > 0 and result["qfilter_s"] > 0
+    assert result["default_ratio"] > 0 and result["scale_ratio"] > 0

@@ -77,7 +77,7 @@ def test_a_typo_in_a_tune_key_gets_a_did_you_mean():
         ),
         ("tune", ["n_trials: 40", "space=<option>:", "quality"]),
         ("experiment", ["experiment=<option>:", "budget", "seeds"]),
-        ("bench", ["benchmarks: buffer, eval"]),
+        ("bench", ["benchmarks: buffer, checkpoint, eval"]),
         ("evaluate", ["episodes: 100", "scenario=<option>:"]),
     ],
 )
