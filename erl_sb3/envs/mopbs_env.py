@@ -87,14 +87,41 @@ def new_episode(sim: MOPBSSimulator, rng: np.random.Generator, generator: torch.
 
 
 class MOPBSEnv(gym.Env):
-    """MOP-BS as a Gymnasium env: joint observation, ``MultiDiscrete([8] * N)`` joint action.
+    """MOP-BS, underwater orienteering with base-station connectivity, as a Gymnasium env.
 
-    The scalar reward is the reward's team reward (:meth:`RewardFunction.team_reward`): with the
-    default sparse global reward, G once on the last step, so an episode's return is exactly G;
-    for the other built-ins, the sum of the per-agent rewards. ``info["agent_rewards"]`` holds the
-    per-agent vector, ``info["alive"]`` and ``info["prev_alive"]`` the alive flags after and before
-    the step, and every step's info has the state's ``global_reward`` (G), ``tasks_completed`` and
+    **Description.** N robots start at a base station and should visit far-away tasks, while
+    every robot keeps a single- or multi-hop acoustic link (each hop at most ``comm_range``) to the
+    base. A robot that loses the link is lost for good. The team's score G is the tasks completed
+    plus the robots still alive at the end: with 4 robots and 4 tasks (``paper``), at most 8.
+
+    **Action Space.** ``MultiDiscrete([8] * N)``: one of 8 moves per robot (E, NE, N, ..., SE),
+    each ``speed`` long, taken by every robot at once.
+
+    **Observation Space.** A ``Box`` of ``float32``: for each robot its (x, y) relative to the base
+    divided by ``obs_scale``, and its alive flag; then, as the scenario switches them on, the tasks'
+    done flags, the task positions, each robot's nearest incomplete task (the base once all are
+    done) and the remaining time. The bounds are how far any robot can get within the horizon.
+
+    **Rewards.** The scalar reward is the reward plugin's team reward
+    (:meth:`~erl_sb3.rewards.RewardFunction.team_reward`). With the default sparse ``global``
+    reward it is G once, on the last step, so an episode's return is exactly G; for the other
+    built-ins it is the sum of the per-robot rewards. ``info["agent_rewards"]`` holds the per-robot
+    vector, ``info["alive"]`` and ``info["prev_alive"]`` the alive flags after and before the step,
+    and every step's info has the state's ``global_reward`` (G), ``tasks_completed`` and
     ``agents_alive``, so a step cut short by a ``TimeLimit`` carries them too.
+
+    **Starting State.** Every robot at the base, alive, every task not done. Fixed scenarios place
+    the tasks where the scenario says; random ones draw them from the env's seeded generator
+    (``reset(seed=...)``).
+
+    **Episode End.** Terminated when every robot is lost; truncated at the scenario's ``horizon``
+    (100 steps in ``paper``) otherwise.
+
+    **Arguments.** ``scenario``: a name (``paper``, ``scale``, ``random``, ...), a YAML path, a
+    mapping or a :class:`~erl_sb3.sim.Scenario`. ``reward``: a reward plugin's name, a mapping
+    ``{name: ..., <param>: ...}``, a class, an instance or a callable (default ``global``).
+    ``device``: where the simulator's tensors live. ``render_mode``: ``rgb_array`` or ``human``
+    (the trajectory so far).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
