@@ -429,7 +429,7 @@ def bench_vector(
 
 
 #: The run the ``operators`` benchmark trains its critic in: the budget benchmark's MERL settings
-#: with the persistent critic of issue 18, on a tuning seed.
+#: with the persistent critic (every learner option), on a tuning seed.
 OPERATOR_RUN = (
     "scenario=paper_flags", "reward=events", "ea.population_size=100", "ea.elites=5", "ea.rl_learner=persistent",
     "ea.rl_slot=worst", "dqn.double_q=true", "dqn.dueling=true", "dqn.tau=0.005", "dqn.target_update_interval=1",

@@ -1,4 +1,4 @@
-"""The built-in rewards (SPEC §1). They register through the ``erl_sb3.rewards`` entry points."""
+"""The built-in rewards. They register through the ``erl_sb3.rewards`` entry points."""
 
 from __future__ import annotations
 

@@ -90,12 +90,17 @@ def sb3_log_dir(tmp_path_factory):
 
 
 @pytest.fixture
-def readme_blocks():
-    """``blocks(section)``: the ```python blocks of the README section headed ``section``."""
+def doc_blocks():
+    """``blocks(page, section=None)``: the ```python blocks of a page of the docs (a path from the
+    repository root, e.g. ``docs/guide/python.md`` or ``README.md``), or of its section headed
+    ``section`` (up to the next heading of the same or a higher level)."""
 
-    def blocks(section: str) -> list[str]:
-        text = (Path(__file__).parent.parent / "README.md").read_text()
-        body = text.split(f"\n{section}\n", 1)[1].split("\n### ", 1)[0]
-        return re.findall(r"```python\n(.*?)```", body, flags=re.S)
+    def blocks(page: str, section: str | None = None) -> list[str]:
+        text = (Path(__file__).parent.parent / page).read_text()
+        if section is not None:
+            level = section.split(" ", 1)[0]
+            body = text.split(f"\n{section}\n", 1)[1]
+            text = re.split(rf"\n#{{1,{len(level)}}} ", body, maxsplit=1)[0]
+        return re.findall(r"```python\n(.*?)```", text, flags=re.S)
 
     return blocks

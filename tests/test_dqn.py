@@ -251,16 +251,16 @@ def test_train_trunk_is_honoured_in_policy_kwargs():
         make_model(train_trunk=False, policy_kwargs=dict(train_trunk=True))
 
 
-def test_the_readme_dqn_example_is_the_rl_only_baseline(readme_blocks):
+def test_the_readme_dqn_example_is_the_rl_only_baseline(doc_blocks):
     from erl_sb3.rewards import make_reward
 
     from erl_sb3.config import compose
     from erl_sb3.rl_only import make_dqn
     from erl_sb3.sim import make_scenario
 
-    (example,) = readme_blocks("### MultiHeadDQN")
+    (example,) = doc_blocks("docs/guide/multihead_dqn.md")
     namespace = {}
-    exec(compile(example.split("model.learn")[0], "README.md", "exec"), namespace)
+    exec(compile(example.split("model.learn")[0], "multihead_dqn.md", "exec"), namespace)
     ours = namespace["model"]
     cfg = compose(["algorithm=dqn", "reward=l2", "scenario=paper", "dqn.net_arch=[64,64]"])
     theirs = make_dqn(cfg, make_scenario("paper"), make_reward("l2"), "cpu")

@@ -108,6 +108,16 @@ def test_a_format_2_checkpoint_of_merl_from_python_converts_and_resumes_as_recor
     assert_as_recorded(tmp_path / "rows.csv", DATA / "checkpoint_v2" / "straight_metrics.csv")
 
 
+def test_the_readmes_python_example_runs_as_written(tmp_path, monkeypatch, doc_blocks):
+    monkeypatch.chdir(tmp_path)
+    (example,) = doc_blocks("README.md", "## From Python")
+    namespace = {}
+    exec(compile(example, "README.md", "exec"), namespace)
+    merl = namespace["merl"]
+    assert merl.num_generations == 10 and merl.env_steps > 0
+    assert MERL.load(tmp_path / "runs/py", device="cpu").num_generations == 10
+
+
 def small_merl(reward="l2", learner=None, seed=1, k=8, ea=None, **model_kw):
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward=reward)
     kw = {"policy_kwargs": {"net_arch": [16]}, "gradient_steps": 5, "batch_size": 32, **model_kw}
@@ -193,11 +203,11 @@ def test_a_learner_instance_or_class_is_used():
     assert small_merl(reward="none").learn(2).model._n_updates == 0  # EA-only: no migration
 
 
-def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch, readme_blocks):
+def test_the_guides_python_example_runs_as_written(tmp_path, monkeypatch, doc_blocks):
     monkeypatch.chdir(tmp_path)
-    example, *_ = readme_blocks("### MERL from Python")
+    example, *_ = doc_blocks("docs/guide/python.md")
     namespace = {}
-    exec(compile(example, "README.md", "exec"), namespace)
+    exec(compile(example, "python.md", "exec"), namespace)
     merl = namespace["merl"]
     assert merl.num_generations >= 11 and merl.env_steps > 0
     assert (
@@ -205,8 +215,8 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch, readme
     )
 
 
-def test_the_readme_learner_and_variation_run_from_the_cli(tmp_path, monkeypatch, readme_blocks):
-    _, learner, variation = readme_blocks("### MERL from Python")
+def test_the_guides_learner_and_variation_run_from_the_cli(tmp_path, monkeypatch, doc_blocks):
+    _, learner, variation = doc_blocks("docs/guide/python.md")
     (tmp_path / "my_learners.py").write_text(learner)
     (tmp_path / "my_variations.py").write_text(variation)
     monkeypatch.syspath_prepend(str(tmp_path))

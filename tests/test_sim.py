@@ -339,3 +339,14 @@ def test_flood_fill_matches_a_breadth_first_search_on_random_swarms():
                         seen.add(j)
                         frontier.append(j)
             assert got[b].nonzero().flatten().tolist() == sorted(seen), (n, b)
+
+
+def test_the_references_page_script_gives_its_table(doc_blocks, capsys):
+    (script,) = doc_blocks("docs/results_pages/references.md")
+    exec(compile(script, "references.md", "exec"), {})
+    scores = {
+        tuple(line.split()[:2]): float(line.split()[2]) for line in capsys.readouterr().out.splitlines()
+    }
+    assert scores[("paper", "RelayChainPolicy")] == 8.0 and scores[("scale", "RelayChainPolicy")] == 16.0
+    assert scores[("paper", "RandomPolicy")] == pytest.approx(3.95, abs=1e-6)
+    assert scores[("random_nearest", "NearestTaskChainPolicy")] == pytest.approx(7.58, abs=1e-6)

@@ -114,10 +114,10 @@ def test_multihead_dqn_and_ppo_learn_on_the_batched_vec_env():
     )
 
 
-def test_the_readme_vector_env_example_runs(readme_blocks):
-    (example,) = readme_blocks("### Vector envs")
+def test_the_readme_vector_env_example_runs(doc_blocks):
+    (example,) = doc_blocks("docs/guide/envs.md")
     namespace = {}
     small = example.replace("100_000", "2048").replace("n_steps=128", "n_steps=32")  # one short rollout
-    exec(compile(small, "README.md", "exec"), namespace)
+    exec(compile(small, "envs.md", "exec"), namespace)
     assert namespace["obs"].shape == (1024, 12) and namespace["reward"].shape == (1024,)
     assert namespace["model"].num_timesteps >= 2048

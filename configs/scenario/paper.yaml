@@ -1,4 +1,4 @@
-# The paper scenario (SPEC §1): 4 agents leave the base; 4 tasks at radius 30000 on bearings
+# The paper scenario: 4 agents leave the base; 4 tasks at radius 30000 on bearings
 # +67.5, +22.5, -22.5, -67.5 degrees, beyond the 20000 comm range, so only relay chains reach them.
 base: [0.0, 0.0]
 tasks:

@@ -86,7 +86,7 @@ class PopulationEvaluator:
                 raise TypeError(f"batched evaluation supports Linear layers and activations, not {module}")
 
     def unflatten(self, pop: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Stacked parameters {name: (k, *shape)} from the (k, D) population."""
+        """Stacked parameters ``{name: (k, *shape)}`` from the (k, D) population."""
         if pop.dim() != 2 or pop.shape[1] != self.dim:
             raise ValueError(f"population has shape {tuple(pop.shape)}, expected (k, {self.dim})")
         chunks = torch.split(pop, self.sizes, dim=1)

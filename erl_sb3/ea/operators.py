@@ -2,7 +2,7 @@
 
 After the SSNE operators of the original ERL/MERL code, vectorized over the whole population:
 row-wise crossover (each row of a weight matrix, and each bias entry, comes from one parent) and
-per-weight Gaussian mutation scaled by |w|, with rare super-mutations and resets. Every draw comes
+per-weight Gaussian mutation scaled by ``|w|``, with rare super-mutations and resets. Every draw comes
 from the ``generator`` passed in, so a run is reproducible and resumable.
 """
 
@@ -142,7 +142,7 @@ def crossover(
 
 def mutate(pop: torch.Tensor, cfg: EAConfig, generator: torch.Generator) -> torch.Tensor:
     """Mutated copy of ``pop`` (n, D). A member is mutated with ``mutation_prob``; then each weight
-    with ``mutation_frac``: w += N(0, (strength |w|)^2), a super-mutation with strength
+    with ``mutation_frac``: ``w += N(0, (strength |w|)^2)``, a super-mutation with strength
     ``super_mutation_strength`` (probability ``super_mutation_prob``) or a reset to N(0, 1)
     (``reset_prob``); finally weights are clipped to +-``weight_limit``."""
     cpu = pop.detach().cpu()

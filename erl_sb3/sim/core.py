@@ -79,7 +79,7 @@ def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_r
 class MOPBSSimulator:
     """Batched MOP-BS dynamics for one scenario on one device.
 
-    ``reset`` starts B episodes; ``step`` applies the SPEC rules in order (move, complete tasks,
+    ``reset`` starts B episodes; ``step`` applies the step rules in order (move, complete tasks,
     connectivity, count time) and returns the next state; ``observe`` and ``global_reward`` read a
     state.
     """

@@ -41,7 +41,7 @@ class Current:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """All parameters of a MOP-BS scenario (SPEC §1); defaults are the paper scenario."""
+    """All parameters of a MOP-BS scenario; defaults are the paper scenario."""
 
     base: tuple[float, float] = (0.0, 0.0)
     tasks: tuple[tuple[float, float], ...] | None = None

@@ -1,6 +1,6 @@
 """Hand-written reference policies: the scripted relay-chain plan and a uniform random policy.
 
-They set the scale of the results (SPEC §1): random scores G ~ 4 on the paper scenario, the
+They set the scale of the results: random scores G ~ 4 on the paper scenario, the
 relay chains score the full 8.
 """
 
