@@ -582,7 +582,7 @@ LEARNING_BENCHES = {"operators"}
 def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
     """(benchmarks, options): ``device=cpu|cuda|auto`` (for the benchmarks that take one) and
     ``threads=auto|N`` (the train config's default, auto, unless given)."""
-    from erl_sb3.utils.runs import resolve_device
+    from erl_sb3.runs import resolve_device
     from erl_sb3.utils.threads import resolve_threads
 
     options: dict[str, Any] = {"device": "cpu", "threads": "auto"}

@@ -17,9 +17,9 @@ from erl_sb3.config import check_integer, compose, to_yaml
 from erl_sb3.dqn.weights import load_policy, zip_settings
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
+from erl_sb3.runs import draw_policy, resolve_device
 from erl_sb3.sim import MOPBSSimulator, make_scenario
 from erl_sb3.utils.cli import config_help, run_cli
-from erl_sb3.utils.runs import draw_policy, resolve_device
 
 
 def policy_path(target: str | Path) -> Path:

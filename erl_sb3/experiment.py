@@ -26,12 +26,12 @@ import yaml
 from tqdm import tqdm
 
 from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
+from erl_sb3.runs import RESUME_KEYS
+from erl_sb3.stats import ALTERNATIVES
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
-from erl_sb3.utils.runs import RESUME_KEYS
 from erl_sb3.utils.signals import StopSignals
-from erl_sb3.utils.stats import ALTERNATIVES
 from erl_sb3.utils.threads import resolve_threads
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",

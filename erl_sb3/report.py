@@ -38,6 +38,17 @@ import torch
 import yaml
 
 from erl_sb3.ea.operators import FATES
+from erl_sb3.stats import (
+    BOOTSTRAP_RESAMPLES,
+    holm,
+    iqm,
+    iqm_ci,
+    mannwhitney_p,
+    mean_difference_ci,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    welch_p,
+)
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import (
     atomic_save_figure,
@@ -48,17 +59,6 @@ from erl_sb3.utils.io import (
     pyplot,
     read_metrics,
     steps_to_reach,
-)
-from erl_sb3.utils.stats import (
-    BOOTSTRAP_RESAMPLES,
-    holm,
-    iqm,
-    iqm_ci,
-    mannwhitney_p,
-    mean_difference_ci,
-    probability_of_improvement,
-    probability_of_improvement_ci,
-    welch_p,
 )
 
 FIXED_BUDGETS = (1e5, 1e6, 1e7)
@@ -451,7 +451,7 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     """Write the report of the experiment in ``exp_dir``; returns the report folder. Unfinished
     cells are left out of every figure and statistic (and named in ``summary.md``) unless
     ``include_unfinished``."""
-    from erl_sb3.utils.runs import draw_policy
+    from erl_sb3.runs import draw_policy
 
     exp_dir = Path(exp_dir)
     cfg_path = exp_dir / "experiment.yaml"

@@ -24,9 +24,9 @@ from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import RewardFunction, make_reward
+from erl_sb3.runs import METRICS, draw_policy, make_model, resolve_device, save_policy
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.utils.io import MetricsCSV
-from erl_sb3.utils.runs import METRICS, draw_policy, make_model, resolve_device, save_policy
 from erl_sb3.utils.threads import set_threads
 
 RL_ONLY_KEYS = ["steps_per_generation", "learning_starts", "train_freq", "gradient_steps",

@@ -38,18 +38,19 @@ from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, M
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.learners import make_learner
+from erl_sb3.merl.variation import make_variation
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
-from erl_sb3.sim import make_scenario
-from erl_sb3.utils.cli import config_help, run_cli
-from erl_sb3.utils.errors import ReportedError
-from erl_sb3.utils.io import atomic_write_bytes, run_lock
-from erl_sb3.utils.runs import (
+from erl_sb3.runs import (
     RESUME_KEYS,
     check_dqn,
     make_model,
     resolve_device,
 )
+from erl_sb3.sim import make_scenario
+from erl_sb3.utils.cli import config_help, run_cli
+from erl_sb3.utils.errors import ReportedError
+from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.threads import resolve_threads
 
 
@@ -240,6 +241,7 @@ def validate(cfg: dict[str, Any]) -> None:
     EAConfig(**_checked("ea", cfg["ea"], EAConfig))
     check_dqn(cfg["dqn"])
     make_learner(cfg["ea"]["rl_learner"])
+    make_variation(cfg["ea"]["variation"])
     if cfg["algorithm"] not in ("merl", "dqn"):
         raise ConfigError(
             f"algorithm={cfg['algorithm']!r} is invalid: choose 'merl' or 'dqn' (the RL-only baseline)"

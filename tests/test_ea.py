@@ -114,8 +114,6 @@ def test_ea_config_errors_name_the_value():
         EAConfig(elites=10)
     with pytest.raises(ValueError, match="ea.rl_slot='best'"):
         EAConfig(rl_slot="best")
-    with pytest.raises(ValueError, match="ea.rl_learner='keep' is invalid: must be one of 'clone'"):
-        EAConfig(rl_learner="keep")
 
 
 def rollout_alone(model, vector, scenario, reward):

@@ -25,9 +25,9 @@ from erl_sb3.experiment import (
     seeds_of,
 )
 from erl_sb3.report import final_table, load_curves, load_runs, report
+from erl_sb3.runs import METRICS
 from erl_sb3.utils.config_files import config_dir
 from erl_sb3.utils.io import read_metrics
-from erl_sb3.utils.runs import METRICS
 
 TINY = {"ea.population_size": 4, "ea.elites": 1, "dqn.gradient_steps": 5, "dqn.buffer_size": 10000, "dqn.batch_size": 32,
         "dqn.net_arch": [8], "scenario.horizon": 20}  # fmt: skip

@@ -1,5 +1,5 @@
-"""No new import circle: the modules' imports (lazy ones inside functions and TYPE_CHECKING ones
-included), read with ``ast``, form no strongly connected component beyond the one known today."""
+"""No import circle: the modules' imports (lazy ones inside functions and TYPE_CHECKING ones
+included), read with ``ast``, form no strongly connected component of more than one module."""
 
 import ast
 from pathlib import Path
@@ -7,12 +7,6 @@ from pathlib import Path
 ROOT = Path(__file__).parent.parent
 #: Package folder -> the module name it installs as (pyproject's package-dir).
 PACKAGES = {"erl_sb3": ROOT / "erl_sb3", "erl_sb3.rewards": ROOT / "rewards"}
-#: The circle that EAConfig's name checks close (ea.operators imports MERL's registries); it is to
-#: be broken by moving the MERL-only settings out of EAConfig. No other circle may appear.
-KNOWN = {
-    frozenset({"erl_sb3.ea", "erl_sb3.ea.operators", "erl_sb3.merl.callbacks", "erl_sb3.merl.learners",
-               "erl_sb3.merl.merl", "erl_sb3.merl.variation", "erl_sb3.utils.runs"}),
-}  # fmt: skip
 
 
 def modules() -> dict[str, Path]:
@@ -89,9 +83,8 @@ def test_the_reader_finds_a_circle_when_there_is_one():
     assert circles({"a": {"b"}, "b": set()}) == []
 
 
-def test_no_import_circle_but_the_known_one():
+def test_no_import_circle():
     graph = import_graph()
-    assert (
-        "erl_sb3.utils.errors" in graph and "erl_sb3.rewards.base" in graph
-    )  # the reader sees both packages
-    assert set(circles(graph)) <= KNOWN
+    assert "erl_sb3.utils.errors" in graph and "erl_sb3.rewards.base" in graph  # both packages are read
+    assert "erl_sb3.merl.learners" in graph["erl_sb3.merl.merl"]
+    assert circles(graph) == []

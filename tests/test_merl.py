@@ -233,6 +233,13 @@ def test_the_guides_learner_and_variation_run_from_the_cli(tmp_path, monkeypatch
     assert resumed.learner.migrations == 3  # pickled with the checkpoint, state and all
 
 
+def test_merl_resolves_the_eas_learner_and_variation_names():
+    with pytest.raises(ValueError, match="ea.rl_learner='keep' is invalid: must be one of 'clone'"):
+        small_merl(ea={"rl_learner": "keep"})
+    with pytest.raises(ValueError, match="ea.variation='pderl' is invalid: must be one of 'ssne'"):
+        small_merl(ea={"variation": "pderl"})
+
+
 @pytest.mark.parametrize(
     ("spec", "message"),
     [

@@ -12,15 +12,15 @@ from scipy import stats
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
 from erl_sb3.report import load_runs, report, step_grid_curves, summary
-from erl_sb3.utils.io import g_at_steps, read_metrics, steps_to_reach
-from erl_sb3.utils.runs import METRICS
-from erl_sb3.utils.stats import (
+from erl_sb3.runs import METRICS
+from erl_sb3.stats import (
     holm,
     mannwhitney_p,
     mean_difference_ci,
     probability_of_improvement,
     probability_of_improvement_ci,
 )
+from erl_sb3.utils.io import g_at_steps, read_metrics, steps_to_reach
 
 X = np.array([4.0, 6.0, 5.0, 5.0, 7.0, 6.0])
 Y = np.array([3.0, 4.0, 4.0, 2.0, 5.0, 5.0])

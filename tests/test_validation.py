@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from erl_sb3.config import compose, dotted_items
+from erl_sb3.runs import DQN_RULES
 from erl_sb3.train import main
-from erl_sb3.utils.runs import DQN_RULES
 
 #: Cases per property; derandomized, so every CI run tries the same ones.
 CASES = 200

@@ -132,7 +132,7 @@ def test_offspring_improvement_compares_every_operator_on_the_same_parents():
 
 def test_a_bad_variation_names_the_choices():
     with pytest.raises(ValueError, match="ea.variation='pderl' is invalid: must be one of 'ssne'"):
-        EAConfig(variation="pderl")
+        make_variation("pderl")
     with pytest.raises(TypeError, match="not a Variation subclass"):
         make_variation("erl_sb3.merl:MERL")
     assert make_variation("ssne") is None and isinstance(make_variation("critic"), CriticSteps)

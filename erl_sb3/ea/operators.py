@@ -75,16 +75,11 @@ class EAConfig:
                 "rl_slot",
                 "must be 'child' (the RL copy takes a child's slot) or 'worst' (it replaces the worst)",
             )
-        from erl_sb3.merl.learners import LEARNERS, learner_choices  # the learners live with MERL
-        from erl_sb3.merl.variation import VARIATIONS, variation_choices
-
-        for key, table, choices in (
-            ("rl_learner", LEARNERS, learner_choices),
-            ("variation", VARIATIONS, variation_choices),
-        ):
-            value = getattr(self, key)
-            if not isinstance(value, str) or (value not in table and ":" not in value):
-                bad(key, choices())
+        # rl_learner and variation name MERL's plugins: MERL resolves them (and train.validate checks
+        # them before a run writes anything), so the EA never imports MERL.
+        for key in ("rl_learner", "variation"):
+            if not isinstance(getattr(self, key), str):
+                bad(key, "must be a name, or 'package.module:Class'")
         for key in ("distill_steps", "distill_batch"):
             if getattr(self, key) < 1:
                 bad(key, "must be >= 1")

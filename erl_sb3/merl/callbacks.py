@@ -18,12 +18,12 @@ from tqdm import tqdm
 
 from erl_sb3.config import check_integer
 from erl_sb3.merl.checkpoint import CHECKPOINT
+from erl_sb3.runs import METRICS, draw_policy, save_policy
 from erl_sb3.utils.io import MetricsCSV
-from erl_sb3.utils.runs import METRICS, draw_policy, save_policy
 from erl_sb3.utils.signals import StopSignals
 
 if TYPE_CHECKING:
-    from erl_sb3.merl.merl import MERL
+    from erl_sb3.merl.protocol import MERLRun as MERL
 
 
 class MERLCallback:

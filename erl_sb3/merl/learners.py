@@ -18,7 +18,7 @@ from erl_sb3.merl.variation import towards_critic
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
-    from erl_sb3.merl.merl import MERL
+    from erl_sb3.merl.protocol import MERLRun as MERL
 
 
 class Learner(abc.ABC):

@@ -24,7 +24,7 @@ from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
-    from erl_sb3.merl.merl import MERL
+    from erl_sb3.merl.protocol import MERLRun as MERL
 
 
 class Variation(abc.ABC):
