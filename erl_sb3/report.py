@@ -370,48 +370,44 @@ def _markdown(rows: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def summary(
-    runs: Runs, cfg: dict[str, Any], out: Path, heldout_values: dict[str, np.ndarray] | None = None
-) -> str:
-    """``summary.md``: the pre-registered test first (if the experiment declared one), then every other
-    comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV.
-    ``heldout_values`` are the cells' mean held-out G (:func:`heldout`), which ``metric=heldout`` tests
-    and which are otherwise compared as exploratory."""
-    from erl_sb3.experiment import check_primary
+def _primary_section(
+    runs: Runs,
+    primary: dict[str, Any],
+    baseline: str,
+    heldout_values: dict[str, np.ndarray] | None,
+    out: Path,
+) -> list[str]:
+    """The summary's pre-registered test: what was declared, then its table (also ``primary.csv``)."""
+    steps = primary["steps"]
+    values = heldout_values if primary["metric"] == "heldout" else per_seed(runs, primary["metric"], steps)
+    missing = [m for m in [baseline, *primary["methods"]] if m not in (values or {})]
+    lines = ["## Pre-registered test", "",
+              f"Declared in the experiment config before the runs: {primary['metric']}"
+              + (f" at {steps:.3g} env steps" if steps else "")
+              + f", one {primary['test']} test per method ({primary['alternative']}) against {baseline}, "
+              f"Holm-corrected over {len(primary['methods'])} comparisons, alpha {primary['alpha']}.", ""]  # fmt: skip
+    if missing:
+        lines += [f"Not computed: no runs of {missing}.", ""]
+    else:
+        rows = comparison_table(values, baseline, primary["methods"], primary["test"], primary["alternative"])
+        for r in rows:
+            r["significant"] = bool(r["p_holm"] < primary["alpha"])
+        _write_table(rows, out / "primary", "pre-registered test")
+        lines += [*_markdown(rows), ""]
+    return lines
 
-    baseline = cfg.get("baseline", "ea_only")
-    primary = check_primary(cfg) if cfg.get("methods") else None
+
+def _exploratory_section(
+    runs: Runs,
+    baseline: str,
+    primary: dict[str, Any] | None,
+    heldout_values: dict[str, np.ndarray] | None,
+    out: Path,
+) -> list[str]:
+    """The summary's exploratory comparisons against the baseline: final best G, and the mean
+    held-out G where the held-out test is not the pre-registered one (also as CSV)."""
     others = [m for m in runs if m != baseline]
-    lines = [f"# {cfg.get('name', out.parent.name)}: summary (baseline {baseline})", ""]
-    if cfg.get("unfinished"):
-        how = (
-            "included, as they stand"
-            if cfg["include_unfinished"]
-            else "left out (include_unfinished=true counts them)"
-        )
-        lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
-    if primary is not None:
-        steps = primary["steps"]
-        values = (
-            heldout_values if primary["metric"] == "heldout" else per_seed(runs, primary["metric"], steps)
-        )
-        missing = [m for m in [baseline, *primary["methods"]] if m not in (values or {})]
-        lines += ["## Pre-registered test", "",
-                  f"Declared in the experiment config before the runs: {primary['metric']}"
-                  + (f" at {steps:.3g} env steps" if steps else "")
-                  + f", one {primary['test']} test per method ({primary['alternative']}) against {baseline}, "
-                  f"Holm-corrected over {len(primary['methods'])} comparisons, alpha {primary['alpha']}.", ""]  # fmt: skip
-        if missing:
-            lines += [f"Not computed: no runs of {missing}.", ""]
-        else:
-            rows = comparison_table(
-                values, baseline, primary["methods"], primary["test"], primary["alternative"]
-            )
-            for r in rows:
-                r["significant"] = bool(r["p_holm"] < primary["alpha"])
-            _write_table(rows, out / "primary", "pre-registered test")
-            lines += [*_markdown(rows), ""]
-    lines += ["## Exploratory comparisons (not pre-registered)", "",
+    lines = ["## Exploratory comparisons (not pre-registered)", "",
               f"Final best G against {baseline}: two-sided Mann-Whitney U, Holm-corrected over these "
               "comparisons; P(X > Y) is the probability of improvement with a 95% bootstrap CI; the CI on "
               "the mean difference is Welch's.", ""]  # fmt: skip
@@ -429,6 +425,31 @@ def summary(
             *_markdown(rows),
             "",
         ]
+    return lines
+
+
+def summary(
+    runs: Runs, cfg: dict[str, Any], out: Path, heldout_values: dict[str, np.ndarray] | None = None
+) -> str:
+    """``summary.md``: the pre-registered test first (if the experiment declared one), then every other
+    comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV.
+    ``heldout_values`` are the cells' mean held-out G (:func:`heldout`), which ``metric=heldout`` tests
+    and which are otherwise compared as exploratory."""
+    from erl_sb3.experiment import check_primary
+
+    baseline = cfg.get("baseline", "ea_only")
+    primary = check_primary(cfg) if cfg.get("methods") else None
+    lines = [f"# {cfg.get('name', out.parent.name)}: summary (baseline {baseline})", ""]
+    if cfg.get("unfinished"):
+        how = (
+            "included, as they stand"
+            if cfg["include_unfinished"]
+            else "left out (include_unfinished=true counts them)"
+        )
+        lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
+    if primary is not None:
+        lines += _primary_section(runs, primary, baseline, heldout_values, out)
+    lines += _exploratory_section(runs, baseline, primary, heldout_values, out)
     budgets = budget_table(runs, budgets_of(runs, primary))
     _write_table(budgets, out / "budgets", "best G within each env-step budget")
     lines += ["## Best G within each env-step budget", "", *_markdown(budgets), ""]

@@ -346,36 +346,12 @@ class MERL:
                 f"{path} does not hold the MERL settings (it was converted from checkpoint format 1, erl_sb3 "
                 f"before MERL.save): resume it with `python -m erl_sb3.train resume={Path(run_dir)}`"
             )
-        saved = {
-            "reward": (reward, settings["reward"], RewardFunction),
-            "learner": (learner, settings["learner"], Learner),
-            "variation": (variation, settings["variation"], Variation),
-        }
-        given = {}
-        for name, (value, data, base) in saved.items():
-            given[name] = value if value is not None or data is None else plugin_from_state(data, base, name)
-        ea = EAConfig(**settings["ea"])
-        if given["variation"] is None and make_variation(ea.variation) is not None:
-            raise ValueError(
-                f"{path}: its variation could not be saved as data; pass MERL.load(..., variation=...)"
-            )
-        for name in ("reward", "learner"):
-            if given[name] is None:
-                raise ValueError(
-                    f"{path}: its {name} could not be saved as data; pass MERL.load(..., {name}=...)"
-                )
+        plugins = _saved_plugins(path, settings, reward=reward, learner=learner, variation=variation)
         scenario = make_scenario(settings["scenario"])
-        env = MOPBSEnv(scenario=scenario, reward=given["reward"])
+        env = MOPBSEnv(scenario=scenario, reward=plugins["reward"])
         model = load_policy(bytes(ckpt["model"].numpy()), env=env, device=device)  # restore() resets the RNGs
         merl = cls(
-            model,
-            scenario,
-            ea,
-            given["reward"],
-            given["learner"],
-            settings["seed"],
-            given["variation"],
-            threads,
+            model, scenario, EAConfig(**settings["ea"]), seed=settings["seed"], threads=threads, **plugins
         )
         merl.restore(ckpt)
         return merl
@@ -407,6 +383,26 @@ class MERL:
         self.generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
         set_numpy_rng_state(ckpt["numpy_rng"])  # SB3 draws from NumPy's global generator
+
+
+def _saved_plugins(path: Path, settings: dict[str, Any], **given: Any) -> dict[str, Any]:
+    """The reward, learner and variation that :meth:`MERL.load` builds with: each as given, else
+    rebuilt from the checkpoint's data; one that is neither, and that the run needs (the variation
+    only where ``ea.variation`` names one), is an error that says to pass it."""
+    bases = {"reward": RewardFunction, "learner": Learner, "variation": Variation}
+    plugins = {
+        name: value if value is not None or settings[name] is None else plugin_from_state(settings[name], bases[name], name)
+        for name, value in given.items()
+    }  # fmt: skip
+    needed = ["reward", "learner"] + (
+        ["variation"] if make_variation(settings["ea"]["variation"]) is not None else []
+    )
+    for name in needed:
+        if plugins[name] is None:
+            raise ValueError(
+                f"{path}: its {name} could not be saved as data; pass MERL.load(..., {name}=...)"
+            )
+    return plugins
 
 
 def _scenario_and_reward(model: MultiHeadDQN, env: Any) -> tuple[Scenario, RewardFunction]:
