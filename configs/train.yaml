@@ -1,7 +1,7 @@
 # MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>; preset: learner=<configs/learner/*>.
 reward: l1
 scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
-learner: null         # a preset of the ea/dqn learner keys below, set before key=value overrides: critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values: the paper's Algorithm 1 learner)
+learner: null         # a preset of the merl/dqn learner keys below, set before key=value overrides: critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values: the paper's Algorithm 1 learner)
 algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
@@ -28,10 +28,14 @@ ea:
   super_mutation_strength: 10.0
   reset_prob: 0.05
   weight_limit: 1000000.0
+  epsilon: 0.0              # per-agent random-action probability in EA rollouts
+  reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
+  reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
+  hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
+merl:                       # how the learner joins the EA, and the critic-guided variation
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
   rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); distill: persistent, the migrant is the champion distilled towards it; or module:Class (a Learner)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
-  epsilon: 0.0              # per-agent random-action probability in EA rollouts
   rl_explore: 0             # the learner's own epsilon-greedy rollouts per generation, batched with the population's (data only, counted in env steps)
   rl_explore_epsilon: 0.2   # their per-agent random-action probability
   variation: ssne           # ssne; qfilter (PDERL's Q-filtered distillation crossover) or critic (children distilled towards the critic's greedy actions) on variation_share of the children; or module:Class (a Variation)
@@ -40,9 +44,6 @@ ea:
   distill_lr: 0.01          # step size as a share of each network's RMS weight,
   distill_margin: 0.05      # the target action's required lead as a share of the state's Q spread,
   distill_batch: 256        # stored states the targets are set on
-  reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
-  reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
-  hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
 dqn:
   net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])
   head_arch: []

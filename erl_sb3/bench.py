@@ -431,8 +431,8 @@ def bench_vector(
 #: The run the ``operators`` benchmark trains its critic in: the budget benchmark's MERL settings
 #: with the persistent critic (every learner option), on a tuning seed.
 OPERATOR_RUN = (
-    "scenario=paper_flags", "reward=events", "ea.population_size=100", "ea.elites=5", "ea.rl_learner=persistent",
-    "ea.rl_slot=worst", "dqn.double_q=true", "dqn.dueling=true", "dqn.tau=0.005", "dqn.target_update_interval=1",
+    "scenario=paper_flags", "reward=events", "ea.population_size=100", "ea.elites=5", "merl.rl_learner=persistent",
+    "merl.rl_slot=worst", "dqn.double_q=true", "dqn.dueling=true", "dqn.tau=0.005", "dqn.target_update_interval=1",
     "seed=100", "progress=false",
 )  # fmt: skip
 
@@ -494,9 +494,9 @@ def bench_checkpoint(
 
 
 #: The ``scale_critic`` experiment's hybrid arm (configs/experiment/scale_critic.yaml), as overrides.
-SCALE_CRITIC = ["scenario=scale", "ea.population_size=100", "ea.elites=5", "reward=events", "ea.rl_learner=persistent",
-                "ea.rl_slot=worst", "ea.rl_explore=5", "dqn.replay_ratio=0.1", "dqn.dueling=true", "dqn.double_q=true",
-                "dqn.tau=0.005", "dqn.target_update_interval=1", "ea.variation=qfilter"]  # fmt: skip
+SCALE_CRITIC = ["scenario=scale", "ea.population_size=100", "ea.elites=5", "reward=events", "merl.rl_learner=persistent",
+                "merl.rl_slot=worst", "merl.rl_explore=5", "dqn.replay_ratio=0.1", "dqn.dueling=true", "dqn.double_q=true",
+                "dqn.tau=0.005", "dqn.target_update_interval=1", "merl.variation=qfilter"]  # fmt: skip
 
 
 def bench_learner(
@@ -509,7 +509,7 @@ def bench_learner(
 ) -> dict[str, Any]:
     """What the RL half costs, measured in one run: one TD step of ``learner=critic`` at the
     default configuration (milliseconds, batch ``dqn.batch_size``, the mean of ``td_steps``); the
-    Q-filtered crossover on ``children`` children (seconds, ``ea.distill_steps`` steps each); and
+    Q-filtered crossover on ``children`` children (seconds, ``merl.distill_steps`` steps each); and
     seconds per generation of the hybrid against EA-only (``reward=none``), at the default
     population (``learner=critic reward=events``) and on ``scale`` at population 100 (the
     ``scale_critic`` arm), as ratios. Each run first takes ``generations`` generations, so that the

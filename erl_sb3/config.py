@@ -5,7 +5,7 @@
 the line) replaces it with a whole resolved config. Its group keys (``reward``, ``scenario``) name
 an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them. A preset key
 (``learner``) names an option file whose keys (any but group and preset keys; ``learner=critic``
-sets ``ea.*`` and ``dqn.*`` ones) are set over the base's values,
+sets ``merl.*`` and ``dqn.*`` ones) are set over the base's values,
 before the command line's ``a.b=value`` overrides; a ``config=<file>`` has its presets applied
 already, so only a preset given on the command line is applied over it. Values and files are
 parsed by OmegaConf (YAML 1.2 numbers: ``3e-4`` is a float), and ``${a.b}`` interpolations are
@@ -217,6 +217,24 @@ def _split(overrides: list[str], entry: str) -> tuple[Path, list[str]]:
     return base, [o for o in overrides if not o.startswith("config=")]
 
 
+def _parse_override(item: str) -> tuple[str, str, str, Any]:
+    """(how: "=", "+", "++" or "~", key, raw value, parsed value) of one command-line override; a
+    group's ``module:Class`` stays text."""
+    if item.startswith("~"):
+        key, _, raw = item[1:].partition("=")
+        if raw:
+            raise ConfigError(f"{item}: ~ deletes a key and takes no value (write ~{key})")
+        return "~", key, "", None
+    if "=" not in item:
+        raise ConfigError(
+            f"override {item!r} is not key=value (e.g. reward=l1, seed=3, ea.population_size=20)"
+        )
+    key, raw = item.split("=", 1)
+    how = "++" if key.startswith("++") else "+" if key.startswith("+") else "="
+    key = key.lstrip("+")
+    return how, key, raw, raw if key in GROUPS and ":" in raw else parse_value(raw)
+
+
 def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
     """The resolved config: the base with groups loaded, overrides applied, interpolations resolved."""
     base, overrides = _split(list(overrides), entry)
@@ -226,21 +244,10 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
     presets = {} if base != config_dir() / f"{entry}.yaml" else {k: cfg[k] for k in PRESETS if k in cfg}
     pending: list[tuple[str, str, Any]] = []  # (how: "=", "+", "++" or "~", key, value)
     for item in overrides:
-        if item.startswith("~"):
-            key, _, raw = item[1:].partition("=")
-            if raw:
-                raise ConfigError(f"{item}: ~ deletes a key and takes no value (write ~{key})")
+        how, key, raw, value = _parse_override(item)
+        if how == "~":
             pending.append(("~", key, None))
-            continue
-        if "=" not in item:
-            raise ConfigError(
-                f"override {item!r} is not key=value (e.g. reward=l1, seed=3, ea.population_size=20)"
-            )
-        key, raw = item.split("=", 1)
-        how = "++" if key.startswith("++") else "+" if key.startswith("+") else "="
-        key = key.lstrip("+")
-        value = raw if key in GROUPS and ":" in raw else parse_value(raw)
-        if key in GROUPS and how != "+":
+        elif key in GROUPS and how != "+":
             if value in (None, ""):
                 options = ", ".join(config_options(key))
                 plugin = " or module:Class" if key == "reward" else ""

@@ -201,15 +201,7 @@ def heldout(
     _write_table(
         rows, out / "heldout", f"Held-out evaluation on {spec['scenario']} ({episodes} episodes per policy)"
     )
-    fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
-    bins = np.arange(-0.5, scenario.max_global_reward + 1.5)
-    for m, x in samples.items():
-        ax.hist(x, bins=bins, alpha=0.45, density=True, label=m)
-    ax.set_xlabel("G")
-    ax.set_ylabel("fraction of episodes")
-    ax.legend()
-    fig.tight_layout()
-    atomic_save_figure(fig, out / "heldout.png")
+    _histogram(samples, scenario.max_global_reward, out / "heldout.png")
     if seed_rows:
         _write_table(
             seed_rows,
@@ -217,6 +209,19 @@ def heldout(
             f"Mean held-out G of each cell's best policy ({episodes} episodes)",
         )
     return per_cell
+
+
+def _histogram(samples: dict[str, np.ndarray], max_g: int, path: Path) -> None:
+    """Each method's held-out G as a histogram, one bar per value of G, into ``path``."""
+    fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
+    bins = np.arange(-0.5, max_g + 1.5)
+    for m, x in samples.items():
+        ax.hist(x, bins=bins, alpha=0.45, density=True, label=m)
+    ax.set_xlabel("G")
+    ax.set_ylabel("fraction of episodes")
+    ax.legend()
+    fig.tight_layout()
+    atomic_save_figure(fig, path)
 
 
 def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:

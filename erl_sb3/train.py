@@ -37,6 +37,7 @@ from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
+from erl_sb3.merl.config import MERLConfig
 from erl_sb3.merl.learners import make_learner
 from erl_sb3.merl.variation import make_variation
 from erl_sb3.rewards import make_reward
@@ -104,11 +105,12 @@ def build(cfg: dict[str, Any]) -> MERL:
     env with its reward; the global RNGs are seeded with ``cfg['seed']`` first."""
     device = resolve_device(cfg["device"])
     ea = EAConfig(**_checked("ea", cfg["ea"], EAConfig))
+    config = MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
     scenario = make_scenario(cfg["scenario"])
     reward = make_reward(cfg["reward"])
     set_random_seed(cfg["seed"])
     model = make_model(cfg, scenario, reward, device)
-    return MERL(model, ea=ea, seed=cfg["seed"], threads=cfg["threads"])
+    return MERL(model, ea=ea, config=config, seed=cfg["seed"], threads=cfg["threads"])
 
 
 def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
@@ -202,12 +204,12 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
         saved = Path(cfg["resume"]) / "config.yaml"
         if not saved.exists():
             raise ConfigError(f"resume={cfg['resume']!r}: no config.yaml there, so it is not a run directory")
-        resumed = yaml.safe_load(saved.read_text())
+        resumed = _moved_keys(yaml.safe_load(saved.read_text()))
         # Keys added to erl_sb3 since the run was made take today's defaults.
         for key, value in compose([]).items():
             if key not in resumed:
                 resumed[key] = value
-            elif key in ("ea", "dqn", "rl_only"):
+            elif key in ("ea", "merl", "dqn", "rl_only"):
                 resumed[key] = {**value, **resumed[key]}
         given = {item.split("=", 1)[0].lstrip("+~") for item in argv}
         changeable = given & RESUME_KEYS
@@ -218,6 +220,16 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
             resumed[key] = cfg[key]
         cfg = resumed
     return cfg
+
+
+def _moved_keys(run: dict[str, Any]) -> dict[str, Any]:
+    """A saved run config with the keys that have moved since put where they are now: MERL's own
+    (``ea.rl_learner``, ``ea.variation``, ...) went from ``ea`` to ``merl``."""
+    ea = run.get("ea") or {}
+    moved = {f.name: ea.pop(f.name) for f in dataclasses.fields(MERLConfig) if f.name in ea}
+    if moved:
+        run["merl"] = {**moved, **(run.get("merl") or {})}
+    return run
 
 
 def _check_unchanged(run: dict[str, Any], line: dict[str, Any], keys: set[str]) -> None:
@@ -239,9 +251,10 @@ def validate(cfg: dict[str, Any]) -> None:
     """Build every configured piece once, so a bad value fails before any file is written."""
     check_keys("config", cfg, compose([]).keys())
     EAConfig(**_checked("ea", cfg["ea"], EAConfig))
+    MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
     check_dqn(cfg["dqn"])
-    make_learner(cfg["ea"]["rl_learner"])
-    make_variation(cfg["ea"]["variation"])
+    make_learner(cfg["merl"]["rl_learner"])
+    make_variation(cfg["merl"]["variation"])
     if cfg["algorithm"] not in ("merl", "dqn"):
         raise ConfigError(
             f"algorithm={cfg['algorithm']!r} is invalid: choose 'merl' or 'dqn' (the RL-only baseline)"

@@ -92,8 +92,8 @@ def test_help_lists_keys_groups_and_options(command, listed, capsys):
 def test_a_learner_preset_sets_its_keys_before_the_overrides():
     critic = compose(["learner=critic"])
     assert critic["learner"] == "critic"
-    assert critic["ea"]["variation"] == "qfilter" and critic["dqn"]["dueling"] is True
-    assert compose([])["ea"]["variation"] == "ssne"  # learner: null keeps train.yaml's values
+    assert critic["merl"]["variation"] == "qfilter" and critic["dqn"]["dueling"] is True
+    assert compose([])["merl"]["variation"] == "ssne"  # learner: null keeps train.yaml's values
     # A key=value override wins wherever it stands on the line.
     assert compose(["dqn.replay_ratio=0.1", "learner=critic"])["dqn"]["replay_ratio"] == 0.1
     assert compose(["learner=critic", "dqn.replay_ratio=0.1"])["dqn"]["replay_ratio"] == 0.1

@@ -18,7 +18,7 @@ from erl_sb3.ea import (
     selection_fitness,
     tournament_select,
 )
-from erl_sb3.merl import initial_population
+from erl_sb3.merl import MERLConfig, initial_population
 from erl_sb3.sim import MOPBSSimulator, make_scenario
 
 
@@ -89,8 +89,10 @@ def test_elites_survive_unchanged_and_children_fill_the_rest():
     assert torch.equal(new[0], pop[1]) and torch.equal(new[1], pop[4])  # ties: lower index first
     assert torch.equal(new[2], rl) and new_scores[2].item() == 4.0
     assert new_scores[:2, 0].tolist() == [5.0, 5.0] and new_scores[3:].isnan().all()
-    worst = EAConfig(population_size=6, elites=2, rl_slot="worst")
-    new, new_scores, fate, at = next_generation(pop, scores, rl, torch.tensor([9.0]), worst, ids, gen())
+    worst = dict(rl_slot="worst")
+    new, new_scores, fate, at = next_generation(
+        pop, scores, rl, torch.tensor([9.0]), cfg, ids, gen(), **worst
+    )
     assert torch.equal(new[0], rl)  # it replaced member 3 and is now the best elite
     assert new_scores[2:].isnan().all()
     assert fate == "elite" and at is None  # judged in the same selection
@@ -112,8 +114,10 @@ def test_a_migrants_fate_is_elite_selected_or_discarded():
 def test_ea_config_errors_name_the_value():
     with pytest.raises(ValueError, match=r"ea.elites=10 is invalid: must be in \[0, population_size=10\)"):
         EAConfig(elites=10)
-    with pytest.raises(ValueError, match="ea.rl_slot='best'"):
-        EAConfig(rl_slot="best")
+    with pytest.raises(ValueError, match="merl.rl_slot='best'"):
+        MERLConfig(rl_slot="best")
+    with pytest.raises(TypeError, match="rl_slot"):
+        EAConfig(rl_slot="worst")  # a MERL setting, not the EA's
 
 
 def rollout_alone(model, vector, scenario, reward):

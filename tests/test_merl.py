@@ -11,7 +11,7 @@ import torch
 from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
 from erl_sb3.convert import main as convert_main
 from erl_sb3.ea import EAConfig
-from erl_sb3.merl import CloneLearner, Learner, MERLCallback, make_learner
+from erl_sb3.merl import CloneLearner, Learner, MERLCallback, MERLConfig, make_learner
 from erl_sb3.train import main
 
 DATA = Path(__file__).parent / "data"
@@ -24,10 +24,10 @@ RECORDED = [
     "generations=5", "seed=3",
 ]  # fmt: skip
 RECORDED_RUNS = {
-    "clone_l2": ["reward=l2", "ea.rl_learner=clone", "ea.reach_bonus=0.5"],
-    "persistent_difference": ["reward=difference", "ea.rl_learner=persistent", "ea.reach_bonus=0.5"],
-    "clone_none": ["reward=none", "ea.rl_learner=clone", "ea.reach_bonus=0.5"],
-    "persistent_l1_worst": ["reward=l1", "ea.rl_slot=worst", "ea.rl_learner=persistent"],
+    "clone_l2": ["reward=l2", "merl.rl_learner=clone", "ea.reach_bonus=0.5"],
+    "persistent_difference": ["reward=difference", "merl.rl_learner=persistent", "ea.reach_bonus=0.5"],
+    "clone_none": ["reward=none", "merl.rl_learner=clone", "ea.reach_bonus=0.5"],
+    "persistent_l1_worst": ["reward=l1", "merl.rl_slot=worst", "merl.rl_learner=persistent"],
 }
 
 
@@ -118,12 +118,12 @@ def test_the_readmes_python_example_runs_as_written(tmp_path, monkeypatch, doc_b
     assert MERL.load(tmp_path / "runs/py", device="cpu").num_generations == 10
 
 
-def small_merl(reward="l2", learner=None, seed=1, k=8, ea=None, **model_kw):
+def small_merl(reward="l2", learner=None, seed=1, k=8, ea=None, merl=None, **model_kw):
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward=reward)
     kw = {"policy_kwargs": {"net_arch": [16]}, "gradient_steps": 5, "batch_size": 32, **model_kw}
     model = MultiHeadDQN("MlpPolicy", env, buffer_size=5000, learning_starts=0, seed=seed, **kw)
     ea = EAConfig(population_size=k, elites=2, reach_bonus=0.5, **(ea or {}))
-    return MERL(model, env, ea=ea, learner=learner)
+    return MERL(model, env, ea=ea, config=MERLConfig(**(merl or {})), learner=learner)
 
 
 def rows_of(callback_rows):
@@ -147,7 +147,7 @@ class Recorder(MERLCallback):
 #: A persistent critic with every option of issue 18: exploration rollouts, a replay ratio,
 #: dueling heads, double-DQN targets and soft target updates.
 CRITIC = {
-    "ea": {"rl_explore": 2, "rl_explore_epsilon": 0.3, "rl_slot": "worst"}, "replay_ratio": 0.05,
+    "merl": {"rl_explore": 2, "rl_explore_epsilon": 0.3, "rl_slot": "worst"}, "replay_ratio": 0.05,
     "policy_kwargs": {"net_arch": [16], "dueling": True}, "double_q": True, "tau": 0.05, "target_update_interval": 1,
 }  # fmt: skip
 
@@ -222,8 +222,8 @@ def test_the_guides_learner_and_variation_run_from_the_cli(tmp_path, monkeypatch
     monkeypatch.syspath_prepend(str(tmp_path))
     args = [*RECORDED[:-2], "generations=3", "reward=l2", f"runs_dir={tmp_path}", "name=mine"]
     try:
-        assert main([*args, "ea.rl_learner=my_learners:ReloadEvery",
-                     "ea.variation=my_variations:CriticPicksMutant"]) == 0  # fmt: skip
+        assert main([*args, "merl.rl_learner=my_learners:ReloadEvery",
+                     "merl.variation=my_variations:CriticPicksMutant"]) == 0  # fmt: skip
         resumed = MERL.load(tmp_path / "mine", device="cpu")
     finally:
         sys.modules.pop("my_learners", None)
@@ -233,23 +233,23 @@ def test_the_guides_learner_and_variation_run_from_the_cli(tmp_path, monkeypatch
     assert resumed.learner.migrations == 3  # pickled with the checkpoint, state and all
 
 
-def test_merl_resolves_the_eas_learner_and_variation_names():
-    with pytest.raises(ValueError, match="ea.rl_learner='keep' is invalid: must be one of 'clone'"):
-        small_merl(ea={"rl_learner": "keep"})
-    with pytest.raises(ValueError, match="ea.variation='pderl' is invalid: must be one of 'ssne'"):
-        small_merl(ea={"variation": "pderl"})
+def test_merl_resolves_its_learner_and_variation_names():
+    with pytest.raises(ValueError, match="merl.rl_learner='keep' is invalid: must be one of 'clone'"):
+        small_merl(merl={"rl_learner": "keep"})
+    with pytest.raises(ValueError, match="merl.variation='pderl' is invalid: must be one of 'ssne'"):
+        small_merl(merl={"variation": "pderl"})
 
 
 @pytest.mark.parametrize(
     ("spec", "message"),
     [
-        ("keep", "ea.rl_learner='keep' is invalid: must be one of 'clone'"),
+        ("keep", "merl.rl_learner='keep' is invalid: must be one of 'clone'"),
         ("no_such_module:Learner", "cannot load 'no_such_module:Learner'"),
         ("erl_sb3.merl:MERL", "not a Learner subclass"),
     ],
 )
 def test_bad_learner_is_a_clear_error_before_anything_is_written(tmp_path, capsys, spec, message):
-    assert main([f"runs_dir={tmp_path}", f"ea.rl_learner={spec}"]) == 2
+    assert main([f"runs_dir={tmp_path}", f"merl.rl_learner={spec}"]) == 2
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
 
@@ -265,9 +265,11 @@ class ChampionLearner(Learner):
 def test_the_migrant_meets_the_populations_episodes_and_its_fate_is_logged(slot):
     env = MOPBSEnv(scenario="random", reward="l2")
     model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": []}, buffer_size=5000, seed=2)
-    ea = EAConfig(population_size=12, elites=2, episodes=3, reevaluate=True, rl_slot=slot)
+    ea = EAConfig(population_size=12, elites=2, episodes=3, reevaluate=True)
     recorder = Recorder()
-    MERL(model, env, ea=ea, learner=ChampionLearner()).learn(6, callback=recorder)
+    MERL(model, env, ea=ea, config=MERLConfig(rl_slot=slot), learner=ChampionLearner()).learn(
+        6, callback=recorder
+    )
     assert [r["rl_fitness"] for r in recorder.rows] == [r["best_fitness"] for r in recorder.rows]
     assert len({r["best_fitness"] for r in recorder.rows}) > 1  # random episodes: G varies
     fates = [r["rl_fate"] for r in recorder.rows]
@@ -329,7 +331,7 @@ def test_a_run_logs_its_config_as_tensorboard_hparams_and_env_steps_as_the_step(
 
 
 def test_exploration_rollouts_are_data_counted_in_env_steps_and_never_scored():
-    plain, exploring = small_merl(), small_merl(ea={"rl_explore": 3})
+    plain, exploring = small_merl(), small_merl(merl={"rl_explore": 3})
     plain.evaluate_population()
     exploring.evaluate_population()
     assert torch.equal(plain.scores, exploring.scores)  # the members' scores are their own
@@ -339,14 +341,14 @@ def test_exploration_rollouts_are_data_counted_in_env_steps_and_never_scored():
     # The explorers are the learner's network, epsilon-greedy: with a population of copies of it,
     # every stored action is its greedy one unless the explorers have a rate.
     for rate in (0.0, 0.5):
-        merl = small_merl(ea={"rl_explore": 2, "rl_explore_epsilon": rate})
+        merl = small_merl(merl={"rl_explore": 2, "rl_explore_epsilon": rate})
         merl.population[:] = merl.model.parameters_to_vector()
         merl.evaluate_population()
         buffer, n = merl.model.replay_buffer, merl.model.replay_buffer.n_transitions
         greedy = merl.model.q_net(torch.as_tensor(buffer.observations[:n, 0])).argmax(-1)
         off = int((torch.as_tensor(buffer.actions[:n, 0]) != greedy).sum())
         assert off == 0 if rate == 0 else off > 0
-    none = small_merl(reward="none", ea={"rl_explore": 3})  # EA-only: no learner, nothing explores
+    none = small_merl(reward="none", merl={"rl_explore": 3})  # EA-only: no learner, nothing explores
     none.evaluate_population()
     assert none.env_steps == plain.env_steps
 

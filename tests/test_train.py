@@ -62,10 +62,10 @@ def test_same_seed_same_metrics(tmp_path):
 @pytest.mark.parametrize(
     "learner",
     [
-        ["ea.rl_learner=clone"],
-        ["ea.rl_learner=persistent"],
+        ["merl.rl_learner=clone"],
+        ["merl.rl_learner=persistent"],
         # A preset with an override of one of its keys: the resumed run keeps the override.
-        ["learner=critic", "reward=events", "ea.variation_share=0.5"],
+        ["learner=critic", "reward=events", "merl.variation_share=0.5"],
     ],
     ids=["clone", "persistent", "critic_preset"],
 )
@@ -86,7 +86,7 @@ def test_persistent_learner_is_loaded_with_a_champion_only_once(tmp_path, monkey
     clone = metrics(run(tmp_path, "clone", "generations=3"))
     assert len(loads) == 3 + 1  # one champion per generation, then the best policy's zip
     loads.clear()
-    persistent = metrics(run(tmp_path, "persistent", "generations=3", "ea.rl_learner=persistent"))
+    persistent = metrics(run(tmp_path, "persistent", "generations=3", "merl.rl_learner=persistent"))
     assert len(loads) == 1 + 1
     assert clone[0] == persistent[0] and clone[1:] != persistent[1:]
 

@@ -101,9 +101,12 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
         (["threads=0"], "error: threads=0 is invalid"),
         (["reward="], "error: reward= is empty: give one of"),
         (["scenario=BROKEN"], "is not valid YAML"),
-        (["ea.rl_every=-1"], "error: ea.rl_every=-1 is invalid"),
-        (["ea.rl_explore=-1"], "error: ea.rl_explore=-1 is invalid: must be >= 0"),
-        (["ea.rl_explore_epsilon=1.5"], "error: ea.rl_explore_epsilon=1.5 is invalid: must be a probability"),
+        (["merl.rl_every=-1"], "error: merl.rl_every=-1 is invalid"),
+        (["merl.rl_explore=-1"], "error: merl.rl_explore=-1 is invalid: must be >= 0"),
+        (
+            ["merl.rl_explore_epsilon=1.5"],
+            "error: merl.rl_explore_epsilon=1.5 is invalid: must be a probability",
+        ),
     ],
 )
 def test_other_bad_values_exit_2_before_anything_is_written(args, message, tmp_path, capsys):

@@ -6,7 +6,7 @@ import torch
 
 from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
 from erl_sb3.ea import EAConfig, PopulationEvaluator
-from erl_sb3.merl import initial_population
+from erl_sb3.merl import MERLConfig, initial_population
 from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions, margin_loss
 from erl_sb3.merl.variation import (
     CriticSteps,
@@ -62,11 +62,12 @@ def test_distillation_fits_a_network_to_anothers_greedy_actions():
     assert float((near - student).abs().max()) <= 0.011 * float(student.pow(2).mean().sqrt())
 
 
-def small_merl(variation=None, learner="persistent", **ea):
+def small_merl(variation=None, learner="persistent", **config):
     model, _ = setup()
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
-    cfg = EAConfig(population_size=10, elites=2, rl_slot="worst", distill_steps=5, **ea)
-    return MERL(model, env, ea=cfg, learner=learner, variation=variation)
+    merl_config = MERLConfig(rl_slot="worst", distill_steps=5, **config)
+    return MERL(model, env, ea=EAConfig(population_size=10, elites=2), config=merl_config, learner=learner,
+                variation=variation)  # fmt: skip
 
 
 def test_q_filtered_crossover_imitates_the_parent_the_critic_prefers():
@@ -131,7 +132,7 @@ def test_offspring_improvement_compares_every_operator_on_the_same_parents():
 
 
 def test_a_bad_variation_names_the_choices():
-    with pytest.raises(ValueError, match="ea.variation='pderl' is invalid: must be one of 'ssne'"):
+    with pytest.raises(ValueError, match="merl.variation='pderl' is invalid: must be one of 'ssne'"):
         make_variation("pderl")
     with pytest.raises(TypeError, match="not a Variation subclass"):
         make_variation("erl_sb3.merl:MERL")

@@ -7,7 +7,7 @@ ea.mutation_frac: {low: 0.02, high: 0.5, log: true}
 ea.super_mutation_prob: {low: 0.0, high: 0.1}
 ea.reset_prob: {low: 0.0, high: 0.1}
 ea.tournament_size: {low: 2, high: 5, type: int}
-ea.rl_slot: {choices: [child, worst]}
+merl.rl_slot: {choices: [child, worst]}
 dqn.learning_rate: {low: 0.0001, high: 0.01, log: true}
 dqn.gradient_steps: {low: 20, high: 200, type: int, log: true}
 dqn.gamma: {low: 0.9, high: 0.995}

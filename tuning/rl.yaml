@@ -6,5 +6,5 @@ dqn.batch_size: {low: 32, high: 512, type: int, log: true}
 dqn.gamma: {low: 0.5, high: 0.99}
 dqn.target_update_interval: {low: 10, high: 1000, type: int, log: true}
 dqn.loss: {choices: [mse, huber]}
-ea.rl_learner: {choices: [clone, persistent]}
-ea.rl_slot: {choices: [child, worst]}
+merl.rl_learner: {choices: [clone, persistent]}
+merl.rl_slot: {choices: [child, worst]}

@@ -19,7 +19,7 @@ methods:
   ea_only_p100: {reward: none}                       # EA-only at the MERL arms' population
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
-  merl_l2_persistent: {reward: l2, ea.rl_learner: persistent, ea.rl_slot: worst}
+  merl_l2_persistent: {reward: l2, merl.rl_learner: persistent, merl.rl_slot: worst}
   rl_only: {algorithm: dqn, reward: difference}      # 100 x rl_only.steps_per_generation (1000) = 1e5 env steps
 primary:                  # the pre-registered test: each listed method against the baseline, Holm-corrected
   metric: g_at_steps      # best G reached within `steps` env steps

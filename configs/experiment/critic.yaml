@@ -14,8 +14,8 @@ baseline: ea_only
 train: {ea.population_size: 200, ea.elites: 10}
 methods:
   ea_only: {reward: none}  # as in experiment=budget: population 200, 10 elites, 50 generations
-  merl_critic: {reward: events, ea.rl_learner: persistent, ea.rl_slot: worst, ea.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}
-  merl_critic_qfilter: {reward: events, ea.rl_learner: persistent, ea.rl_slot: worst, ea.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, ea.variation: qfilter}
+  merl_critic: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}
+  merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter}
 primary:                  # the pre-registered test against the baseline, Holm-corrected over both
   metric: g_at_steps      # best G reached within `steps` env steps
   steps: 500000

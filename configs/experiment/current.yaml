@@ -18,7 +18,7 @@ methods:
   ea_only_p100: {reward: none}                       # EA-only at the MERL arms' population
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
-  merl_l2_persistent: {reward: l2, ea.rl_learner: persistent, ea.rl_slot: worst}
+  merl_l2_persistent: {reward: l2, merl.rl_learner: persistent, merl.rl_slot: worst}
   rl_only: {algorithm: dqn, reward: difference}      # 1e5 env steps
 primary:
   metric: g_at_steps

@@ -14,7 +14,7 @@ train: {ea.population_size: 100, ea.elites: 5}
 methods:
   ea_only: {reward: none, ea.population_size: 200, ea.elites: 10, generations: 50}  # as in experiment=budget
   merl_events: {reward: events}
-  merl_events_persistent: {reward: events, ea.rl_learner: persistent, ea.rl_slot: worst}
+  merl_events_persistent: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst}
 primary:                  # the pre-registered test: each listed method against the baseline, Holm-corrected
   metric: g_at_steps      # best G reached within `steps` env steps
   steps: 500000

@@ -14,7 +14,7 @@ baseline: ea_only
 train: {ea.population_size: 100, ea.elites: 5}
 methods:
   ea_only: {reward: none, ea.population_size: 200, ea.elites: 10, generations: 50}  # as in experiment=budget
-  merl_events_critic: {reward: events, ea.rl_learner: persistent, ea.rl_slot: worst, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}
+  merl_events_critic: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}
 primary:                  # the pre-registered test against the baseline
   metric: g_at_steps      # best G reached within `steps` env steps
   steps: 500000

@@ -23,7 +23,7 @@ train:                    # as in experiment=generalize
   ea.reevaluate: true
 methods:
   ea_only: {reward: none}
-  merl_critic_qfilter: {reward: events, ea.rl_learner: persistent, ea.rl_slot: worst, ea.rl_explore: 5, dqn.replay_ratio: 0.001, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, ea.variation: qfilter, ea.variation_share: 0.1}
+  merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.001, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter, merl.variation_share: 0.1}
 primary:                  # the pre-registered test against the baseline
   metric: heldout         # each cell's best policy: mean G on the 100 held-out episodes of `evaluate`
   test: mannwhitney

@@ -25,8 +25,8 @@ methods:                  # method name -> its train overrides
   merl_l1: {reward: l1}
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
-  merl_l1_persistent: {reward: l1, ea.rl_learner: persistent}   # ERL's learner: not reset to the champion
-  merl_l2_persistent: {reward: l2, ea.rl_learner: persistent}
+  merl_l1_persistent: {reward: l1, merl.rl_learner: persistent}   # ERL's learner: not reset to the champion
+  merl_l2_persistent: {reward: l2, merl.rl_learner: persistent}
   rl_only: {algorithm: dqn, reward: difference}
 primary: null             # a pre-registered test (see configs/experiment/budget.yaml)
 evaluate: null            # {scenario, episodes, seed}: the report re-evaluates each best policy there

@@ -16,7 +16,7 @@ methods:
   ea_only_hold: {reward: none, ea.hold_position: 1}   # control: one initial member holds position at the base (G = 8 at once)
   merl_l2: {reward: l2}
   merl_difference: {reward: difference}
-  merl_l2_persistent: {reward: l2, ea.rl_learner: persistent, ea.rl_slot: worst}
+  merl_l2_persistent: {reward: l2, merl.rl_learner: persistent, merl.rl_slot: worst}
   rl_only: {algorithm: dqn, reward: difference}      # 1e5 env steps
 primary:
   metric: g_at_steps

@@ -17,7 +17,7 @@ train: {scenario: scale, ea.population_size: 100, ea.elites: 5}
 methods:
   ea_only: {reward: none}  # as in experiment=scale
   ea_only_hold: {reward: none, ea.hold_position: 1}  # control (exploratory): one initial member holds position at the base
-  merl_critic_qfilter: {generations: 70, reward: events, ea.rl_learner: persistent, ea.rl_slot: worst, ea.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, ea.variation: qfilter}
+  merl_critic_qfilter: {generations: 70, reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter}
 primary:                  # the pre-registered test against the baseline
   metric: g_at_steps      # best G reached within `steps` env steps
   steps: 500000

@@ -5,8 +5,8 @@
 # crossover makes a twentieth of the children (95). Train it on the `events` reward:
 #   python -m erl_sb3.train learner=critic reward=events
 # At populations of 100-200 (experiment=critic, scale_critic) the same hybrid used
-# dqn.replay_ratio=0.1 and ea.variation_share=0.5. Measured in docs/results_pages/hybrid.md.
-ea:
+# dqn.replay_ratio=0.1 and merl.variation_share=0.5. Measured in docs/results_pages/hybrid.md.
+merl:
   rl_learner: persistent
   rl_slot: worst
   rl_explore: 5

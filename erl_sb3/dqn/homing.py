@@ -9,6 +9,18 @@ from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
 from erl_sb3.sim.core import action_directions
 
 
+def _trunk_layers(q: torch.nn.Module, switch: dict | None) -> list[torch.nn.Linear]:
+    """The trunk's linear layers, where :func:`homing_vector` can build on them: linear heads, and
+    a trunk (if any) of equal widths >= 4 * n_agents without a switch."""
+    layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
+    if len(q.heads[0]) != 1 + (q.heading or q.dueling):
+        raise ValueError("homing_vector needs linear heads")
+    width = layers[0].out_features if layers else 0
+    if layers and (switch or width < 4 * len(q.heads) or any(m.out_features != width for m in layers)):
+        raise ValueError("homing_vector needs equal trunk widths >= 4 * n_agents, and no trunk for a switch")
+    return layers
+
+
 def homing_vector(
     model: MultiHeadDQN, target: torch.Tensor, switch: dict[int, tuple[int, torch.Tensor]] | None = None
 ) -> torch.Tensor:
@@ -22,15 +34,7 @@ def homing_vector(
     """
     q = model.q_net
     n = len(q.heads)
-    layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
-    if len(q.heads[0]) != 1 + (q.heading or q.dueling):
-        raise ValueError("homing_vector needs linear heads")
-    if layers and (
-        switch
-        or layers[0].out_features < 4 * n
-        or any(m.out_features != layers[0].out_features for m in layers)
-    ):
-        raise ValueError("homing_vector needs equal trunk widths >= 4 * n_agents, and no trunk for a switch")
+    layers = _trunk_layers(q, switch)
     # (column of the head's input, sign) that carries coordinate d of agent i.
     columns = (
         (lambda i, d: [(4 * i + 2 * d, 1.0), (4 * i + 2 * d + 1, -1.0)])

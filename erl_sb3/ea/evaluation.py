@@ -233,6 +233,35 @@ class PopulationEvaluator:
         obs.append(sim.observe(state))
         return history, obs, actions_t
 
+    def _transitions(
+        self, history: list[MOPBSState], obs: list[torch.Tensor], actions_t: list[torch.Tensor],
+        alive_t: torch.Tensor, live: torch.Tensor,
+    ) -> Transitions:  # fmt: skip
+        """The rollout's transitions where ``live`` (T, B), labelled by the reward after the rollout:
+        the same calls, in the same order, as step by step; checked once per batch, however cheap
+        the plugin's own checks were kept."""
+        assert self.reward is not None
+        rewards_t = [
+            self.reward(self.sim, s, a, n) for s, a, n in zip(history, actions_t, history[1:], strict=False)
+        ]
+        o = torch.stack(obs)
+        transitions = Transitions(
+            o[:-1][live], torch.stack(actions_t)[live], o[1:][live], torch.stack(rewards_t)[live],
+            ~alive_t[1:][live], alive_t[:-1][live],
+        )  # fmt: skip
+        self.reward.check(transitions.rewards, tuple(transitions.alive.shape), "in a population rollout")
+        return transitions
+
+    def _reach(self, history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
+        """(B,) the mean reach of each episode's tasks: 1 once done, else the share of its distance
+        from the base that the closest alive agent covered at any step (0 if none ever left the
+        base in its direction)."""
+        sim, state = self.sim, history[-1]
+        closest = self._closest_approach(history, alive_t, tasks)  # (B, K)
+        start = (tasks - sim.base).norm(dim=-1)  # (B, K) distance of each task from the base
+        covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
+        return torch.where(state.done_tasks, 1.0, covered).mean(-1)
+
     @torch.no_grad()
     def evaluate(
         self,
@@ -250,12 +279,7 @@ class PopulationEvaluator:
         sim, k = self.sim, pop.shape[0]
         if collect and self.reward is None:
             raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
-        if isinstance(epsilon, torch.Tensor):
-            if epsilon.shape != (k,):
-                raise ValueError(f"epsilon has shape {tuple(epsilon.shape)}, expected one rate or ({k},)")
-            epsilon = (
-                epsilon.float().cpu().repeat_interleave(episodes)[:, None]
-            )  # (k * E, 1): rows are policy-major
+        epsilon = _per_row(epsilon, k, episodes)
         layers = self.stacked_layers(pop.to(sim.device, torch.float32))
         if tasks is None:
             tasks = self.draw_tasks(episodes, generator)
@@ -267,42 +291,35 @@ class PopulationEvaluator:
         else:
             history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator, collect)
         state = history[-1]
-        rewards_t = []
-        if collect:  # labelled after the rollout: the same calls, in the same order, as step by step
-            rewards_t = [
-                self.reward(sim, s, a, n) for s, a, n in zip(history, actions_t, history[1:], strict=False)
-            ]
         # (T + 1, B, N) alive flags; a transition counts while at least one agent of its episode lives.
         alive_t = torch.stack([h.alive for h in history])
         live = alive_t[:-1].any(-1)  # (T, B)
-        steps = int(live.sum())
-        transitions = None
-        if collect and actions_t:
-            o = torch.stack(obs)
-            transitions = Transitions(
-                o[:-1][live], torch.stack(actions_t)[live], o[1:][live], torch.stack(rewards_t)[live],
-                ~alive_t[1:][live], alive_t[:-1][live],
-            )  # fmt: skip
-            # Checked once per batch, however cheap the plugin's own checks were kept.
-            self.reward.check(transitions.rewards, tuple(transitions.alive.shape), "in a population rollout")
+        transitions = (
+            self._transitions(history, obs, actions_t, alive_t, live) if collect and actions_t else None
+        )
         g = sim.global_reward(state).view(k, episodes)
         tasks_done = state.done_tasks.sum(-1).float().view(k, episodes)
         alive = state.alive.sum(-1).float().view(k, episodes)
-        # Reach of a task: 1 once done, else the share of its distance from the base that the
-        # closest alive agent covered at any step (0 if none ever left the base in its direction).
-        closest = self._closest_approach(history, alive_t, tasks)  # (B, K)
-        start = (tasks - sim.base).norm(dim=-1)  # (B, K) distance of each task from the base
-        covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
-        reach = torch.where(state.done_tasks, 1.0, covered).mean(-1).view(k, episodes)
+        reach = self._reach(history, alive_t, tasks).view(k, episodes)
         return Evaluation(
             g.mean(1).cpu(),
             g.cpu(),
             tasks_done.mean(1).cpu(),
             alive.mean(1).cpu(),
             reach.mean(1).cpu(),
-            steps,
+            int(live.sum()),
             len(history) - 1,
             transitions,
             state,
             history if keep_history else None,
         )
+
+
+def _per_row(epsilon: float | torch.Tensor, k: int, episodes: int) -> float | torch.Tensor:
+    """``epsilon`` as :meth:`PopulationEvaluator.evaluate` applies it: one rate, or (k,) rates
+    repeated to (k * E, 1), one per episode row (rows are policy-major)."""
+    if not isinstance(epsilon, torch.Tensor):
+        return epsilon
+    if epsilon.shape != (k,):
+        raise ValueError(f"epsilon has shape {tuple(epsilon.shape)}, expected one rate or ({k},)")
+    return epsilon.float().cpu().repeat_interleave(episodes)[:, None]

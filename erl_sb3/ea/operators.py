@@ -36,18 +36,7 @@ class EAConfig:
     super_mutation_strength: float = 10.0
     reset_prob: float = 0.05
     weight_limit: float = 1e6
-    rl_every: int = 1
-    rl_slot: str = "child"
-    rl_learner: str = "clone"  # a name in erl_sb3.merl.LEARNERS or module:Class
-    epsilon: float = 0.0
-    rl_explore: int = 0  # the learner's own epsilon-greedy rollouts per generation (data only)
-    rl_explore_epsilon: float = 0.2
-    variation: str = "ssne"  # a name in erl_sb3.merl.VARIATIONS or module:Class
-    variation_share: float = 0.5  # of the children, rewritten by the critic-guided variation
-    distill_steps: int = 50  # margin-loss distillation (critic-guided variation, rl_learner=distill)
-    distill_lr: float = 0.01
-    distill_margin: float = 0.05
-    distill_batch: int = 256
+    epsilon: float = 0.0  # per-agent random-action probability in the members' rollouts
     reach_bonus: float = 0.0
     reevaluate: bool = False
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
@@ -66,26 +55,6 @@ class EAConfig:
             bad("tournament_size", "must be >= 1")
         if not 0 <= self.hold_position <= self.population_size:
             bad("hold_position", f"must be in [0, population_size={self.population_size}]")
-        if self.rl_explore < 0:
-            bad("rl_explore", "must be >= 0 (the learner's exploration rollouts per generation)")
-        if self.rl_every < 0:
-            bad("rl_every", "must be >= 0 (0 never migrates)")
-        if self.rl_slot not in ("child", "worst"):
-            bad(
-                "rl_slot",
-                "must be 'child' (the RL copy takes a child's slot) or 'worst' (it replaces the worst)",
-            )
-        # rl_learner and variation name MERL's plugins: MERL resolves them (and train.validate checks
-        # them before a run writes anything), so the EA never imports MERL.
-        for key in ("rl_learner", "variation"):
-            if not isinstance(getattr(self, key), str):
-                bad(key, "must be a name, or 'package.module:Class'")
-        for key in ("distill_steps", "distill_batch"):
-            if getattr(self, key) < 1:
-                bad(key, "must be >= 1")
-        for key in ("distill_lr", "distill_margin"):
-            if not getattr(self, key) > 0:
-                bad(key, "must be > 0")
         for key in (
             "crossover_prob",
             "mutation_prob",
@@ -93,8 +62,6 @@ class EAConfig:
             "super_mutation_prob",
             "reset_prob",
             "epsilon",
-            "rl_explore_epsilon",
-            "variation_share",
         ):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 bad(key, "must be a probability in [0, 1]")
@@ -218,6 +185,7 @@ def next_generation(
     generator: torch.Generator,
     judge: int | None = None,
     vary: Vary | None = None,
+    rl_slot: str = "child",
 ) -> NextGeneration:
     """The next population and its known scores, and the fate of an earlier migrant.
 
@@ -230,7 +198,7 @@ def next_generation(
     ``vary`` rewrites the children as in :func:`breed`.
     """
     k = pop.shape[0]
-    if rl_vector is not None and cfg.rl_slot == "worst":
+    if rl_vector is not None and rl_slot == "worst":
         worst = int(selection_fitness(scores, cfg).argmin())
         pop, scores = pop.clone(), scores.clone()
         pop[worst], scores[worst] = rl_vector, rl_scores

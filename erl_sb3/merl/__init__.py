@@ -11,6 +11,7 @@ from erl_sb3.merl.callbacks import (
     ProgressBarCallback,
     StopOnSignal,
 )
+from erl_sb3.merl.config import MERLConfig
 from erl_sb3.merl.learners import (
     LEARNERS,
     CloneLearner,
@@ -25,6 +26,7 @@ from erl_sb3.merl.variation import VARIATIONS, CriticSteps, QFilteredCrossover, 
 __all__ = [
     "LEARNERS",
     "MERL",
+    "MERLConfig",
     "VARIATIONS",
     "CallbackList",
     "CheckpointCallback",

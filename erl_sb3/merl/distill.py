@@ -22,8 +22,8 @@ from erl_sb3.ea.evaluation import PopulationEvaluator
 
 @dataclasses.dataclass(frozen=True)
 class DistillConfig:
-    """How far and how hard a distillation moves a network: the config keys ``ea.distill_*``,
-    whose defaults are :class:`erl_sb3.ea.EAConfig`'s."""
+    """How far and how hard a distillation moves a network: the config keys ``merl.distill_*``,
+    whose defaults are :class:`erl_sb3.merl.config.MERLConfig`'s."""
 
     steps: int  # Adam steps
     lr: float  # step size, as a share of each network's RMS weight

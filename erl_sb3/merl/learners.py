@@ -61,7 +61,7 @@ class PersistentLearner(Learner):
 
 class DistillLearner(PersistentLearner):
     """A persistent critic whose migrant is the champion distilled towards the critic's greedy
-    actions on stored states (a margin loss in a trust region, ``ea.distill_*``): the champion's
+    actions on stored states (a margin loss in a trust region, ``merl.distill_*``): the champion's
     behaviour, moved where the critic disagrees with it, instead of the critic's own weights."""
 
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
@@ -80,10 +80,10 @@ LearnerSpec = str | Learner | type[Learner]
 
 
 def learner_choices() -> str:
-    """The valid values of ``ea.rl_learner``, for error messages."""
+    """The valid values of ``merl.rl_learner``, for error messages."""
     return plugin_choices(LEARNERS, Learner)
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
     """A learner from a name in :data:`LEARNERS`, ``module:Class``, a Learner class or an instance."""
-    return make_plugin(spec, LEARNERS, Learner, "ea.rl_learner")
+    return make_plugin(spec, LEARNERS, Learner, "merl.rl_learner")

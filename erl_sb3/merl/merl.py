@@ -47,6 +47,7 @@ from erl_sb3.merl.checkpoint import (
     set_numpy_rng_state,
     write_checkpoint,
 )
+from erl_sb3.merl.config import MERLConfig
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
 from erl_sb3.merl.variation import Variation, VariationSpec, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
@@ -87,13 +88,14 @@ class MERL:
     :param env: a :class:`MOPBSEnv` (its scenario and reward), a scenario (name, mapping or
         :class:`Scenario`), or None for the model's own env.
     :param ea: the EA's settings.
+    :param config: MERL's own settings: how the learner joins the EA, and the critic-guided variation.
     :param reward: labels the rollouts' transitions; None takes the env's (a scenario given as
         such takes the model env's). A reward without a dense signal runs EA-only.
     :param learner: ``clone``, ``persistent``, ``distill``, ``module:Class``, a Learner class or
-        instance; None takes ``ea.rl_learner``.
+        instance; None takes ``config.rl_learner``.
     :param variation: a critic-guided variation (``qfilter``, ``critic``, ``module:Class``, a
-        Variation class or instance) for ``ea.variation_share`` of the children; None takes
-        ``ea.variation`` (``ssne``: none).
+        Variation class or instance) for ``config.variation_share`` of the children; None takes
+        ``config.variation`` (``ssne``: none).
     :param seed: seeds the EA's generator (episodes, selection, variation); None: the model's seed.
     :param threads: torch's CPU threads for this process, by the command line's rule: ``auto`` (1,
         measured fastest on a shared machine), an integer, or None to leave torch's setting alone.
@@ -104,6 +106,7 @@ class MERL:
         model: MultiHeadDQN,
         env: MOPBSEnv | Scenario | str | dict[str, Any] | None = None,
         ea: EAConfig | None = None,
+        config: MERLConfig | None = None,
         reward: RewardSpec = None,
         learner: LearnerSpec | None = None,
         seed: int | None = None,
@@ -113,13 +116,14 @@ class MERL:
         set_threads(threads)
         self.model = model
         self.ea = ea if ea is not None else EAConfig()
+        self.config = config if config is not None else MERLConfig()
         self.scenario, env_reward = _scenario_and_reward(model, env)
         self.reward: RewardFunction = make_reward(reward) if reward is not None else env_reward
-        self.learner: Learner = make_learner(learner if learner is not None else self.ea.rl_learner)
+        self.learner: Learner = make_learner(learner if learner is not None else self.config.rl_learner)
         self.variation: Variation | None = make_variation(
-            variation if variation is not None else self.ea.variation
+            variation if variation is not None else self.config.variation
         )
-        self.distillation = distill_config(self.ea)
+        self.distillation = distill_config(self.config)
         self.seed = seed if seed is not None else (model.seed or 0)
         self.device = model.device
         model.mopbs_scenario = self.scenario.to_dict()  # saved in every zip, so a policy knows its scenario
@@ -189,7 +193,7 @@ class MERL:
         rl_vector, rl_scores, loss = self.learner_step(self.population[champ])
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
-            judge=self.migrant_index, vary=self._vary if self.critic_guides() else None,
+            judge=self.migrant_index, vary=self._vary if self.critic_guides() else None, rl_slot=self.config.rl_slot,
         )  # fmt: skip
         self.wall_time = time.perf_counter() - self._t0
         row = {
@@ -203,17 +207,17 @@ class MERL:
     def evaluate_population(self) -> None:
         """Score every unevaluated member (all of them with ``ea.reevaluate``) in one batched
         simulation; with a dense reward its transitions go into the replay buffer. The learner's
-        ``ea.rl_explore`` epsilon-greedy rollouts ride in the same batch: data only, never scored,
+        ``config.rl_explore`` epsilon-greedy rollouts ride in the same batch: data only, never scored,
         counted in ``env_steps`` like every rollout."""
         todo = (self.scores[:, 0].isnan() | self.ea.reevaluate).nonzero().squeeze(1)
         self.episode_tasks = self.evaluator.draw_tasks(self.ea.episodes, self.generator)
         members = self.population[todo.to(self.device)]
         epsilon: float | torch.Tensor = self.ea.epsilon
-        explore = self.ea.rl_explore if self.reward.dense and self.ea.rl_every > 0 else 0
+        explore = self.config.rl_explore if self.reward.dense and self.config.rl_every > 0 else 0
         if explore:  # the learner's current network, as it stands after its last training
             learner = self.model.parameters_to_vector().to(self.device)
             members = torch.cat([members, learner.expand(explore, -1)])
-            epsilon = torch.tensor([self.ea.epsilon] * len(todo) + [self.ea.rl_explore_epsilon] * explore)
+            epsilon = torch.tensor([self.ea.epsilon] * len(todo) + [self.config.rl_explore_epsilon] * explore)
         ev = self.evaluator.evaluate(members, self.ea.episodes, self.generator, epsilon,
                                      collect=self.reward.dense, tasks=self.episode_tasks)  # fmt: skip
         self.scores[todo] = ev.scores[: len(todo)]
@@ -240,9 +244,9 @@ class MERL:
         return champ
 
     def migrates(self) -> bool:
-        """Whether this generation trains the learner: a dense reward, every ``ea.rl_every``-th
+        """Whether this generation trains the learner: a dense reward, every ``config.rl_every``-th
         generation, and data in the buffer."""
-        every = self.ea.rl_every
+        every = self.config.rl_every
         return (
             self.reward.dense
             and every > 0
@@ -270,9 +274,9 @@ class MERL:
 
     def _vary(self, children: torch.Tensor, first: torch.Tensor, second: torch.Tensor,
               first_fitness: torch.Tensor, second_fitness: torch.Tensor) -> torch.Tensor:  # fmt: skip
-        """The children with their first ``ea.variation_share`` rewritten by the variation (the
+        """The children with their first ``config.variation_share`` rewritten by the variation (the
         tournaments drew them in random order, so these are a random share)."""
-        m = round(self.ea.variation_share * len(children))
+        m = round(self.config.variation_share * len(children))
         if m == 0:
             return children
         assert self.variation is not None
@@ -285,8 +289,8 @@ class MERL:
     def _format_1_migrant_index(self) -> int | None:
         """Where the last generation's migrant sits, for a checkpoint that did not record it."""
         g = self.num_generations - 1
-        migrated = g >= 0 and self.reward.dense and self.ea.rl_every > 0 and g % self.ea.rl_every == 0
-        return self.ea.elites if migrated and self.ea.rl_slot == "child" else None
+        migrated = g >= 0 and self.reward.dense and self.config.rl_every > 0 and g % self.config.rl_every == 0
+        return self.ea.elites if migrated and self.config.rl_slot == "child" else None
 
     def _offer_best(self, vector: torch.Tensor, scores: torch.Tensor) -> None:
         both = selection_fitness(torch.stack([scores, self.best_scores]), self.ea)
@@ -320,6 +324,7 @@ class MERL:
             "replay_buffer": self.model.replay_buffer.state_dict() if replay_buffer else None,
             "migrant_index": self.migrant_index,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
+                         "merl": dataclasses.asdict(self.config),
                          "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
                          "variation": plugin_state(self.variation)},
         }  # fmt: skip
@@ -346,13 +351,12 @@ class MERL:
                 f"{path} does not hold the MERL settings (it was converted from checkpoint format 1, erl_sb3 "
                 f"before MERL.save): resume it with `python -m erl_sb3.train resume={Path(run_dir)}`"
             )
-        plugins = _saved_plugins(path, settings, reward=reward, learner=learner, variation=variation)
+        ea, config = saved_configs(settings)
+        plugins = _saved_plugins(path, settings, config, reward=reward, learner=learner, variation=variation)
         scenario = make_scenario(settings["scenario"])
         env = MOPBSEnv(scenario=scenario, reward=plugins["reward"])
         model = load_policy(bytes(ckpt["model"].numpy()), env=env, device=device)  # restore() resets the RNGs
-        merl = cls(
-            model, scenario, EAConfig(**settings["ea"]), seed=settings["seed"], threads=threads, **plugins
-        )
+        merl = cls(model, scenario, ea, config, seed=settings["seed"], threads=threads, **plugins)
         merl.restore(ckpt)
         return merl
 
@@ -385,18 +389,24 @@ class MERL:
         set_numpy_rng_state(ckpt["numpy_rng"])  # SB3 draws from NumPy's global generator
 
 
-def _saved_plugins(path: Path, settings: dict[str, Any], **given: Any) -> dict[str, Any]:
+def saved_configs(settings: dict[str, Any]) -> tuple[EAConfig, MERLConfig]:
+    """The EA's and MERL's settings in a checkpoint's ``settings``; a checkpoint written before MERL
+    had its own config group kept MERL's keys among the EA's."""
+    ea, config = dict(settings["ea"]), dict(settings.get("merl") or {})
+    config.update({f.name: ea.pop(f.name) for f in dataclasses.fields(MERLConfig) if f.name in ea})
+    return EAConfig(**ea), MERLConfig(**config)
+
+
+def _saved_plugins(path: Path, settings: dict[str, Any], config: MERLConfig, **given: Any) -> dict[str, Any]:
     """The reward, learner and variation that :meth:`MERL.load` builds with: each as given, else
     rebuilt from the checkpoint's data; one that is neither, and that the run needs (the variation
-    only where ``ea.variation`` names one), is an error that says to pass it."""
+    only where ``config.variation`` names one), is an error that says to pass it."""
     bases = {"reward": RewardFunction, "learner": Learner, "variation": Variation}
     plugins = {
         name: value if value is not None or settings[name] is None else plugin_from_state(settings[name], bases[name], name)
         for name, value in given.items()
     }  # fmt: skip
-    needed = ["reward", "learner"] + (
-        ["variation"] if make_variation(settings["ea"]["variation"]) is not None else []
-    )
+    needed = ["reward", "learner"] + (["variation"] if make_variation(config.variation) is not None else [])
     for name in needed:
         if plugins[name] is None:
             raise ValueError(

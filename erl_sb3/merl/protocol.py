@@ -11,6 +11,7 @@ import torch
 if TYPE_CHECKING:
     from erl_sb3.dqn import MultiHeadDQN
     from erl_sb3.ea import EAConfig, PopulationEvaluator
+    from erl_sb3.merl.config import MERLConfig
     from erl_sb3.merl.distill import DistillConfig
 
 
@@ -19,6 +20,7 @@ class MERLRun(Protocol):
 
     model: MultiHeadDQN
     ea: EAConfig
+    config: MERLConfig
     device: torch.device
     population: torch.Tensor
     scores: torch.Tensor

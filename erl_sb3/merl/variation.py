@@ -1,6 +1,6 @@
 """Critic-guided variation: the RL half's critic improves children, behind one small interface.
 
-A :class:`Variation` rewrites a share (``ea.variation_share``) of each generation's children once
+A :class:`Variation` rewrites a share (``merl.variation_share``) of each generation's children once
 the learner has trained. Built-ins (both distill with a margin loss, :mod:`erl_sb3.merl.distill`):
 
 * ``qfilter`` -- PDERL's Q-filtered distillation crossover (Bodnar et al. 2020): the child starts
@@ -9,14 +9,14 @@ the learner has trained. Built-ins (both distill with a margin loss, :mod:`erl_s
 * ``critic`` -- CEM-RL's gradient steps on a share of the actors (Pourchot & Sigaud 2019), for
   discrete actions: the SSNE child is distilled towards the critic's greedy actions.
 
-``ea.variation=ssne`` (the default) adds nothing to SSNE; a config may name a class of its own as
+``merl.variation=ssne`` (the default) adds nothing to SSNE; a config may name a class of its own as
 ``package.module:Class``.
 """
 
 from __future__ import annotations
 
 import abc
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -24,6 +24,7 @@ from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
+    from erl_sb3.merl.config import MERLConfig
     from erl_sb3.merl.protocol import MERLRun as MERL
 
 
@@ -112,20 +113,23 @@ VariationSpec = str | Variation | type[Variation] | None
 
 
 def variation_choices() -> str:
-    """The valid values of ``ea.variation``, for error messages."""
+    """The valid values of ``merl.variation``, for error messages."""
     return plugin_choices(VARIATIONS, Variation)
 
 
 def make_variation(spec: VariationSpec) -> Variation | None:
     """A variation from a name in :data:`VARIATIONS`, ``module:Class``, a class or an instance;
     None (or ``ssne``) for SSNE alone."""
-    return make_plugin(spec, VARIATIONS, Variation, "ea.variation")
+    return make_plugin(spec, VARIATIONS, Variation, "merl.variation")
 
 
-def distill_config(ea: Any) -> DistillConfig:
-    """The distillation settings of an :class:`EAConfig`."""
+def distill_config(config: MERLConfig) -> DistillConfig:
+    """The distillation settings of a :class:`~erl_sb3.merl.config.MERLConfig`."""
     return DistillConfig(
-        steps=ea.distill_steps, lr=ea.distill_lr, margin=ea.distill_margin, batch=ea.distill_batch
+        steps=config.distill_steps,
+        lr=config.distill_lr,
+        margin=config.distill_margin,
+        batch=config.distill_batch,
     )
 
 

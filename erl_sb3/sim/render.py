@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
@@ -37,6 +38,21 @@ def trajectory_arrays(history: Sequence[MOPBSState], row: int = 0) -> dict[str, 
     }
 
 
+def _draw_agent(ax: Axes, n: int, positions: np.ndarray, alive: np.ndarray) -> None:
+    """Agent ``n``'s path, ``positions`` (T+1, 2), shaded from light (start) to its colour: the
+    points while alive, plus the point where it was lost (it stays there), marked with an x."""
+    steps = len(positions)
+    last = min(int(alive.sum()) if not alive.all() else steps - 1, steps - 1)
+    path = positions[: last + 1]
+    colour = AGENT_COLOURS[n % len(AGENT_COLOURS)]
+    shade = np.linspace(0.25, 1.0, len(path))[:, None]
+    ax.plot(path[:, 0], path[:, 1], color=colour, lw=0.6, alpha=0.4)
+    ax.scatter(path[:, 0], path[:, 1], c=1 - shade * (1 - np.array(to_rgb(colour))), s=10, zorder=3)
+    ax.scatter([], [], color=colour, s=10, label=f"agent {n}")
+    if not alive[-1]:
+        ax.scatter(*path[-1], marker="x", s=90, color="black", zorder=4)
+
+
 def draw_trajectory(
     scenario: Scenario,
     positions: np.ndarray,
@@ -56,21 +72,10 @@ def draw_trajectory(
     ax = fig.add_subplot()
     base = np.asarray(scenario.base)
     ax.add_patch(Circle(base, scenario.comm_range, color="tab:blue", fill=False, ls="--", lw=1, alpha=0.6))
-    steps = positions.shape[0]
     for n in range(positions.shape[1]):
-        # Points while alive, plus the point where the agent died (it stays there afterwards).
-        last = int(alive[:, n].sum()) if not alive[:, n].all() else steps - 1
-        last = min(last, steps - 1)
-        path = positions[: last + 1, n]
-        shade = np.linspace(0.25, 1.0, len(path))[:, None]
-        colours = 1 - shade * (1 - np.array(to_rgb(AGENT_COLOURS[n % len(AGENT_COLOURS)])))
-        ax.plot(path[:, 0], path[:, 1], color=AGENT_COLOURS[n % len(AGENT_COLOURS)], lw=0.6, alpha=0.4)
-        ax.scatter(path[:, 0], path[:, 1], c=colours, s=10, zorder=3)
-        ax.scatter([], [], color=AGENT_COLOURS[n % len(AGENT_COLOURS)], s=10, label=f"agent {n}")
-        if not alive[-1, n]:
-            ax.scatter(*path[-1], marker="x", s=90, color="black", zorder=4)
-    for k, (x, y) in enumerate(tasks):
-        if done_tasks[k]:
+        _draw_agent(ax, n, positions[:, n], alive[:, n])
+    for (x, y), done in zip(tasks, done_tasks, strict=True):
+        if done:
             ax.scatter(x, y, s=140, facecolor="none", edgecolor="red", lw=2, zorder=2)
             ax.scatter(x, y, s=40, marker="*", color="red", zorder=5)
         else:

@@ -1,0 +1,50 @@
+"""MERL's own settings (config group ``merl``): how the learner joins the EA, and the critic-guided
+variation. The EA's settings (:class:`~erl_sb3.ea.EAConfig`, group ``ea``) know nothing of them."""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class MERLConfig:
+    """Settings of MERL's learner and variation (config group ``merl``)."""
+
+    rl_every: int = 1  # every n-th generation the learner trains and its copy migrates (0: never)
+    rl_slot: str = "child"  # child: the migrant takes a child's slot; worst: it replaces the worst member
+    rl_learner: str = "clone"  # a name in erl_sb3.merl.LEARNERS or module:Class
+    rl_explore: int = 0  # the learner's own epsilon-greedy rollouts per generation (data only)
+    rl_explore_epsilon: float = 0.2
+    variation: str = "ssne"  # a name in erl_sb3.merl.VARIATIONS or module:Class
+    variation_share: float = 0.5  # of the children, rewritten by the critic-guided variation
+    distill_steps: int = 50  # margin-loss distillation (critic-guided variation, rl_learner=distill)
+    distill_lr: float = 0.01
+    distill_margin: float = 0.05
+    distill_batch: int = 256
+
+    def __post_init__(self) -> None:
+        def bad(key: str, valid: str) -> None:
+            raise ValueError(f"merl.{key}={getattr(self, key)!r} is invalid: {valid}")
+
+        if self.rl_every < 0:
+            bad("rl_every", "must be >= 0 (0 never migrates)")
+        if self.rl_slot not in ("child", "worst"):
+            bad(
+                "rl_slot",
+                "must be 'child' (the migrant takes a child's slot) or 'worst' (it replaces the worst)",
+            )
+        if self.rl_explore < 0:
+            bad("rl_explore", "must be >= 0 (the learner's exploration rollouts per generation)")
+        # MERL resolves the two plugin names (and train.validate checks them before a run writes anything).
+        for key in ("rl_learner", "variation"):
+            if not isinstance(getattr(self, key), str):
+                bad(key, "must be a name, or 'package.module:Class'")
+        for key in ("distill_steps", "distill_batch"):
+            if getattr(self, key) < 1:
+                bad(key, "must be >= 1")
+        for key in ("distill_lr", "distill_margin"):
+            if not getattr(self, key) > 0:
+                bad(key, "must be > 0")
+        for key in ("rl_explore_epsilon", "variation_share"):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                bad(key, "must be a probability in [0, 1]")
