@@ -16,7 +16,7 @@ default's, or a missing group option is an error that names the key and what wou
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +32,11 @@ from erl_sb3.utils.config_files import (
     load_mapping,
     unknown_key_error,
 )
+from erl_sb3.utils.errors import ConfigError
 
 GROUPS = ("reward", "scenario")
 #: Keys that name a preset: an option file ``configs/<key>/<option>.yaml`` of other keys' values.
 PRESETS = ("learner",)
-
-
-class ConfigError(ValueError):
-    """A bad command-line override or config file."""
 
 
 def parse_value(raw: str) -> Any:
@@ -283,6 +280,26 @@ def to_yaml(cfg: Mapping[str, Any]) -> str:
     return yaml.safe_dump(copy.deepcopy(dict(cfg)), sort_keys=False)
 
 
+def config_help(entry: str, groups: Sequence[str] = ()) -> str:
+    """The help text of a command composed from ``configs/<entry>.yaml``: the file itself (every key,
+    its default and its comment) and the options of each config group."""
+    lines = [f"Keys (configs/{entry}.yaml; set with key=value, a.b=value, +new.key=value, ~a.b):", ""]
+    lines += [line for line in (config_dir() / f"{entry}.yaml").read_text().splitlines() if line.strip()]
+    for group in groups:
+        lines += ["", f"{group}=<option>: {', '.join(group_options(group))}, or a YAML file"]
+    return "\n".join(lines)
+
+
+def group_options(group: str) -> list[str]:
+    """The options of a config group; for rewards also every registered plugin (and module:Class)."""
+    options = config_options(group)
+    if group == "reward":
+        from erl_sb3.rewards import available_rewards
+
+        options = sorted({*options, *available_rewards()}) + ["package.module:Class"]
+    return options
+
+
 __all__ = [
     "GROUPS",
     "PRESETS",
@@ -290,6 +307,7 @@ __all__ = [
     "check_integer",
     "check_keys",
     "compose",
+    "config_help",
     "dotted_items",
     "delete_key",
     "load_group",

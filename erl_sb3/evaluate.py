@@ -13,13 +13,13 @@ from typing import Any
 
 import torch
 
-from erl_sb3.config import check_integer, compose, to_yaml
+from erl_sb3.config import check_integer, compose, config_help, to_yaml
 from erl_sb3.dqn.weights import load_policy, zip_settings
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.runs import draw_policy, resolve_device
 from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.utils.cli import config_help, run_cli
+from erl_sb3.utils.cli import run_cli
 
 
 def policy_path(target: str | Path) -> Path:

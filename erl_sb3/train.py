@@ -30,6 +30,7 @@ from erl_sb3.config import (
     check_integer,
     check_keys,
     compose,
+    config_help,
     dotted_items,
     to_yaml,
 )
@@ -49,7 +50,7 @@ from erl_sb3.runs import (
     resolve_device,
 )
 from erl_sb3.sim import make_scenario
-from erl_sb3.utils.cli import config_help, run_cli
+from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.errors import ReportedError
 from erl_sb3.utils.io import atomic_write_bytes, run_lock
 from erl_sb3.utils.threads import resolve_threads

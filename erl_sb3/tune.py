@@ -29,12 +29,21 @@ from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.storages.journal import JournalFileBackend, JournalStorage
 from optuna.trial import TrialState
 
-from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
+from erl_sb3.config import (
+    ConfigError,
+    check_keys,
+    compose,
+    config_help,
+    dotted_items,
+    parse_value,
+    set_key,
+    to_yaml,
+)
 from erl_sb3.experiment import seeds_of, settings_changes
 from erl_sb3.merl import MERL, MERLCallback
 from erl_sb3.rewards import load_reward_class
 from erl_sb3.train import train, validate
-from erl_sb3.utils.cli import config_help, run_cli
+from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_dir, load_mapping, tuning_dir, unknown_key_error
 from erl_sb3.utils.io import (
     CURVE_SCORES,

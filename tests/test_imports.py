@@ -88,3 +88,12 @@ def test_no_import_circle():
     assert "erl_sb3.utils.errors" in graph and "erl_sb3.rewards.base" in graph  # both packages are read
     assert "erl_sb3.merl.learners" in graph["erl_sb3.merl.merl"]
     assert circles(graph) == []
+
+
+def test_the_ea_never_imports_merl_and_utils_are_leaves():
+    graph = import_graph()
+    ea = {m: deps for m, deps in graph.items() if m.startswith("erl_sb3.ea")}
+    assert ea and not {d for deps in ea.values() for d in deps if d.startswith("erl_sb3.merl")}
+    utils = {m: deps for m, deps in graph.items() if m.startswith("erl_sb3.utils")}
+    assert "erl_sb3.utils.cli" in utils
+    assert {m: deps - set(utils) for m, deps in utils.items() if deps - set(utils)} == {}

@@ -1,5 +1,5 @@
 # The RL half of MERL alone (DQN settings and how the learner joins the EA), for the tuned EA of
-# configs/train.yaml: does any DQN setting make the RL copy count (docs/results.md, session 6)?
+# configs/train.yaml: does any DQN setting make the RL copy count (docs/results.md, the Optuna entry)?
 dqn.learning_rate: {low: 0.00001, high: 0.01, log: true}
 dqn.gradient_steps: {low: 10, high: 300, type: int, log: true}
 dqn.batch_size: {low: 32, high: 512, type: int, log: true}

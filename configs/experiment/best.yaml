@@ -1,4 +1,4 @@
-# Issue 8's comparison: the paper's methods with the library's tuned defaults (configs/train.yaml:
+# The paper's comparison: its methods with the library's tuned defaults (configs/train.yaml:
 # linear heads, task flags observed, population 2000, reach bonus), beside EA-only with the
 # paper's settings (configs/experiment/paper.yaml) for scale.
 name: best

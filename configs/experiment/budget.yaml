@@ -1,6 +1,6 @@
-# A benchmark with headroom (issue 16): the paper geometry with task flags observed, at population
+# A benchmark with headroom: the paper geometry with task flags observed, at population
 # 100 with 5 elites; 100 generations are about 7e5 env steps. EA-only's population is the one that
-# scored best at this budget on seeds 100-104 (docs/results.md, session 8), not on the measured seeds 0-9.
+# scored best at this budget on seeds 100-104 (docs/results.md, the fair-harness entry), not on the measured seeds 0-9.
 # The primary test below was declared before any of these cells ran.
 name: budget
 seeds: 10

@@ -1,8 +1,8 @@
-# Issue 18: a persistent critic with every learner option at once (the learner's own exploration
+# A persistent critic with every learner option at once (the learner's own exploration
 # rollouts, a replay ratio, dueling heads, double-DQN targets, soft target updates, the events
 # reward), with and without PDERL's Q-filtered distillation crossover, at the tuned EA-only's
 # population (200, 10 elites, 50 generations) on the budget benchmark's geometry. 20 seeds. The
-# primary test below was declared before any of these cells ran (docs/results.md, session 10).
+# primary test below was declared before any of these cells ran (docs/results.md, the critic-options entry).
 name: critic
 seeds: 20
 generations: 50

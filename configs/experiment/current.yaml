@@ -1,5 +1,5 @@
 # The paper scenario under an ocean current (configs/scenario/current.yaml), a benchmark with
-# headroom (issue 16) at population 100 with 5 elites. EA-only's population is the one that did best
+# headroom at population 100 with 5 elites. EA-only's population is the one that did best
 # at this budget on seeds 100-104 (G within 5.0e5 env steps: population 50: 4.0, 100: 4.6, 200: 5.2,
 # 400: 4.0), with as many evaluations as the MERL arms. The primary test was declared before the
 # measured cells ran.

@@ -1,9 +1,9 @@
-# Issue 18, target 5: the default configuration (configs/train.yaml: paper_flags, population 2000,
+# The critic on the default configuration (configs/train.yaml: paper_flags, population 2000,
 # 100 elites, 100 generations) with experiment=critic's best variant, its cost scaled to a
 # generation of about 1-2e5 env steps: a replay ratio of 0.005 (about 500-900 TD steps a
 # generation estimated beforehand, as on critic; measured about 850) and qfilter on a twentieth of the children (95, as on critic). Against
 # EA-only at the same defaults. The test and the rule for the defaults were declared before any cell
-# ran (docs/results.md, session 12). Result: the test failed (6.60 against 7.00), so the defaults stay.
+# ran (docs/results.md, the defaults-hybrid entry). Result: the test failed (6.60 against 7.00), so the defaults stay.
 name: default_critic
 seeds: 10
 generations: 100

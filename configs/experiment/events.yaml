@@ -1,7 +1,7 @@
-# Issue 18, the aligned event reward at the budget benchmark's settings (configs/experiment/budget.yaml):
+# The aligned event reward at the budget benchmark's settings (configs/experiment/budget.yaml):
 # does MERL with `events` (+1 per task an agent completes, -1 when it is lost) beat EA-only tuned for
 # this budget? 20 seeds. The primary test below was declared before any of these cells ran
-# (docs/results.md, session 9).
+# (docs/results.md, the speed entry).
 name: events
 seeds: 20
 generations: 100

@@ -1,8 +1,8 @@
-# Issue 18: a persistent critic with the events reward at the budget benchmark's settings
+# A persistent critic with the events reward at the budget benchmark's settings
 # (configs/experiment/budget.yaml): ERL's persistent learner with double-DQN targets and soft target
 # updates (tau 0.005 after every gradient step), migrating into the worst slot, against the same
 # tuned EA-only. 20 seeds. The primary test below was declared before any of these cells ran
-# (docs/results.md, session 9).
+# (docs/results.md, the speed entry).
 name: events_critic
 seeds: 20
 generations: 100

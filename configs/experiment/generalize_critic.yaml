@@ -1,11 +1,11 @@
-# Issue 18, target 3: experiment=generalize's settings (randomized task positions, heading heads,
+# The critic on generalize: experiment=generalize's settings (randomized task positions, heading heads,
 # population 1000 x 10 episodes, 300 generations) with the state-value fix: the persistent critic's
 # heading heads are dueling (Q = V + u_a . h), with the rest of experiment=critic's best variant.
 # Two choices keep a generation's learner cost near experiment=critic's at up to 1e6 env steps a
 # generation: a replay ratio of 0.001 (estimated beforehand at 300-450 TD steps a generation;
 # measured about 970 on average, where critic took about 1000) and qfilter on a tenth of the
 # children (95, as there). 4 seeds, for the time a cell takes (measured: 24 min). The report evaluates every best policy on the 100 held-out scenarios of
-# experiment=generalize. The test was declared before any cell ran (docs/results.md, session 11).
+# experiment=generalize. The test was declared before any cell ran (docs/results.md, the critic-on-scale entry).
 name: generalize_critic
 seeds: 4
 generations: 300

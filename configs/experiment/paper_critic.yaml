@@ -1,8 +1,8 @@
-# Issue 18, target 4: the paper's settings (population 10, [64, 64] trunk, the paper observation),
+# The critic at the paper's settings (population 10, [64, 64] trunk, the paper observation),
 # EA-only against the persistent learner with the events reward, and against the persistent critic
 # with the learner's options (its trunk trained too), with and without PDERL's Q-filtered
 # distillation crossover. 20 seeds. The primary test below was declared before any of these cells
-# ran (docs/results.md, session 10): at equal env steps, EA-only's whole 100-generation budget.
+# ran (docs/results.md, the critic-options entry): at equal env steps, EA-only's whole 100-generation budget.
 name: paper_critic
 seeds: 20
 generations: 100

@@ -1,5 +1,5 @@
 # 8 agents and 8 tasks (configs/scenario/scale.yaml; max G 16, a random policy about 8), a benchmark
-# with headroom (issue 16) at population 100 with 5 elites. EA-only's population is the one that did
+# with headroom at population 100 with 5 elites. EA-only's population is the one that did
 # best at this budget on seeds 100-104 (G within 5.1e5 env steps: population 50: 4.6, 100: 5.0,
 # 200: 4.6, 400: 4.8), the MERL arms' own. The primary test was declared before the measured cells ran.
 name: scale

@@ -1,8 +1,8 @@
-# Issue 18, target 2: the best MERL variant of experiment=critic (a persistent critic with every
+# The critic on scale: the best MERL variant of experiment=critic (a persistent critic with every
 # learner option and PDERL's Q-filtered distillation crossover; its settings unchanged) against
 # EA-only on `scale` (8 agents, 8 tasks), both at EA-only's tuned population for this budget (100,
-# 5 elites; docs/results.md, issue 16). 20 seeds. The primary test below was declared before any of
-# these cells ran (docs/results.md, session 11). The MERL arm stops at 70 generations: it passes
+# 5 elites; docs/results.md, the fair-harness entry). 20 seeds. The primary test below was declared before any of
+# these cells ran (docs/results.md, the critic-on-scale entry). The MERL arm stops at 70 generations: it passes
 # 5e5 env steps by then (about 1e4 a generation), and a run that ends short keeps its final G,
 # which only counts against it.
 name: scale_critic

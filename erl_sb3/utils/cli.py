@@ -55,27 +55,3 @@ def plain_text(doc: str) -> str:
         r":[a-z]+:`(~?)([^`<]*?)(?: <[^>]*>)?`", lambda m: m[2].split(".")[-1] if m[1] else m[2], doc
     )
     return doc.replace("``", "")
-
-
-def config_help(entry: str, groups: Sequence[str] = ()) -> str:
-    """The help text of a command composed from ``configs/<entry>.yaml``: the file itself (every key,
-    its default and its comment) and the options of each config group."""
-    from erl_sb3.utils.config_files import config_dir
-
-    lines = [f"Keys (configs/{entry}.yaml; set with key=value, a.b=value, +new.key=value, ~a.b):", ""]
-    lines += [line for line in (config_dir() / f"{entry}.yaml").read_text().splitlines() if line.strip()]
-    for group in groups:
-        lines += ["", f"{group}=<option>: {', '.join(group_options(group))}, or a YAML file"]
-    return "\n".join(lines)
-
-
-def group_options(group: str) -> list[str]:
-    """The options of a config group; for rewards also every registered plugin (and module:Class)."""
-    from erl_sb3.utils.config_files import config_options
-
-    options = config_options(group)
-    if group == "reward":
-        from erl_sb3.rewards import available_rewards
-
-        options = sorted({*options, *available_rewards()}) + ["package.module:Class"]
-    return options

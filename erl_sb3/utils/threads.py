@@ -6,7 +6,7 @@ from typing import Any
 
 import torch
 
-from erl_sb3.config import ConfigError
+from erl_sb3.utils.errors import ConfigError
 
 #: ``threads=auto``: torch CPU threads per process. Measured on 2 cores (``python -m erl_sb3.bench
 #: threads``): a second thread speeds an idle machine's evaluation up by at most 1.8x (population
