@@ -329,3 +329,62 @@ def test_replay_ratio_turns_new_transitions_into_gradient_steps():
     for bad in (0, -1.0, float("nan"), "1"):
         with pytest.raises(ValueError, match=r"replay_ratio=.* is invalid: expected None or a number > 0"):
             make_model(replay_ratio=bad)
+
+
+def reference_train(model, gradient_steps, batch_size):
+    """MultiHeadDQN.train as it was before the fused step: one sampled batch, three module forward
+    passes, a per-parameter optimizer step and SB3's Polyak update at a time."""
+    from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.utils import polyak_update
+
+    if getattr(model, "_logger", None) is None:
+        model.set_logger(Logger(folder=None, output_formats=[]))
+    model._update_learning_rate(model.policy.optimizer)
+    params = list(model.policy.parameters() if model.train_trunk else model.q_net.heads.parameters())
+    losses = []
+    for _ in range(gradient_steps):
+        loss = model.head_losses(model.replay_buffer.sample(batch_size)).sum()
+        losses.append(loss.item())
+        model.policy.optimizer.zero_grad()
+        loss.backward()
+        th.nn.utils.clip_grad_norm_(params, model.max_grad_norm)
+        model.policy.optimizer.step()
+        model._n_updates += 1
+        if model._n_updates % model.target_update_interval == 0:
+            polyak_update(model.q_net.parameters(), model.q_net_target.parameters(), model.tau)
+    return float(np.mean(losses))
+
+
+HEADS = {
+    "plain": dict(net_arch=[]),
+    "dueling": dict(net_arch=[], dueling=True),
+    "heading": dict(net_arch=[], heading=True, dueling=True),
+    "mlp_trunk_and_heads": dict(net_arch=[16], head_arch=[8]),
+}
+
+
+@pytest.mark.parametrize("heads", sorted(HEADS))
+@pytest.mark.parametrize(("double_q", "train_trunk"), [(False, False), (True, False), (True, True)])
+def test_the_fused_train_step_equals_the_step_at_a_time(heads, double_q, train_trunk):
+    """Same batches, same updates: parameters, target network, optimizer state and loss agree to
+    float tolerance after 30 steps, with soft target updates, double-DQN targets and clipping."""
+    kw = dict(policy_kwargs=HEADS[heads], double_q=double_q, train_trunk=train_trunk, tau=0.1,
+              target_update_interval=3, learning_rate=3e-3, max_grad_norm=0.5)  # fmt: skip
+    fused, stepwise = make_model(**kw), make_model(**kw)
+    for model in (fused, stepwise):
+        fill_random(model)
+        reference_train(model, 2, 32)  # optimizer state for the fused step to read in
+    fused.train(30, 32)
+    expected_loss = reference_train(stepwise, 30, 32)
+    assert fused._n_updates == stepwise._n_updates == 32
+    assert fused.last_loss == pytest.approx(expected_loss, rel=1e-5)
+    for net in ("q_net", "q_net_target"):
+        for a, b in zip(getattr(fused, net).parameters(), getattr(stepwise, net).parameters(), strict=True):
+            th.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+    states = fused.policy.optimizer.state, stepwise.policy.optimizer.state
+    params = [p for g in fused.policy.optimizer.param_groups for p in g["params"]]
+    others = [p for g in stepwise.policy.optimizer.param_groups for p in g["params"]]
+    for p, q in zip(params, others, strict=True):
+        assert states[0][p].keys() == states[1][q].keys()
+        for key in states[0][p]:
+            th.testing.assert_close(states[0][p][key], states[1][q][key], rtol=1e-5, atol=1e-7)

@@ -41,7 +41,7 @@ def test_the_margin_loss_is_zero_once_the_target_leads_by_the_margin_at_any_scal
 def test_distillation_fits_a_network_to_anothers_greedy_actions():
     model, evaluator = setup()
     student, teacher = initial_population(model, 2)
-    obs = torch.randn(256, evaluator.net.features_dim)
+    obs = torch.randn(256, evaluator.q.net.features_dim)
     target = greedy_actions(evaluator, teacher[None], obs)
     alive = torch.ones(256, 4, dtype=torch.bool)
     before = (greedy_actions(evaluator, student[None], obs) == target).float().mean()
@@ -60,6 +60,33 @@ def test_distillation_fits_a_network_to_anothers_greedy_actions():
         evaluator, student[None], obs, target, alive, DistillConfig(steps=1, lr=0.01, margin=0.05, batch=256)
     )
     assert float((near - student).abs().max()) <= 0.011 * float(student.pow(2).mean().sqrt())
+
+
+@pytest.mark.parametrize("heads", [{"dueling": True}, {"heading": True, "dueling": True}, {"heading": True}])
+def test_distillation_leaves_out_the_state_value_and_moves_the_networks_as_the_full_values_would(heads):
+    """The margin loss sees only differences between a state's action values, so distilling on
+    values without the dueling state value gives the networks the full values would give."""
+    env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
+    model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": [], **heads}, seed=3)
+    evaluator = PopulationEvaluator(MOPBSSimulator(env.scenario), model.q_net)
+    start, teacher = initial_population(model, 4)[:3], initial_population(model, 1)
+    obs = torch.randn(128, evaluator.q.net.features_dim)
+    target = greedy_actions(evaluator, teacher, obs).expand(3, -1, -1)
+    alive = torch.rand(128, 4) < 0.8
+    cfg = DistillConfig(steps=20, lr=0.05, margin=0.05, batch=128)
+    scale = start.pow(2).mean(1, keepdim=True).sqrt()
+    z = torch.zeros_like(start, requires_grad=True)  # the loop on the full values, for reference
+    optimizer = torch.optim.Adam([z], lr=cfg.lr)
+    for _ in range(cfg.steps):
+        q = evaluator.q.q_values(evaluator.q.layers(start + scale * z), obs.expand(3, -1, -1))
+        optimizer.zero_grad()
+        margin_loss(q, target, alive, cfg.margin).sum().backward()
+        optimizer.step()
+    expected = (start + scale * z).detach()
+    torch.testing.assert_close(
+        distill(evaluator, start, obs, target, alive, cfg), expected, rtol=1e-4, atol=1e-5
+    )
+    assert not torch.allclose(expected, start, atol=1e-3)  # it did move
 
 
 def small_merl(variation=None, learner="persistent", **config):

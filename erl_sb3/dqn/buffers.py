@@ -184,22 +184,41 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             self.pos = 0
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
+        return self._gather(*self._draw(batch_size), env=env)
+
+    def sample_steps(
+        self, steps: int, batch_size: int, env: VecNormalize | None = None
+    ) -> MultiAgentReplayBufferSamples:
+        """``steps`` batches at once, each field (steps, batch_size, ...): the rows that ``steps``
+        calls of :meth:`sample` would draw, in order, gathered and converted in one go."""
+        draws = [self._draw(batch_size) for _ in range(steps)]
+        rows, envs = (np.concatenate(d) for d in zip(*draws, strict=True))
+        data = self._gather(rows, envs, env=env)
+        return MultiAgentReplayBufferSamples(*(x.view(steps, batch_size, *x.shape[1:]) for x in data))
+
+    def _draw(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
         upper = self.buffer_size if self.full else self.pos
         if upper == 0:
             raise ValueError("cannot sample from an empty replay buffer")
-        return self._get_samples(self.rng.integers(0, upper, size=batch_size), env=env)
+        return self.rng.integers(0, upper, size=batch_size), self.rng.integers(
+            0, self.n_envs, size=batch_size
+        )
 
-    def _get_samples(
-        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    def _gather(
+        self, batch_inds: np.ndarray, env_inds: np.ndarray, env: VecNormalize | None = None
     ) -> MultiAgentReplayBufferSamples:
-        env_inds = self.rng.integers(0, self.n_envs, size=len(batch_inds))
+        flat = batch_inds * self.n_envs + env_inds  # np.take on (rows * envs, ...) views: the fast gather
+
+        def rows(array: np.ndarray) -> np.ndarray:
+            return np.take(array.reshape(-1, *array.shape[2:]), flat, axis=0)
+
         data = (
-            self._normalize_obs(self.observations[batch_inds, env_inds], env),
-            self.actions[batch_inds, env_inds].astype(np.int64),
-            self._normalize_obs(self.next_observations[batch_inds, env_inds], env),
-            self.dones[batch_inds, env_inds].astype(np.float32),
-            self._normalize_reward(self.rewards[batch_inds, env_inds], env),
-            self.alive[batch_inds, env_inds].astype(np.float32),
+            self._normalize_obs(rows(self.observations), env),
+            rows(self.actions).astype(np.int64),
+            self._normalize_obs(rows(self.next_observations), env),
+            rows(self.dones).astype(np.float32),
+            self._normalize_reward(rows(self.rewards), env),
+            rows(self.alive).astype(np.float32),
         )
         return MultiAgentReplayBufferSamples(*(self.to_torch(d) for d in data))
 

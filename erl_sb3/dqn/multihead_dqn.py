@@ -11,11 +11,11 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from erl_sb3.dqn.policies import MultiHeadDQNPolicy, MultiHeadQNetwork
+from erl_sb3.dqn.td import train_steps
 
 LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
 
@@ -116,51 +116,51 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         return round(self.replay_ratio * new_transitions)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        """``gradient_steps`` per-head TD updates on batches from the replay buffer."""
+        """``gradient_steps`` per-head TD updates on batches from the replay buffer, fused
+        (:mod:`erl_sb3.dqn.td`): the same updates as one step at a time, in a few ops each."""
         if getattr(self, "_logger", None) is None:
             self.set_logger(Logger(folder=None, output_formats=[]))
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        params = list(self.policy.parameters() if self.train_trunk else self.q_net.heads.parameters())
-        losses = []
-        for _ in range(gradient_steps):
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            loss = self.head_losses(data).sum()
-            losses.append(loss.item())
-            self.policy.optimizer.zero_grad()
-            loss.backward()
-            th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-            self.policy.optimizer.step()
-            self._n_updates += 1
-            if self._n_updates % self.target_update_interval == 0:
-                polyak_update(self.q_net.parameters(), self.q_net_target.parameters(), self.tau)
-                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+        losses = train_steps(self, gradient_steps, batch_size) if gradient_steps > 0 else []
+        self.last_loss = float(th.stack(losses).double().mean()) if losses else float("nan")
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         if losses:
-            self.logger.record("train/loss", float(np.mean(losses)))
-        self.last_loss = float(np.mean(losses)) if losses else float("nan")
+            self.logger.record("train/loss", self.last_loss)
 
-    def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
-        """(B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a); with ``double_q`` (double DQN)
-        the target network values the online network's greedy action instead of its own."""
-        with th.no_grad():
-            target_q = self.q_net_target(data.next_observations)  # (B, N, A)
-            if self.double_q:
-                best = self.q_net(data.next_observations).argmax(-1, keepdim=True)
-                next_q = target_q.gather(-1, best).squeeze(-1)
-            else:
-                next_q = target_q.amax(-1)
-            return data.rewards + (1.0 - data.dones) * self.gamma * next_q
+    def td_target_values(
+        self, data: MultiAgentReplayBufferSamples, next_target: th.Tensor, next_online: th.Tensor | None
+    ) -> th.Tensor:
+        """(B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a) from the target network's values
+        on s' (B, N, A); with ``double_q`` the target values the online network's greedy action
+        on s' (``next_online``) instead of its own."""
+        if self.double_q:
+            next_q = next_target.gather(-1, next_online.max(-1, keepdim=True).indices).squeeze(
+                -1
+            )  # the first max
+        else:
+            next_q = next_target.amax(-1)
+        return data.rewards + (1.0 - data.dones) * self.gamma * next_q
 
-    def head_losses(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
-        """(N,) each head's TD loss, averaged over the rows where its agent was alive at s."""
-        target = self.td_targets(data)
-        with th.set_grad_enabled(self.train_trunk):
-            latent = self.q_net.latent(data.observations)
-        q = self.q_net.head_values(latent)
+    def td_losses(self, q: th.Tensor, target: th.Tensor, data: MultiAgentReplayBufferSamples) -> th.Tensor:
+        """(N,) each head's TD loss of values ``q`` (B, N, A) against ``target`` (B, N), averaged
+        over the rows where its agent was alive at s."""
         q_taken = th.gather(q, -1, data.actions.long().unsqueeze(-1)).squeeze(-1)  # (B, N)
         per_row = LOSSES[self.loss](q_taken, target, reduction="none") * data.alive
         return per_row.sum(0) / data.alive.sum(0).clamp_min(1.0)
+
+    def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
+        """(B, N) the TD targets of ``data`` from the modules (:meth:`td_target_values`)."""
+        with th.no_grad():
+            online = self.q_net(data.next_observations) if self.double_q else None
+            return self.td_target_values(data, self.q_net_target(data.next_observations), online)
+
+    def head_losses(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
+        """(N,) each head's TD loss on ``data`` from the modules (:meth:`td_losses`)."""
+        target = self.td_targets(data)
+        with th.set_grad_enabled(self.train_trunk):
+            latent = self.q_net.latent(data.observations)
+        return self.td_losses(self.q_net.head_values(latent), target, data)
 
     def _on_step(self) -> None:
         """After each env step: only the exploration schedule (the target follows gradient steps)."""

@@ -39,6 +39,10 @@ class Heading(nn.Module):
             return heading[..., :2] @ self.directions + heading[..., 2:]
         return heading @ self.directions
 
+    def up_to_a_constant(self, heading: th.Tensor) -> th.Tensor:
+        """The action values less the state's v, which no greedy action sees."""
+        return heading[..., :2] @ self.directions
+
 
 class Dueling(nn.Module):
     """Dueling action values (Wang et al. 2016) from (A(s, ·), V(s)), the last entry being V:
@@ -48,6 +52,11 @@ class Dueling(nn.Module):
     def forward(self, x: th.Tensor) -> th.Tensor:
         advantage, value = x[..., :-1], x[..., -1:]
         return value + advantage - advantage.mean(-1, keepdim=True)
+
+    @staticmethod
+    def up_to_a_constant(x: th.Tensor) -> th.Tensor:
+        """The advantages: the action values less the state's V - mean A, which no greedy action sees."""
+        return x[..., :-1]
 
 
 class MultiHeadQNetwork(QNetwork):

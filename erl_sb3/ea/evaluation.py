@@ -9,7 +9,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from erl_sb3.dqn.policies import Dueling, Heading
+from erl_sb3.dqn.stacked import Layers, StackedQ
 from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances
 
@@ -47,9 +47,9 @@ class PopulationEvaluator:
     """Runs a population of flat parameter vectors of ``q_net`` (a :class:`MultiHeadQNetwork`)
     greedily on ``sim``: every policy meets the same E episodes (common random task draws).
 
-    The forward pass runs the network's own layers with stacked parameters: each ``nn.Linear``
-    becomes one batched ``baddbmm`` over the population, activations apply as they are, and linear
-    heads are fused into a single product, so one step costs a handful of ops for any k.
+    The forward pass is :class:`~erl_sb3.dqn.stacked.StackedQ` (``q``): each ``nn.Linear`` one
+    batched ``baddbmm`` over the population, linear heads fused into a single product, so one step
+    costs a handful of ops for any k.
 
     ``compile=True`` runs greedy rollouts (``epsilon=0``) through ``torch.compile`` in blocks of
     ``chunk`` steps (forward and simulator step, fused by inductor), with the same results as the
@@ -68,67 +68,9 @@ class PopulationEvaluator:
     ) -> None:
         self.sim = sim
         self.reward = reward
-        self.net = q_net
         self.chunk = chunk
         self._compiled = torch.compile(self._greedy_steps, dynamic=False) if compile else None
-        self.names = [n for n, _ in q_net.named_parameters()]
-        self.shapes = [p.shape for p in q_net.parameters()]
-        self.sizes = [p.numel() for p in q_net.parameters()]
-        self.dim = sum(self.sizes)
-        # Linear heads (optionally followed by a fixed Heading or Dueling layer) fuse into one product.
-        self.fused_heads = all(
-            isinstance(h[0], nn.Linear)
-            and (len(h) == 1 or (len(h) == 2 and isinstance(h[1], Heading | Dueling)))
-            for h in q_net.heads
-        )
-        for module in [*q_net.trunk, *(m for h in q_net.heads for m in h)]:
-            if list(module.children()) or (list(module.parameters()) and not isinstance(module, nn.Linear)):
-                raise TypeError(f"batched evaluation supports Linear layers and activations, not {module}")
-
-    def unflatten(self, pop: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Stacked parameters ``{name: (k, *shape)}`` from the (k, D) population."""
-        if pop.dim() != 2 or pop.shape[1] != self.dim:
-            raise ValueError(f"population has shape {tuple(pop.shape)}, expected (k, {self.dim})")
-        chunks = torch.split(pop, self.sizes, dim=1)
-        return {n: c.reshape(len(pop), *s) for n, c, s in zip(self.names, chunks, self.shapes, strict=True)}
-
-    def stacked_layers(self, pop: torch.Tensor) -> tuple[list, list]:
-        """Per-layer stacked (k, in, out) weights and (k, 1, out) biases, ready for ``baddbmm``."""
-        params = self.unflatten(pop)
-
-        def layers(prefix: str, modules: nn.Sequential) -> list:
-            out = []
-            for i, m in enumerate(modules):
-                if isinstance(m, nn.Linear):
-                    w, b = params[f"{prefix}.{i}.weight"], params[f"{prefix}.{i}.bias"]
-                    out.append((w.transpose(1, 2).contiguous(), b.unsqueeze(1)))
-                else:
-                    out.append(m)
-            return out
-
-        trunk = layers("trunk", self.net.trunk)
-        heads = [layers(f"heads.{j}", h) for j, h in enumerate(self.net.heads)]
-        # N linear heads -> one (k, hidden, N * out) product, then any Heading or Dueling.
-        if self.fused_heads:
-            fused = (torch.cat([h[0][0] for h in heads], 2), torch.cat([h[0][1] for h in heads], 2))
-            heads = [[fused, *heads[0][1:]]]
-        return trunk, heads
-
-    @staticmethod
-    def _apply(layers: list, x: torch.Tensor) -> torch.Tensor:
-        for layer in layers:
-            x = torch.baddbmm(layer[1], x, layer[0]) if isinstance(layer, tuple) else layer(x)
-        return x
-
-    def q_values(self, layers: tuple[list, list], obs: torch.Tensor) -> torch.Tensor:
-        """(k, E, N, A) Q-values of every policy on its own episodes' observations (k, E, obs_dim)."""
-        trunk, heads = layers
-        latent = self._apply(trunk, obs)
-        k, e = obs.shape[:2]
-        if self.fused_heads:
-            fused, *rest = heads[0]
-            return self._apply(rest, self._apply([fused], latent).view(k, e, len(self.net.heads), -1))
-        return torch.stack([self._apply(h, latent) for h in heads], dim=2)
+        self.q = StackedQ(q_net)
 
     #: Elements of one (steps, B, N, K) distance block in :meth:`_closest_approach` (64 MiB).
     REACH_BLOCK = 2**24
@@ -154,12 +96,12 @@ class PopulationEvaluator:
         """(E, K, 2) task positions of ``episodes`` new episodes (fixed ones draw nothing)."""
         return self.sim.reset(episodes, generator=generator).tasks
 
-    def _act(self, layers: tuple[list, list], obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
+    def _act(self, layers: Layers, obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
         """Every policy's greedy joint action (k * E, N) on its episodes' observations."""
-        return self.q_values(layers, obs.view(k, episodes, -1)).max(-1).indices.view(k * episodes, -1)
+        return self.q.q_values(layers, obs.view(k, episodes, -1)).max(-1).indices.view(k * episodes, -1)
 
     def _rollout(
-        self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int,
+        self, layers: Layers, state: MOPBSState, k: int, episodes: int,
         epsilon: float | torch.Tensor, generator: torch.Generator | None, collect: bool = True,
     ) -> tuple[list[MOPBSState], list[torch.Tensor], list[torch.Tensor]]:  # fmt: skip
         """(states, observations, actions) of the rollout, step by step until every agent is lost
@@ -185,7 +127,7 @@ class PopulationEvaluator:
         return history, obs, actions_t
 
     def _greedy_steps(
-        self, layers: tuple[list, list], pos: torch.Tensor, alive: torch.Tensor, done: torch.Tensor,
+        self, layers: Layers, pos: torch.Tensor, alive: torch.Tensor, done: torch.Tensor,
         tasks: torch.Tensor, t: torch.Tensor, k: int, episodes: int, steps: int,
     ) -> tuple[torch.Tensor, ...]:  # fmt: skip
         """``steps`` greedy steps from one state: the stacked observations before each step, the
@@ -203,7 +145,7 @@ class PopulationEvaluator:
         return tuple(torch.stack(b) for b in out)
 
     def _rollout_compiled(
-        self, layers: tuple[list, list], state: MOPBSState, k: int, episodes: int
+        self, layers: Layers, state: MOPBSState, k: int, episodes: int
     ) -> tuple[list[MOPBSState], list[torch.Tensor], list[torch.Tensor]]:
         """The plain rollout's (states, observations, actions), run in compiled blocks of ``chunk``
         steps; a block that goes past the step where every agent is lost is cut there."""
@@ -280,7 +222,7 @@ class PopulationEvaluator:
         if collect and self.reward is None:
             raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
         epsilon = _per_row(epsilon, k, episodes)
-        layers = self.stacked_layers(pop.to(sim.device, torch.float32))
+        layers = self.q.layers(pop.to(sim.device, torch.float32))
         if tasks is None:
             tasks = self.draw_tasks(episodes, generator)
         tasks = tasks.repeat(k, 1, 1)  # the same E task draws for every policy

@@ -45,8 +45,8 @@ def margin_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, margi
 def greedy_actions(evaluator: PopulationEvaluator, pop: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
     """(k, B, N) each network's greedy actions on the shared states ``obs`` (B, obs_dim)."""
     with torch.no_grad():
-        layers = evaluator.stacked_layers(pop)
-        return evaluator.q_values(layers, obs.expand(len(pop), -1, -1)).argmax(-1)
+        layers = evaluator.q.layers(pop)
+        return evaluator.q.q_values(layers, obs.expand(len(pop), -1, -1)).argmax(-1)
 
 
 def distill(
@@ -66,7 +66,9 @@ def distill(
     optimizer = torch.optim.Adam([z], lr=cfg.lr)
     states = obs.expand(len(start), -1, -1)
     for _ in range(cfg.steps):
-        q = evaluator.q_values(evaluator.stacked_layers(start + scale * z), states)
+        # The loss sees only differences between a state's action values: its gradient sums to
+        # zero over the actions, so the dueling state value and mean advantage can be left out.
+        q = evaluator.q.q_values(evaluator.q.layers(start + scale * z), states, up_to_a_constant=True)
         loss = margin_loss(q, target, mask, cfg.margin).sum()
         optimizer.zero_grad()
         loss.backward()
