@@ -32,6 +32,8 @@ ea:
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
   hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
+  evaluator: local          # local: one batched simulation in this process; ray: greedy evaluations sharded over Ray actors (RAY_ADDRESS, or a `ray start` cluster on this machine), the same G seed for seed
+  actors: 2                 # evaluator=ray: actors, one CPU and one simulator each
 merl:                       # how the learner joins the EA, and the critic-guided variation
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
   rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); distill: persistent, the migrant is the champion distilled towards it; or module:Class (a Learner)

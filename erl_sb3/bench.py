@@ -1,5 +1,5 @@
 """Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [learner] [eval] [naive] [generation] [scaling] [vector]
-[threads] [compile] [operators] [device=cpu|cuda|auto] [threads=auto|N]`` (every speed benchmark by
+[threads] [compile] [operators] [ray] [device=cpu|cuda|auto] [threads=auto|N]`` (every speed benchmark by
 default, with the train config's ``threads=auto``).
 
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
@@ -24,6 +24,9 @@ default, with the train config's ``threads=auto``).
   (random actions), against SB3's DummyVecEnv of 8 single envs.
 * operators (only when named; a learning diagnostic, not a speed benchmark): offspring-improvement
   rates of the critic-guided variation operators against mutation and SSNE on the same parents.
+* ray (only when named: it needs Ray, and starts a local instance unless ``RAY_ADDRESS`` names a
+  cluster): seconds of one greedy evaluation of populations of 10^4 and 10^5 sharded over 1 and
+  2 Ray actors, against the local evaluator, with identical G.
 """
 
 from __future__ import annotations
@@ -562,6 +565,39 @@ def _qfilter_seconds(merl: Any, n: int) -> float:
     return time.perf_counter() - t
 
 
+def bench_ray(sizes: Sequence[int] = (10_000, 100_000), actors: Sequence[int] = (1, 2)) -> dict[str, Any]:
+    """Seconds of one evaluation (1 episode, 100 steps, every agent alive throughout) of each
+    population size: local, and sharded over each number of Ray actors (one CPU each), as a
+    speed-up over local; every G must equal the local evaluator's."""
+    from erl_sb3.ea.sharded import RayEvaluator
+
+    sim = MOPBSSimulator(make_scenario("paper", horizon=100))
+    model, base = _population(1000, "paper")
+    pops = {k: base.repeat(-(-k // len(base)), 1)[:k] for k in sizes}  # all run the whole horizon
+    seconds: dict[int, dict[str, float]] = {k: {} for k in sizes}
+    fitness: dict[int, dict[str, torch.Tensor]] = {k: {} for k in sizes}
+    for n in (0, *actors):  # one evaluator at a time, so that its actors have the CPUs
+        name = f"ray_{n}" if n else "local"
+        evaluator = RayEvaluator(sim, model.q_net, actors=n) if n else PopulationEvaluator(sim, model.q_net)
+        evaluator.evaluate(base[:100], 1, torch.Generator())  # warm-up (the actors start)
+        for k, pop in pops.items():
+            t = time.perf_counter()
+            fitness[k][name] = evaluator.evaluate(pop, 1, torch.Generator()).fitness
+            seconds[k][name] = time.perf_counter() - t
+        if n:
+            evaluator.close()
+    out: dict[str, Any] = {}
+    for k in sizes:
+        if any(not torch.equal(f, fitness[k]["local"]) for f in fitness[k].values()):
+            raise AssertionError("a sharded evaluation's G differs from the local evaluator's")
+        local = seconds[k]["local"]
+        out[f"population {k}"] = {
+            **{f"{name}_s": round(s, 2) for name, s in seconds[k].items()},
+            **{f"speedup_{name}": round(local / s, 2) for name, s in seconds[k].items() if name != "local"},
+        }
+    return out
+
+
 BENCHES = {
     "buffer": bench_buffer,
     "checkpoint": bench_checkpoint,
@@ -574,9 +610,10 @@ BENCHES = {
     "compile": bench_compile,
     "operators": bench_operators,
     "learner": bench_learner,
+    "ray": bench_ray,
 }
-#: Benchmarks that measure learning, not speed: run only when named.
-LEARNING_BENCHES = {"operators"}
+#: Benchmarks run only when named: one measures learning, not speed; one needs Ray and starts it.
+NAMED_ONLY = {"operators", "ray"}
 
 
 def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
@@ -599,7 +636,7 @@ def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
             )
     options["device"] = resolve_device(options["device"])
     resolve_threads(options["threads"])
-    return names or [n for n in BENCHES if n not in LEARNING_BENCHES], options
+    return names or [n for n in BENCHES if n not in NAMED_ONLY], options
 
 
 def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:

@@ -31,6 +31,7 @@ from erl_sb3.stats import ALTERNATIVES
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
 from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
+from erl_sb3.utils.ray_cluster import connect
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.threads import resolve_threads
 
@@ -422,12 +423,7 @@ def _run_local(cells: list[Cell], workers: int, bar: tqdm) -> list[tuple[str, in
 
 
 def _run_ray(cells: list[Cell], bar: tqdm) -> list[tuple[str, int, str]]:
-    try:
-        import ray
-    except ImportError as e:
-        raise ConfigError("executor=ray needs Ray: pip install 'erl-sb3[ray]'") from e
-    if not ray.is_initialized():
-        ray.init(address=os.environ.get("RAY_ADDRESS"), log_to_driver=False)
+    ray = connect("executor=ray")
     task = ray.remote(num_cpus=1)(run_cell_remote)
     pending = {}
     for cell in cells:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import errno
+import importlib.util
 import re
 import shutil
 import sys
@@ -252,6 +253,8 @@ def validate(cfg: dict[str, Any]) -> None:
     """Build every configured piece once, so a bad value fails before any file is written."""
     check_keys("config", cfg, compose([]).keys())
     EAConfig(**_checked("ea", cfg["ea"], EAConfig))
+    if cfg["ea"]["evaluator"] == "ray" and importlib.util.find_spec("ray") is None:
+        raise ConfigError("ea.evaluator=ray needs Ray: pip install 'erl-sb3[ray]'")
     MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
     check_dqn(cfg["dqn"])
     make_learner(cfg["merl"]["rl_learner"])

@@ -104,3 +104,37 @@ def doc_blocks():
         return re.findall(r"```python\n(.*?)```", text, flags=re.S)
 
     return blocks
+
+
+def _ray(*args: str) -> subprocess.CompletedProcess:
+    ray_cli = shutil.which("ray")
+    if ray_cli is None:
+        pytest.skip("the ray command is not installed (pip install 'erl-sb3[ray]')")
+    return subprocess.run([ray_cli, *args], capture_output=True, text=True, timeout=180)
+
+
+@pytest.fixture(scope="session")
+def ray_cluster():
+    """A real Ray cluster on loopback, made as on two machines: ``ray start --head``, then a second
+    node process joined by address (one CPU each), with Ray's auth token made first (Ray 2.61
+    refuses ``ray start`` without one; the driver and every node read ``~/.ray/auth_token``). The
+    tests connect through ``RAY_ADDRESS``, as a user's driver does. Stopped afterwards."""
+    ray = pytest.importorskip("ray")
+    _ray("get-auth-token", "--generate")  # a no-op where one exists
+    port, before = _free_port(), os.environ.get("RAY_ADDRESS")
+    try:
+        head = _ray("start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}", "--num-cpus=1",
+                    "--include-dashboard=false", "--disable-usage-stats")  # fmt: skip
+        assert head.returncode == 0, head.stderr[-2000:]
+        node = _ray("start", f"--address=127.0.0.1:{port}", "--node-ip-address=127.0.0.1", "--num-cpus=1",
+                    "--disable-usage-stats")  # fmt: skip
+        assert node.returncode == 0, node.stderr[-2000:]
+        os.environ["RAY_ADDRESS"] = f"127.0.0.1:{port}"
+        yield os.environ["RAY_ADDRESS"]
+    finally:
+        ray.shutdown()
+        _ray("stop", "--force")
+        if before is None:
+            os.environ.pop("RAY_ADDRESS", None)
+        else:
+            os.environ["RAY_ADDRESS"] = before

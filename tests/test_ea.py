@@ -310,3 +310,24 @@ def test_a_failing_compile_warns_and_evaluates_plain(monkeypatch):
         got = compiled.evaluate(pop, 2, torch.Generator().manual_seed(0))
     want = PopulationEvaluator(sim, model.q_net).evaluate(pop, 2, torch.Generator().manual_seed(0))
     assert torch.equal(got.episode_fitness, want.episode_fitness) and compiled._compiled is None
+
+
+@pytest.mark.parametrize("collect", [False, True])
+def test_sharded_evaluation_on_a_two_node_ray_cluster_equals_the_local_one(ray_cluster, collect):
+    """Two actors, one per node: the same scores and, in the same order, the same transitions."""
+    from erl_sb3.ea import RayEvaluator
+
+    env, reward = MOPBSEnv(scenario="random", reward="l2"), make_reward("l2")
+    model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": []}, seed=4)
+    pop = initial_population(model, 13)  # not a multiple of the actors
+    sim = MOPBSSimulator(env.scenario)
+    local = PopulationEvaluator(sim, model.q_net, reward).evaluate(pop, 3, gen(5), collect=collect)
+    sharded = RayEvaluator(sim, model.q_net, reward, actors=2).evaluate(pop, 3, gen(5), collect=collect)
+    for field in ("fitness", "episode_fitness", "tasks", "agents_alive", "reach"):
+        assert torch.equal(getattr(sharded, field), getattr(local, field)), field
+    assert sharded.env_steps == local.env_steps and sharded.batch_steps == local.batch_steps
+    assert torch.equal(sharded.final.done_tasks, local.final.done_tasks)
+    assert (sharded.transitions is None) is not collect
+    if collect:
+        for a, b in zip(sharded.transitions, local.transitions, strict=True):
+            assert torch.equal(a, b)

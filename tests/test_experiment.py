@@ -203,13 +203,8 @@ def test_seeds_as_a_count_or_a_list_on_the_command_line():
     assert [c.seed for c in make_cells(load_experiment(["experiment=paper", "seeds=[7]"]))] == [7] * 7
 
 
-def test_ray_executor_on_a_local_instance(tmp_path):
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        results = run_experiment(tiny_experiment(tmp_path, "executor=ray"))
-    finally:
-        ray.shutdown()
+def test_ray_executor_on_a_two_node_cluster(tmp_path, ray_cluster):
+    results = run_experiment(tiny_experiment(tmp_path, "executor=ray"))
     assert sorted(s for *_, s in results) == ["ran"] * 4
     local = tmp_path / "local"
     run_experiment(tiny_experiment(local))

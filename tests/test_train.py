@@ -354,3 +354,13 @@ def test_checkpoint_policy_light_and_delete(tmp_path, capsys):
     assert not (gone / "checkpoint.pt").exists() and (gone / "best_policy.zip").exists()
     assert main([*TINY, f"runs_dir={tmp_path}", "name=bad", "checkpoint=some"]) == 2
     assert "checkpoint='some' is invalid: choose keep" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("reward", ["none", "l2"])
+def test_a_run_sharded_over_ray_actors_matches_the_local_run(tmp_path, ray_cluster, reward):
+    """ea.evaluator=ray on a two-node cluster: the same metrics, generation for generation, for
+    EA-only and for MERL (whose transitions come back in the local evaluator's order)."""
+    args = ["generations=3", f"reward={reward}", "ea.population_size=12", "ea.elites=2", "scenario=random"]
+    local = metrics(run(tmp_path, "local", *args))
+    sharded = metrics(run(tmp_path, "ray", *args, "ea.evaluator=ray", "ea.actors=2"))
+    assert sharded == local and len(local) == 3

@@ -102,6 +102,8 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
         (["reward="], "error: reward= is empty: give one of"),
         (["scenario=BROKEN"], "is not valid YAML"),
         (["merl.rl_every=-1"], "error: merl.rl_every=-1 is invalid"),
+        (["ea.evaluator=cluster"], "error: ea.evaluator='cluster' is invalid: must be 'local'"),
+        (["ea.actors=0"], "error: ea.actors=0 is invalid: must be >= 1"),
         (["merl.rl_explore=-1"], "error: merl.rl_explore=-1 is invalid: must be >= 0"),
         (
             ["merl.rl_explore_epsilon=1.5"],

@@ -22,7 +22,7 @@ from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
 from erl_sb3.dqn.stacked import StackedQ
 
 
-class MultiHeadDQN(Protocol):
+class TDLearner(Protocol):
     """What the fused step uses of :class:`~erl_sb3.dqn.multihead_dqn.MultiHeadDQN` (a Protocol,
     so that this module need not import the class that imports it)."""
 
@@ -53,7 +53,7 @@ class FlatTD:
     every parameter with ``train_trunk``) as one leaf, with the optimizer's state and the target
     network flattened beside it, for one :meth:`MultiHeadDQN.train` call."""
 
-    def __init__(self, model: MultiHeadDQN) -> None:
+    def __init__(self, model: TDLearner) -> None:
         self.model = model
         optimizer = model.policy.optimizer
         params = list(model.q_net.parameters())
@@ -138,7 +138,7 @@ class FlatTD:
         return out
 
 
-def train_steps(model: MultiHeadDQN, gradient_steps: int, batch_size: int) -> list[torch.Tensor]:
+def train_steps(model: TDLearner, gradient_steps: int, batch_size: int) -> list[torch.Tensor]:
     """``gradient_steps`` fused TD steps on ``model``'s replay buffer; their losses."""
     td, losses = FlatTD(model), []
     for start in range(0, gradient_steps, CHUNK):

@@ -14,6 +14,7 @@ from erl_sb3.ea.operators import (
     selection_fitness,
     tournament_select,
 )
+from erl_sb3.ea.sharded import RayEvaluator, make_evaluator
 
 __all__ = [
     "FATES",
@@ -21,10 +22,12 @@ __all__ = [
     "NextGeneration",
     "Evaluation",
     "PopulationEvaluator",
+    "RayEvaluator",
     "Transitions",
     "breed",
     "crossover",
     "elite_indices",
+    "make_evaluator",
     "mutate",
     "next_generation",
     "selection_fitness",

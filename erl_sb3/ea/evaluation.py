@@ -204,6 +204,13 @@ class PopulationEvaluator:
         covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
         return torch.where(state.done_tasks, 1.0, covered).mean(-1)
 
+    @staticmethod
+    def live_steps(history: list[MOPBSState]) -> tuple[torch.Tensor, torch.Tensor]:
+        """(T + 1, B, N) the alive flags of a rollout, and (T, B) its steps that count: a transition
+        counts while at least one agent of its episode lives (the collected ones, in this order)."""
+        alive_t = torch.stack([h.alive for h in history])
+        return alive_t, alive_t[:-1].any(-1)
+
     @torch.no_grad()
     def evaluate(
         self,
@@ -233,9 +240,7 @@ class PopulationEvaluator:
         else:
             history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator, collect)
         state = history[-1]
-        # (T + 1, B, N) alive flags; a transition counts while at least one agent of its episode lives.
-        alive_t = torch.stack([h.alive for h in history])
-        live = alive_t[:-1].any(-1)  # (T, B)
+        alive_t, live = self.live_steps(history)
         transitions = (
             self._transitions(history, obs, actions_t, alive_t, live) if collect and actions_t else None
         )

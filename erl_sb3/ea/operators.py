@@ -40,6 +40,10 @@ class EAConfig:
     reach_bonus: float = 0.0
     reevaluate: bool = False
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
+    evaluator: str = (
+        "local"  # local: one batched simulation here; ray: the population sharded over Ray actors
+    )
+    actors: int = 2  # evaluator=ray: the actors (one CPU and one simulator each)
 
     def __post_init__(self) -> None:
         def bad(key: str, valid: str) -> None:
@@ -53,6 +57,10 @@ class EAConfig:
             bad("elites", f"must be in [0, population_size={self.population_size})")
         if self.tournament_size < 1:
             bad("tournament_size", "must be >= 1")
+        if self.evaluator not in ("local", "ray"):
+            bad("evaluator", "must be 'local' (one batched simulation) or 'ray' (sharded over Ray actors)")
+        if self.actors < 1:
+            bad("actors", "must be >= 1")
         if not 0 <= self.hold_position <= self.population_size:
             bad("hold_position", f"must be in [0, population_size={self.population_size}]")
         for key in (

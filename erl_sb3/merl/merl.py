@@ -27,13 +27,13 @@ from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
-    PopulationEvaluator,
     Transitions,
     elite_indices,
     next_generation,
     row_ids,
     selection_fitness,
 )
+from erl_sb3.ea.sharded import make_evaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
 from erl_sb3.merl.checkpoint import (
@@ -128,7 +128,7 @@ class MERL:
         self.device = model.device
         model.mopbs_scenario = self.scenario.to_dict()  # saved in every zip, so a policy knows its scenario
         self.sim = MOPBSSimulator(self.scenario, device=self.device)
-        self.evaluator = PopulationEvaluator(self.sim, model.q_net, self.reward)
+        self.evaluator = make_evaluator(self.ea, self.sim, model.q_net, self.reward)
         self.rows = row_ids(model.q_net)
         self.generator = torch.Generator().manual_seed(self.seed)
         k = self.ea.population_size
@@ -374,7 +374,7 @@ class MERL:
         else:
             warnings.warn("the checkpoint has no replay buffer (checkpoint=light): the learner's data restarts, "
                           "so this resume is not exact", stacklevel=2)  # fmt: skip
-        self.evaluator = PopulationEvaluator(self.sim, self.model.q_net, self.reward)
+        self.evaluator = make_evaluator(self.ea, self.sim, self.model.q_net, self.reward)
         self.population, self.scores = ckpt["population"].to(self.device), ckpt["scores"]
         self.best_vector, self.best_scores = ckpt["best_vector"].to(self.device), ckpt["best_scores"]
         self.num_generations, self.env_steps, self.wall_time = (
