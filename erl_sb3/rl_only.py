@@ -23,8 +23,9 @@ from stable_baselines3.common.utils import set_random_seed
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
+from erl_sb3.merl.callbacks import METRICS
 from erl_sb3.rewards import RewardFunction, make_reward
-from erl_sb3.runs import METRICS, draw_policy, make_model, resolve_device, save_policy
+from erl_sb3.runs import draw_policy, make_model, resolve_device, save_policy
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.utils.io import MetricsCSV
 from erl_sb3.utils.threads import set_threads

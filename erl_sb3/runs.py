@@ -18,11 +18,6 @@ from erl_sb3.sim import Scenario
 from erl_sb3.sim.render import save_trajectory, trajectory_arrays
 from erl_sb3.utils.io import atomic_open
 
-#: The columns of a run's ``metrics.csv``, one row per generation.
-METRICS = [
-    "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "rl_fate", "champion_tasks",
-    "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
-]  # fmt: skip
 DQN_KEYS = [
     "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q", "replay_ratio", "dueling",

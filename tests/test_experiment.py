@@ -24,8 +24,8 @@ from erl_sb3.experiment import (
     run_experiment,
     seeds_of,
 )
+from erl_sb3.merl.callbacks import METRICS
 from erl_sb3.report import final_table, load_curves, load_runs, report
-from erl_sb3.runs import METRICS
 from erl_sb3.utils.config_files import config_dir
 from erl_sb3.utils.io import read_metrics
 

@@ -11,8 +11,8 @@ from scipy import stats
 
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
+from erl_sb3.merl.callbacks import METRICS
 from erl_sb3.report import load_runs, report, step_grid_curves, summary
-from erl_sb3.runs import METRICS
 from erl_sb3.stats import (
     holm,
     mannwhitney_p,

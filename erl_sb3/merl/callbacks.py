@@ -18,12 +18,19 @@ from tqdm import tqdm
 
 from erl_sb3.config import check_integer
 from erl_sb3.merl.checkpoint import CHECKPOINT
-from erl_sb3.runs import METRICS, draw_policy, save_policy
+from erl_sb3.runs import draw_policy, save_policy
 from erl_sb3.utils.io import MetricsCSV
 from erl_sb3.utils.signals import StopSignals
 
 if TYPE_CHECKING:
     from erl_sb3.merl.protocol import MERLRun as MERL
+
+
+#: The columns of a run's ``metrics.csv``, one row per generation.
+METRICS = [
+    "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "rl_fate", "champion_tasks",
+    "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
+]  # fmt: skip
 
 
 class MERLCallback:
