@@ -1,7 +1,10 @@
 """Evaluate a saved policy: ``python -m erl_sb3.evaluate <run dir or zip> [scenario=random] [episodes=100]``.
 
 Prints G statistics over the episodes (one batched simulation) and writes a trajectory picture.
-The scenario defaults to the one the policy was trained on (saved in its zip).
+The scenario defaults to the one the policy was trained on (saved in its zip). A hand-written
+reference policy is scored the same way: ``python -m erl_sb3.evaluate scripted:relay scenario=scale``
+(``scripted:random``, the uniform random walk; ``scripted:nearest``, the nearest-task chain;
+``scripted:relay``, the relay chain; default scenario: paper).
 """
 
 from __future__ import annotations
@@ -18,8 +21,13 @@ from erl_sb3.dqn.weights import load_policy, zip_settings
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.runs import draw_policy, resolve_device
-from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.sim.render import save_trajectory, trajectory_arrays
+from erl_sb3.sim.scripted import NearestTaskChainPolicy, RandomPolicy, RelayChainPolicy, run_policy
 from erl_sb3.utils.cli import run_cli
+
+#: The hand-written reference policies, as ``scripted:<name>``.
+SCRIPTED = {"random": RandomPolicy, "nearest": NearestTaskChainPolicy, "relay": RelayChainPolicy}
 
 
 def policy_path(target: str | Path) -> Path:
@@ -52,30 +60,59 @@ def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
     evaluator = PopulationEvaluator(sim, model.q_net)
     vector = model.parameters_to_vector()[None]
     ev = evaluator.evaluate(vector, cfg["episodes"], torch.Generator().manual_seed(cfg["seed"]))
-    g = ev.episode_fitness[0]
-    stats = {
-        "episodes": cfg["episodes"],
+    stats = _stats(ev.episode_fitness[0], float(ev.tasks[0]), float(ev.agents_alive[0]), scenario)
+    out = Path(cfg["output"]) if cfg["output"] else path.with_name(f"{path.stem}_eval.png")
+    draw_policy(evaluator, vector[0], out, cfg["seed"])
+    return {**stats, "picture": str(out)}
+
+
+def evaluate_scripted(name: str, cfg: dict[str, Any]) -> dict[str, float]:
+    """G statistics of the hand-written policy ``scripted:<name>`` over ``cfg['episodes']``
+    episodes of ``cfg['scenario']`` (default: paper), and a picture of the first."""
+    if name not in SCRIPTED:
+        raise ValueError(
+            f"scripted:{name} is invalid: choose one of {', '.join(f'scripted:{n}' for n in SCRIPTED)}"
+        )
+    for key, low in (("episodes", 1), ("seed", 0)):
+        check_integer(key, cfg[key], low)
+    scenario = make_scenario(cfg["scenario"] if cfg["scenario"] is not None else "paper")
+    sim = MOPBSSimulator(scenario, device=resolve_device(cfg["device"]))
+    policy = RandomPolicy(sim, seed=cfg["seed"]) if name == "random" else SCRIPTED[name](sim)
+    final, history = run_policy(sim, policy, cfg["episodes"], seed=cfg["seed"])
+    g = sim.global_reward(final).float().cpu()
+    stats = _stats(
+        g, float(final.done_tasks.sum(-1).float().mean()), float(final.alive.sum(-1).float().mean()), scenario
+    )
+    out = Path(cfg["output"]) if cfg["output"] else Path(f"scripted_{name}_eval.png")
+    save_trajectory(out, scenario, **trajectory_arrays(history))
+    return {**stats, "picture": str(out)}
+
+
+def _stats(g: torch.Tensor, tasks: float, alive: float, scenario: Scenario) -> dict[str, float]:
+    """What evaluate prints of the episodes' G (E,), their mean tasks done and agents connected."""
+    return {
+        "episodes": len(g),
         "G_mean": float(g.mean()),
         "G_std": float(g.std()) if len(g) > 1 else 0.0,
         "G_min": float(g.min()),
         "G_max": float(g.max()),
-        "tasks_mean": float(ev.tasks[0]),
-        "alive_mean": float(ev.agents_alive[0]),
+        "tasks_mean": tasks,
+        "alive_mean": alive,
         "max_G": float(scenario.max_global_reward),
     }
-    out = Path(cfg["output"]) if cfg["output"] else path.with_name(f"{path.stem}_eval.png")
-    draw_policy(evaluator, vector[0], out, cfg["seed"])
-    stats["picture"] = str(out)
-    return stats
 
 
 def _parse(argv: list[str]) -> dict[str, float]:
     if not argv or "=" in argv[0]:
         raise ValueError(
-            "usage: python -m erl_sb3.evaluate <run dir or zip> [scenario=NAME] [episodes=N] [seed=S]"
+            "usage: python -m erl_sb3.evaluate <run dir, zip or scripted:random|nearest|relay> "
+            "[scenario=NAME] [episodes=N] [seed=S]"
         )
     # Evaluating is cheap and its failures (no zip, a scenario the policy cannot read) are the user's.
-    return evaluate_run(argv[0], compose(argv[1:], entry="evaluate"))
+    cfg = compose(argv[1:], entry="evaluate")
+    if argv[0].startswith("scripted:"):
+        return evaluate_scripted(argv[0].removeprefix("scripted:"), cfg)
+    return evaluate_run(argv[0], cfg)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -232,6 +232,22 @@ def test_evaluate_cli_on_a_run_and_on_another_scenario(tmp_path, capsys):
     assert evaluate([str(tmp_path / "nowhere")]) == 2
 
 
+def test_evaluate_scores_the_scripted_references(tmp_path, capsys):
+    """scripted:relay plays the full plan on the paper scenario (G = 8 every episode), the random
+    walk keeps its agents near the base without a task, and an unknown name lists the valid ones."""
+    from erl_sb3.evaluate import main as evaluate
+
+    assert evaluate(["scripted:relay", "episodes=20", f"output={tmp_path}/relay.png"]) == 0
+    relay = yaml_load(capsys.readouterr().out)
+    assert relay["G_min"] == relay["G_max"] == relay["max_G"] == 8.0 and relay["tasks_mean"] == 4.0
+    assert (tmp_path / "relay.png").exists()
+    assert evaluate(["scripted:random", "scenario=scale", "episodes=20", f"output={tmp_path}/r.png"]) == 0
+    walk = yaml_load(capsys.readouterr().out)
+    assert walk["max_G"] == 16.0 and walk["tasks_mean"] == 0.0 and 6.0 <= walk["G_mean"] <= 8.0
+    assert evaluate(["scripted:walk"]) == 2
+    assert "choose one of scripted:random, scripted:nearest, scripted:relay" in capsys.readouterr().err
+
+
 def yaml_load(text):
     import yaml
 
