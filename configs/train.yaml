@@ -5,6 +5,7 @@ learner: null         # a preset of the merl/dqn learner keys below, set before 
 algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
+max_seconds: null     # wall seconds (resumed parts included) after which the run stops as a signal stops it: checkpoint and best policy written, resume= with more goes on
 name: null            # run directory name under runs_dir; default: <reward>-seed<seed>-<timestamp>
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)

@@ -49,6 +49,7 @@ class Cell:
     overrides: tuple[str, ...]  # train overrides, in order
     run_dir: str
     generations: int  # the experiment's, or the method's own (equal env steps at another population)
+    max_seconds: float | None = None  # a wall-time budget: a cell that spent it is done
 
 
 def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
@@ -78,7 +79,7 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
-PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "heldout")
+PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "g_at_seconds", "heldout")
 PRIMARY_TESTS = ("mannwhitney", "welch")
 
 
@@ -90,9 +91,9 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         return None
     if not isinstance(primary, dict):
         raise ConfigError(f"primary={primary!r} is invalid: give a mapping {{metric, test, ...}} or null")
-    check_keys("primary", primary, ["metric", "steps", "test", "alternative", "alpha", "methods"])
+    check_keys("primary", primary, ["metric", "steps", "seconds", "test", "alternative", "alpha", "methods"])
     others = [m for m in cfg["methods"] if m != cfg["baseline"]]
-    p = {"steps": None, "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
+    p = {"steps": None, "seconds": None, "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
          **primary}  # fmt: skip
     checks = [
         ("metric", p.get("metric") in PRIMARY_METRICS, f"choose from {list(PRIMARY_METRICS)}"),
@@ -104,6 +105,9 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         ("steps", (p["metric"] != "g_at_steps") == (p["steps"] is None) and (p["steps"] is None or (
             isinstance(p["steps"], int | float) and not isinstance(p["steps"], bool) and p["steps"] > 0)),
          "a positive number of env steps with metric=g_at_steps, and only then"),
+        ("seconds", (p["metric"] != "g_at_seconds") == (p["seconds"] is None) and (p["seconds"] is None or (
+            isinstance(p["seconds"], int | float) and not isinstance(p["seconds"], bool) and p["seconds"] > 0)),
+         "a positive number of wall seconds with metric=g_at_seconds, and only then"),
     ]  # fmt: skip
     for key, ok, valid in checks:
         if not ok:
@@ -136,8 +140,16 @@ def seeds_of(cfg: dict[str, Any]) -> list[int]:
 def cell_generations(cfg: dict[str, Any], method: str) -> int:
     """A method's generations: its own ``generations`` (equal env steps at another population), the
     shared ``train``'s, or the experiment's."""
-    settings = {**(cfg.get("train") or {}), **((cfg.get("methods") or {}).get(method) or {})}
-    return settings.get("generations", cfg["generations"])
+    return _cell_settings(cfg, method).get("generations", cfg["generations"])
+
+
+def cell_max_seconds(cfg: dict[str, Any], method: str) -> float | None:
+    """A method's wall-time budget (``max_seconds``, its own or the shared ``train``'s), or None."""
+    return _cell_settings(cfg, method).get("max_seconds")
+
+
+def _cell_settings(cfg: dict[str, Any], method: str) -> dict[str, Any]:
+    return {**(cfg.get("train") or {}), **((cfg.get("methods") or {}).get(method) or {})}
 
 
 def make_cells(cfg: dict[str, Any]) -> list[Cell]:
@@ -159,7 +171,7 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
             composed = compose(args)
             validate(composed)
             check_threads(cfg, method, composed["threads"])
-            cells.append(Cell(method, seed, args, str(run_dir), generations))
+            cells.append(Cell(method, seed, args, str(run_dir), generations, composed["max_seconds"]))
     return cells
 
 
@@ -184,14 +196,15 @@ def _yaml_value(value: Any) -> str:
     )
 
 
-def run_finished(run_dir: Path, generations: int) -> bool:
-    """Whether a run wrote all ``generations`` rows and its best policy."""
+def run_finished(run_dir: Path, generations: int, max_seconds: float | None = None) -> bool:
+    """Whether a run wrote its best policy and all ``generations`` rows, or spent its
+    ``max_seconds`` of wall time."""
     metrics = run_dir / "metrics.csv"
-    return (
-        metrics.exists()
-        and len(read_metrics(metrics)) >= generations
-        and (run_dir / "best_policy.zip").exists()
-    )
+    if not (metrics.exists() and (run_dir / "best_policy.zip").exists()):
+        return False
+    rows = read_metrics(metrics)
+    spent = max_seconds is not None and bool(rows) and float(rows[-1]["wall_time"]) >= max_seconds
+    return len(rows) >= generations or spent
 
 
 def cell_status(cell: Cell) -> str:
@@ -199,7 +212,7 @@ def cell_status(cell: Cell) -> str:
     run_dir = Path(cell.run_dir)
     if not (run_dir / "metrics.csv").exists():
         return "new"
-    return "done" if run_finished(run_dir, cell.generations) else "stopped"
+    return "done" if run_finished(run_dir, cell.generations, cell.max_seconds) else "stopped"
 
 
 def changed_settings(cell: Cell) -> dict[str, tuple[Any, Any]]:

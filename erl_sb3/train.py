@@ -36,7 +36,15 @@ from erl_sb3.config import (
     to_yaml,
 )
 from erl_sb3.ea import EAConfig
-from erl_sb3.merl import MERL, CallbackList, CheckpointCallback, MERLCallback, MetricsCallback, StopOnSignal
+from erl_sb3.merl import (
+    MERL,
+    CallbackList,
+    CheckpointCallback,
+    MERLCallback,
+    MetricsCallback,
+    StopAtSeconds,
+    StopOnSignal,
+)
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.config import MERLConfig
@@ -128,6 +136,10 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
         print(f"{run_dir} has run {ckpt['generation']} generations and generations={cfg['generations']}: "
               f"nothing to do (give generations= above {ckpt['generation']} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
+    if ckpt is not None and cfg["max_seconds"] is not None and ckpt["wall_time"] >= cfg["max_seconds"]:
+        print(f"{run_dir} has run {ckpt['wall_time']:.0f} s and max_seconds={cfg['max_seconds']}: nothing to "
+              f"do (give max_seconds= above {ckpt['wall_time']:.0f} to go on)", file=sys.stderr)  # fmt: skip
+        return run_dir
     fresh = not run_dir.exists()
     print(f"run directory: {run_dir}", flush=True)
     try:
@@ -180,12 +192,22 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
         merl.restore(ckpt)
     stop = StopOnSignal()
     files = CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"], cfg["checkpoint"], stop)
-    callbacks = [MetricsCallback(run_dir, hparams=dotted_items(cfg)), CallbackList(callback), files, stop]
+    clock = StopAtSeconds(cfg["max_seconds"] if cfg["max_seconds"] is not None else float("inf"))
+    callbacks = [
+        MetricsCallback(run_dir, hparams=dotted_items(cfg)),
+        CallbackList(callback),
+        clock,
+        files,
+        stop,
+    ]
     try:
         merl.learn(cfg["generations"] - merl.num_generations, callbacks, progress_bar=cfg["progress"],
                    log_interval=cfg["log_interval"] or None)  # fmt: skip
     finally:
         stop.restore()
+    if clock.stopped:
+        print(f"stopped at max_seconds={cfg['max_seconds']} after {merl.num_generations} generations "
+              f"({merl.wall_time:.0f} s): resume={run_dir} max_seconds=<more> goes on", file=sys.stderr)  # fmt: skip
     if stop.signal is not None and merl.num_generations < cfg["generations"]:
         raise TrainingStopped(run_dir, merl.num_generations - 1, stop.signal)
     return run_dir
@@ -275,6 +297,13 @@ def validate(cfg: dict[str, Any]) -> None:
     resolve_threads(cfg["threads"])
     for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
         check_integer(key, cfg[key], low)
+    seconds = cfg["max_seconds"]
+    if seconds is not None and (
+        isinstance(seconds, bool) or not isinstance(seconds, int | float) or not seconds > 0
+    ):
+        raise ConfigError(f"max_seconds={seconds!r} is invalid: expected a number of seconds > 0, or null")
+    if seconds is not None and cfg["algorithm"] == "dqn":
+        raise ConfigError("max_seconds is for algorithm=merl runs; the RL-only baseline counts env steps")
 
 
 def _parse(argv: list[str]) -> dict[str, Any]:

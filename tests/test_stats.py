@@ -20,7 +20,7 @@ from erl_sb3.stats import (
     probability_of_improvement,
     probability_of_improvement_ci,
 )
-from erl_sb3.utils.io import g_at_steps, read_metrics, steps_to_reach
+from erl_sb3.utils.io import g_at_seconds, g_at_steps, read_metrics, steps_to_reach
 
 X = np.array([4.0, 6.0, 5.0, 5.0, 7.0, 6.0])
 Y = np.array([3.0, 4.0, 4.0, 2.0, 5.0, 5.0])
@@ -74,6 +74,19 @@ def test_g_at_steps_is_the_best_so_far_within_the_budget():
     assert grid.tolist() == [[2.0, 4.0, 4.0], [1.0, 5.0, 5.0]]
 
 
+def test_g_at_seconds_counts_wall_time_as_g_at_steps_counts_env_steps():
+    r = [{"wall_time": str(t), "env_steps": "1", "best_fitness": str(b)} for t, b in ((0.5, 2.0), (1.5, 4.0))]
+    assert math.isnan(g_at_seconds(r, 0.4)) and [g_at_seconds(r, s) for s in (0.5, 1.4, 300)] == [
+        2.0,
+        2.0,
+        4.0,
+    ]
+    primary = check_primary(
+        load_experiment(["experiment=budget", "primary={metric: g_at_seconds, seconds: 300}"])
+    )
+    assert primary["seconds"] == 300 and primary["steps"] is None
+
+
 def test_primary_parsing_fills_defaults_and_refuses_bad_values():
     cfg = load_experiment(["experiment=budget"])
     primary = check_primary(cfg)
@@ -87,6 +100,8 @@ def test_primary_parsing_fills_defaults_and_refuses_bad_values():
         ("primary={metric: auc}", "primary.metric='auc' is invalid"),
         ("primary={metric: g_at_steps}", "primary.steps=None is invalid"),
         ("primary={metric: final, steps: 100}", "primary.steps=100 is invalid"),
+        ("primary={metric: g_at_seconds}", "primary.seconds=None is invalid"),
+        ("primary={metric: final, seconds: 300}", "primary.seconds=300 is invalid"),
         ("primary={metric: final, methods: [ea_only]}", "primary.methods=['ea_only'] is invalid"),
         ("primary={metric: final, alpha: 1.5}", "primary.alpha=1.5 is invalid"),
         ("primary={metric: final, test: ttest}", "primary.test='ttest' is invalid"),

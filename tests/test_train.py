@@ -380,3 +380,19 @@ def test_a_run_sharded_over_ray_actors_matches_the_local_run(tmp_path, ray_clust
     local = metrics(run(tmp_path, "local", *args))
     sharded = metrics(run(tmp_path, "ray", *args, "ea.evaluator=ray", "ea.actors=2"))
     assert sharded == local and len(local) == 3
+
+
+def test_max_seconds_stops_a_run_as_a_signal_does_and_a_resume_with_more_goes_on_exactly(tmp_path, capsys):
+    from erl_sb3.experiment import run_finished
+
+    straight = metrics(run(tmp_path, "straight", "generations=3", "reward=l2"))
+    run_dir = run(tmp_path, "timed", "generations=3", "reward=l2", "max_seconds=1e-6")  # one generation
+    assert len(metrics(run_dir)) == 1 and (run_dir / "best_policy.zip").exists()
+    assert "stopped at max_seconds=1e-06 after 1 generations" in capsys.readouterr().err
+    assert run_finished(run_dir, 3, max_seconds=1e-6) and not run_finished(run_dir, 3)
+    train(parse_cli([f"resume={run_dir}", "max_seconds=1e-6"]))
+    assert "nothing to do (give max_seconds= above" in capsys.readouterr().err and len(metrics(run_dir)) == 1
+    train(parse_cli([f"resume={run_dir}", "max_seconds=null"]))
+    assert metrics(run_dir) == straight
+    assert main([*TINY, f"runs_dir={tmp_path}", "max_seconds=0"]) == 2
+    assert "max_seconds=0 is invalid: expected a number of seconds > 0, or null" in capsys.readouterr().err

@@ -321,8 +321,10 @@ def test_a_killed_workers_trial_on_journal_storage_is_failed_and_retried(tmp_pat
         if journal.exists():
             storage = JournalStorage(JournalFileBackend(str(journal)))
             try:
+                # "host" is set once every parameter is suggested: killed earlier, the trial would
+                # hold only some, and its retry would draw the rest anew.
                 running = [t for t in optuna.load_study(study_name="j", storage=storage).trials
-                           if t.state == TrialState.RUNNING and t.params]  # fmt: skip
+                           if t.state == TrialState.RUNNING and "host" in t.user_attrs]  # fmt: skip
             except KeyError:  # the study does not exist yet
                 running = []
             if running:

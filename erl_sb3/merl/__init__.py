@@ -9,6 +9,7 @@ from erl_sb3.merl.callbacks import (
     MERLCallback,
     MetricsCallback,
     ProgressBarCallback,
+    StopAtSeconds,
     StopOnSignal,
 )
 from erl_sb3.merl.config import MERLConfig
@@ -41,6 +42,7 @@ __all__ = [
     "PersistentLearner",
     "ProgressBarCallback",
     "QFilteredCrossover",
+    "StopAtSeconds",
     "StopOnSignal",
     "Variation",
     "initial_population",

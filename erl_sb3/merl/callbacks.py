@@ -244,6 +244,20 @@ class CheckpointCallback(MERLCallback):
             tqdm.write(f"best G {best:.2f} (drawn episode: G {g:.0f}); run directory: {self.run_dir}")
 
 
+class StopAtSeconds(MERLCallback):
+    """Stops a run after the generation at which its wall time (a resumed run's earlier parts
+    included) reaches ``seconds``; the run ends as after a signal, with its checkpoint and best
+    policy written, and a resume with more ``seconds`` goes on exactly."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+        self.stopped = False
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        self.stopped = merl.wall_time >= self.seconds
+        return not self.stopped
+
+
 class StopOnSignal(MERLCallback):
     """SIGINT/SIGTERM stop training after the current generation (so its checkpoint is written);
     a second signal stops at once (:class:`~erl_sb3.utils.signals.StopSignals`). Call

@@ -113,8 +113,18 @@ def g_at_steps(rows: list[dict[str, str]], steps: float) -> float:
     """The best G a run reached within ``steps`` env steps (the best-so-far G of its last row at or
     below that cost); a run that ended before it keeps its final value (it spent less); NaN when its
     first generation already cost more."""
-    env_steps = np.array([float(r["env_steps"]) for r in rows])
-    i = int(np.searchsorted(env_steps, steps, side="right"))
+    return g_within(rows, "env_steps", steps)
+
+
+def g_at_seconds(rows: list[dict[str, str]], seconds: float) -> float:
+    """The best G a run reached within ``seconds`` of wall time, as :func:`g_at_steps` counts."""
+    return g_within(rows, "wall_time", seconds)
+
+
+def g_within(rows: list[dict[str, str]], column: str, budget: float) -> float:
+    """The best-so-far G of the last row whose cumulative ``column`` is at most ``budget``."""
+    spent = np.array([float(r[column]) for r in rows])
+    i = int(np.searchsorted(spent, budget, side="right"))
     return float(best_so_far(rows)[i - 1]) if i > 0 else float("nan")
 
 
