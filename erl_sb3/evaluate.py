@@ -23,11 +23,8 @@ from erl_sb3.envs import MOPBSEnv
 from erl_sb3.runs import draw_policy, resolve_device
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.sim.render import save_trajectory, trajectory_arrays
-from erl_sb3.sim.scripted import NearestTaskChainPolicy, RandomPolicy, RelayChainPolicy, run_policy
+from erl_sb3.sim.scripted import make_policy, run_policy
 from erl_sb3.utils.cli import run_cli
-
-#: The hand-written reference policies, as ``scripted:<name>``.
-SCRIPTED = {"random": RandomPolicy, "nearest": NearestTaskChainPolicy, "relay": RelayChainPolicy}
 
 
 def policy_path(target: str | Path) -> Path:
@@ -69,15 +66,11 @@ def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
 def evaluate_scripted(name: str, cfg: dict[str, Any]) -> dict[str, float]:
     """G statistics of the hand-written policy ``scripted:<name>`` over ``cfg['episodes']``
     episodes of ``cfg['scenario']`` (default: paper), and a picture of the first."""
-    if name not in SCRIPTED:
-        raise ValueError(
-            f"scripted:{name} is invalid: choose one of {', '.join(f'scripted:{n}' for n in SCRIPTED)}"
-        )
     for key, low in (("episodes", 1), ("seed", 0)):
         check_integer(key, cfg[key], low)
     scenario = make_scenario(cfg["scenario"] if cfg["scenario"] is not None else "paper")
     sim = MOPBSSimulator(scenario, device=resolve_device(cfg["device"]))
-    policy = RandomPolicy(sim, seed=cfg["seed"]) if name == "random" else SCRIPTED[name](sim)
+    policy = make_policy(name, sim, cfg["seed"])
     final, history = run_policy(sim, policy, cfg["episodes"], seed=cfg["seed"])
     g = sim.global_reward(final).float().cpu()
     stats = _stats(

@@ -137,8 +137,51 @@ def _write_table(rows: list[dict[str, Any]], out: Path, title: str) -> None:
     atomic_write_bytes(out.with_suffix(".md"), ("\n".join(lines) + "\n").encode())
 
 
-def plot_curves(curves: dict[str, dict[int, np.ndarray]], out: Path, title: str) -> None:
+#: How the report names the references (:func:`erl_sb3.sim.scripted.reference_scores`).
+REFERENCE_LABELS = {"random": "random walk", "nearest": "nearest-task chain", "relay": "relay chain",
+                    "hold": "hold position"}  # fmt: skip
+
+
+def references_of(exp_dir: Path, runs: Runs, baseline: str) -> dict[str, float]:
+    """The hand-written references' G on the scenario the baseline's first cell trained on (its
+    ``config.yaml``); none where no cell has one."""
+    from erl_sb3.sim import make_scenario
+    from erl_sb3.sim.scripted import reference_scores
+
+    for method in sorted(runs, key=lambda m: m != baseline):
+        for seed in sorted(runs[method]):
+            path = exp_dir / method / f"seed_{seed}" / "config.yaml"
+            if path.exists():
+                return reference_scores(make_scenario(yaml.safe_load(path.read_text())["scenario"]))
+    return {}
+
+
+def _reference_lines(ax: Any, references: dict[str, float]) -> None:
+    for i, (name, g) in enumerate(references.items()):
+        ax.axhline(g, color="0.45", lw=0.9, ls=(0, (1 + i, 2)), label=f"{REFERENCE_LABELS[name]} ({g:.2f})")
+
+
+def reference_table(runs: Runs, references: dict[str, float]) -> list[dict[str, Any]]:
+    """Each method's mean final best G as a share of the best scripted score (the hold control is a
+    control, not a plan), beside each reference."""
+    best = max((g for name, g in references.items() if name != "hold"), default=float("nan"))
+    finals = per_seed(runs, "final")
+    rows = [
+        {"policy": REFERENCE_LABELS[n], "mean_G": g, "share_of_best_scripted": g / best}
+        for n, g in references.items()
+    ]
+    return rows + [{"policy": m, "mean_G": float(x.mean()), "share_of_best_scripted": float(x.mean()) / best}
+                   for m, x in finals.items()]  # fmt: skip
+
+
+def plot_curves(
+    curves: dict[str, dict[int, np.ndarray]],
+    out: Path,
+    title: str,
+    references: dict[str, float] | None = None,
+) -> None:
     fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
+    _reference_lines(ax, references or {})
     for method, seeds in curves.items():
         n = min(len(c) for c in seeds.values())
         runs = np.stack([c[:n] for c in seeds.values()])
@@ -268,11 +311,12 @@ def bootstrap_mean_band(values: np.ndarray, seed: int = 0) -> tuple[np.ndarray, 
     return np.quantile(means, 0.025, axis=0), np.quantile(means, 0.975, axis=0)
 
 
-def plot_step_curves(runs: Runs, out: Path, title: str) -> None:
+def plot_step_curves(runs: Runs, out: Path, title: str, references: dict[str, float] | None = None) -> None:
     """Best G against env steps: each seed (thin), the mean over seeds and its bootstrap 95% band.
     A method's grid spans the env steps where every one of its seeds has a result (from the costliest
     first generation to the shortest run's end), so every point averages every seed."""
     fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
+    _reference_lines(ax, references or {})
     for method, seeds in runs.items():
         start = max(float(r[0]["env_steps"]) for r in seeds.values())
         end = min(final_env_steps(r) for r in seeds.values())
@@ -458,6 +502,14 @@ def summary(
             else "left out (include_unfinished=true counts them)"
         )
         lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
+    references = cfg.get("references") or {}
+    if references:
+        rows = reference_table(runs, references)
+        _write_table(rows, out / "references", "final best G beside the hand-written references")
+        lines += ["## Beside the hand-written references", "",
+                  "Mean final best G of each method and of each scripted policy (200 episodes of the baseline's "
+                  "scenario), as a share of the best scripted plan; the hold-position control keeps every robot at "
+                  "the base.", "", *_markdown(rows), ""]  # fmt: skip
     if primary is not None:
         lines += _primary_section(runs, primary, baseline, heldout_values, out)
     lines += _exploratory_section(runs, baseline, primary, heldout_values, out)
@@ -504,9 +556,15 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     out = exp_dir / "report"
     out.mkdir(exist_ok=True)
     name = cfg.get("name", exp_dir.name)
-    cfg = {**cfg, "unfinished": unfinished, "include_unfinished": include_unfinished}
-    plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation")
-    plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps")
+    references = references_of(exp_dir, runs, baseline)
+    cfg = {
+        **cfg,
+        "unfinished": unfinished,
+        "include_unfinished": include_unfinished,
+        "references": references,
+    }
+    plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation", references)
+    plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps", references)
     heldout_values = heldout(exp_dir, curves, cfg["evaluate"], out) if cfg.get("evaluate") else None
     summary(runs, cfg, out, heldout_values)
     _write_table(

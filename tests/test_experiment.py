@@ -119,6 +119,23 @@ def test_experiment_end_to_end_skips_finished_and_resumes_stopped(tmp_path):
         "trajectory_merl_l1.png",
     ):
         assert (out / name).exists(), name
+    # The hand-written references on the cells' scenario, and each method's share of the best plan.
+    with open(out / "references.csv") as f:
+        refs = {r["policy"]: r for r in csv.DictReader(f)}
+    assert list(refs) == [
+        "random walk",
+        "nearest-task chain",
+        "relay chain",
+        "hold position",
+        "ea_only",
+        "merl_l1",
+    ]
+    assert float(refs["hold position"]["mean_G"]) == 4.0
+    best = max(float(refs[p]["mean_G"]) for p in ("random walk", "nearest-task chain", "relay chain"))
+    for method in ("ea_only", "merl_l1"):
+        row = refs[method]
+        assert float(row["share_of_best_scripted"]) == pytest.approx(float(row["mean_G"]) / best)
+    assert "## Beside the hand-written references" in (out / "summary.md").read_text()
 
 
 def test_heldout_evaluation_beside_a_random_policy(tmp_path):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import torch
 
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, nearest_open_task
+from erl_sb3.sim.scenario import Scenario
 
 
 def greedy_actions(sim: MOPBSSimulator, pos: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
@@ -96,4 +97,43 @@ def run_policy(
     return state, history
 
 
-__all__ = ["NearestTaskChainPolicy", "RandomPolicy", "RelayChainPolicy", "greedy_actions", "run_policy"]
+#: The hand-written policies by short name (``scripted:<name>`` for ``python -m erl_sb3.evaluate``).
+POLICIES = {"random": RandomPolicy, "nearest": NearestTaskChainPolicy, "relay": RelayChainPolicy}
+
+
+def make_policy(name: str, sim: MOPBSSimulator, seed: int = 0):  # noqa: ANN201 (one of three classes)
+    """The policy ``name`` of :data:`POLICIES` for ``sim`` (the random walk seeded with ``seed``);
+    a ValueError where it cannot play the scenario (the relay chain needs pairs sharing the tasks)."""
+    if name not in POLICIES:
+        raise ValueError(
+            f"scripted:{name} is invalid: choose one of {', '.join(f'scripted:{n}' for n in POLICIES)}"
+        )
+    return RandomPolicy(sim, seed=seed) if name == "random" else POLICIES[name](sim)
+
+
+def reference_scores(scenario: Scenario, episodes: int = 200, seed: int = 0) -> dict[str, float]:
+    """The references every result stands beside: the mean G of each hand-written policy that can
+    play ``scenario`` over ``episodes`` episodes, and ``hold``, the hold-position control (every
+    agent kept at the base: G = n_agents, no task)."""
+    sim = MOPBSSimulator(scenario)
+    out = {}
+    for name in POLICIES:
+        try:
+            policy = make_policy(name, sim, seed)
+        except ValueError:
+            continue
+        final, _ = run_policy(sim, policy, episodes, seed=seed)
+        out[name] = float(sim.global_reward(final).float().mean())
+    return {**out, "hold": float(scenario.n_agents)}
+
+
+__all__ = [
+    "POLICIES",
+    "NearestTaskChainPolicy",
+    "RandomPolicy",
+    "RelayChainPolicy",
+    "greedy_actions",
+    "make_policy",
+    "reference_scores",
+    "run_policy",
+]
