@@ -57,6 +57,7 @@ from erl_sb3.utils.io import (
     curve_score,
     g_at_seconds,
     g_at_steps,
+    g_within,
     pyplot,
     read_metrics,
     steps_to_reach,
@@ -298,9 +299,12 @@ def final_env_steps(rows: list[dict[str, str]]) -> float:
     return float(rows[-1]["env_steps"])
 
 
-def step_grid_curves(seeds: dict[int, list[dict[str, str]]], grid: np.ndarray) -> np.ndarray:
-    """(seeds, len(grid)) best G within each grid budget, every seed on the same env-step grid."""
-    return np.array([[g_at_steps(rows, b) for b in grid] for _, rows in sorted(seeds.items())])
+def step_grid_curves(
+    seeds: dict[int, list[dict[str, str]]], grid: np.ndarray, column: str = "env_steps"
+) -> np.ndarray:
+    """(seeds, len(grid)) best G within each grid budget of ``column`` (env steps, or the
+    ``wall_time`` seconds), every seed on the same grid."""
+    return np.array([[g_within(rows, column, b) for b in grid] for _, rows in sorted(seeds.items())])
 
 
 def bootstrap_mean_band(values: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -311,22 +315,25 @@ def bootstrap_mean_band(values: np.ndarray, seed: int = 0) -> tuple[np.ndarray, 
     return np.quantile(means, 0.025, axis=0), np.quantile(means, 0.975, axis=0)
 
 
-def plot_step_curves(runs: Runs, out: Path, title: str, references: dict[str, float] | None = None) -> None:
-    """Best G against env steps: each seed (thin), the mean over seeds and its bootstrap 95% band.
-    A method's grid spans the env steps where every one of its seeds has a result (from the costliest
-    first generation to the shortest run's end), so every point averages every seed."""
+def plot_step_curves(
+    runs: Runs, out: Path, title: str, references: dict[str, float] | None = None, column: str = "env_steps"
+) -> None:
+    """Best G against env steps (or, with ``column="wall_time"``, wall seconds): each seed (thin),
+    the mean over seeds and its bootstrap 95% band. A method's grid spans the costs where every one
+    of its seeds has a result (from the costliest first generation to the shortest run's end), so
+    every point averages every seed."""
     fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
     _reference_lines(ax, references or {})
     for method, seeds in runs.items():
-        start = max(float(r[0]["env_steps"]) for r in seeds.values())
-        end = min(final_env_steps(r) for r in seeds.values())
+        start = max(float(r[0][column]) for r in seeds.values())
+        end = min(float(r[-1][column]) for r in seeds.values())
         grid = np.linspace(start, max(start, end), GRID_POINTS)
-        values = step_grid_curves(seeds, grid)
+        values = step_grid_curves(seeds, grid, column)
         (line,) = ax.plot(grid, values.mean(0), label=f"{method} (n={len(values)})")
         ax.plot(grid, values.T, color=line.get_color(), alpha=0.15, lw=0.7)
         if len(values) > 1:
             ax.fill_between(grid, *bootstrap_mean_band(values), color=line.get_color(), alpha=0.2)
-    ax.set_xlabel("env steps")
+    ax.set_xlabel({"env_steps": "env steps", "wall_time": "wall seconds"}[column])
     ax.set_ylabel("best G (mean, 95% bootstrap CI)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
@@ -565,6 +572,8 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     }
     plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation", references)
     plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps", references)
+    plot_step_curves(runs, out / "wall_time_curves.png", f"{name}: best G against wall seconds", references,
+                     column="wall_time")  # fmt: skip
     heldout_values = heldout(exp_dir, curves, cfg["evaluate"], out) if cfg.get("evaluate") else None
     summary(runs, cfg, out, heldout_values)
     _write_table(

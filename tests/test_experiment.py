@@ -114,6 +114,7 @@ def test_experiment_end_to_end_skips_finished_and_resumes_stopped(tmp_path):
     out = report(root)
     for name in (
         "training_curves.png",
+        "wall_time_curves.png",
         "final_scores.md",
         "trajectory_ea_only.png",
         "trajectory_merl_l1.png",
