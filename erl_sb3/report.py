@@ -542,8 +542,6 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     """Write the report of the experiment in ``exp_dir``; returns the report folder. Unfinished
     cells are left out of every figure and statistic (and named in ``summary.md``) unless
     ``include_unfinished``."""
-    from erl_sb3.runs import draw_policy
-
     exp_dir = Path(exp_dir)
     cfg_path = exp_dir / "experiment.yaml"
     cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
@@ -579,8 +577,15 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     _write_table(
         final_table(runs, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"
     )
+    _draw_best_policies(exp_dir, curves, out)
+    return out
+
+
+def _draw_best_policies(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], out: Path) -> None:
+    """``trajectory_<method>.png``: one episode of each method's best policy over its seeds."""
     from erl_sb3.dqn.weights import load_policy
     from erl_sb3.ea import PopulationEvaluator
+    from erl_sb3.runs import draw_policy
     from erl_sb3.sim import MOPBSSimulator, make_scenario
 
     for method, seeds in curves.items():
@@ -589,13 +594,8 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
             continue
         model = load_policy(path)
         sim = MOPBSSimulator(make_scenario(model.mopbs_scenario))
-        draw_policy(
-            PopulationEvaluator(sim, model.q_net),
-            model.parameters_to_vector(),
-            out / f"trajectory_{method}.png",
-            0,
-        )
-    return out
+        evaluator = PopulationEvaluator(sim, model.q_net)
+        draw_policy(evaluator, model.parameters_to_vector(), out / f"trajectory_{method}.png", 0)
 
 
 def _parse(argv: list[str]) -> tuple[Path, bool]:
