@@ -148,3 +148,34 @@ class DifferenceReward(RewardFunction):
         g = sim.global_reward(state).unsqueeze(-1)
         g_wo = (done_wo.sum(-1) + alive_wo.sum(-1)).to(sim.dtype)
         return g - g_wo
+
+
+class TeamEventsReward(RewardFunction):
+    """G's events with credit for the team: D_i = G(z) - G(z with agent i's move undone), a
+    difference reward on this step's events, the counterfactual agent holding its previous position.
+
+    A move is credited with every event of the step it makes happen: +1 for each task it alone
+    completes, +1 for each agent (itself included) that stays connected only because of it, so a
+    relay is paid for the tips it keeps in range, and -1 for each agent it loses, so a relay that
+    walks out of the chain pays for its tip. A move that changes nothing of G gets 0, so most steps
+    pay nothing, as with ``events``. Summed over the agents a step's rewards equal G's change when
+    each event has one mover behind it; an event two moves make (two agents reaching a task
+    together) pays neither, one either move alone makes pays both. All N counterfactuals run as
+    one batch.
+    """
+
+    name = "team_events"
+    pays_on_death = True
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102
+        b, n = state.alive.shape
+        undone = torch.eye(n, dtype=torch.bool, device=sim.device).unsqueeze(-1)  # (i, N, 1)
+        pos = torch.where(undone, prev.pos.unsqueeze(-3), state.pos.unsqueeze(-3)).flatten(
+            0, 1
+        )  # (B * i, N, 2)
+        alive = prev.alive.repeat_interleave(n, 0)
+        at_task = sim.agents_at_tasks(pos, alive, state.tasks.repeat_interleave(n, 0))  # (B * i, N, K)
+        done = prev.done_tasks.repeat_interleave(n, 0) | at_task.any(-2)
+        kept = reachable(pos, alive, sim.base, sim.scenario.comm_range)
+        g_without_move = (done.sum(-1) + kept.sum(-1)).to(sim.dtype).view(b, n)
+        return sim.global_reward(state).unsqueeze(-1) - g_without_move

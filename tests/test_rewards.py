@@ -107,6 +107,48 @@ def test_difference_reward_on_a_relay_chain():
     assert r == [2.0, 1.0, 1.0]
 
 
+def test_team_events_credits_each_move_with_the_events_it_makes_happen():
+    # base -- relay (agent 0, 15000, still) -- tip (agent 1) steps onto the task; agent 2 idles at the base.
+    tasks = ((30000.0, 0.0),)
+    sim, s = sim_and_state(
+        [[15000.0, 0.0], [30000.0, 0.0], [0.0, 0.0]], [True, True, True], tasks=tasks, done=[True]
+    )
+    prev = s._replace(
+        pos=torch.tensor([[[15000.0, 0.0], [28000.0, 0.0], [0.0, 0.0]]]), done_tasks=torch.tensor([[False]])
+    )
+    assert call(make_reward("team_events"), sim, s, prev) == [0.0, 1.0, 0.0]  # the tip's move did the task
+    # The relay walks in to 9000: the tip, 21000 away, is lost, and the relay pays for it.
+    lost = s._replace(
+        pos=torch.tensor([[[9000.0, 0.0], [30000.0, 0.0], [0.0, 0.0]]]),
+        alive=torch.tensor([[True, False, True]]),
+    )
+    assert call(make_reward("team_events"), sim, lost, s) == [-1.0, 0.0, 0.0]
+    # A lone agent walking out of range loses itself; a move that changes nothing of G pays 0.
+    sim, s = sim_and_state([[20500.0, 0.0], [100.0, 0.0]], [False, True])
+    prev = s._replace(pos=torch.tensor([[[19500.0, 0.0], [0.0, 0.0]]]), alive=torch.tensor([[True, True]]))
+    assert call(make_reward("team_events"), sim, s, prev) == [-1.0, 0.0]
+
+
+def test_team_events_sums_to_g_when_one_mover_makes_each_event_and_pays_nothing_for_joint_ones():
+    """Over an episode the agents' rewards sum to G - N for the relay chains (each task done by one
+    tip, no loss), where the relays' own moves never decide an event (0 each); the nearest-task
+    chains' tips reach their tasks together, an event no single move makes: they get 0."""
+    from erl_sb3.sim.scripted import NearestTaskChainPolicy, RelayChainPolicy, run_policy
+
+    reward = make_reward("team_events")
+    for scenario, policy, expected in (("paper", RelayChainPolicy, None), ("scale", RelayChainPolicy, None),
+                                       ("paper", NearestTaskChainPolicy, 0.0)):  # fmt: skip
+        sim = MOPBSSimulator(make_scenario(scenario))
+        final, history = run_policy(sim, policy(sim), 8, seed=0)
+        total = sum(reward(sim, a, None, b) for a, b in zip(history, history[1:], strict=False))
+        g_minus_n = sim.global_reward(final) - sim.n_agents
+        assert torch.equal(
+            total.sum(-1), g_minus_n if expected is None else torch.full_like(g_minus_n, expected)
+        )
+        if policy is RelayChainPolicy:
+            assert (total[:, 1::2] == 0).all() and (total[:, 0::2] == 2).all()  # each tip does two tasks
+
+
 def test_dead_agents_get_zero_whatever_the_plugin_returns():
     class Ones(RewardFunction):
         def compute(self, sim, prev, actions, state):
@@ -340,7 +382,7 @@ def test_the_rewards_command_lists_every_reward_with_its_parameters(capsys, site
     write_distribution(site, "thirdparty-stay", "thirdparty_stay", PLUGIN, {"stay": "thirdparty_stay:Stay"})
     assert rewards_main([]) == 0
     out = capsys.readouterr().out
-    for name in ["l1", "l2", "mix", "none", "global", "difference", "events", "stay"]:
+    for name in ["l1", "l2", "mix", "none", "global", "difference", "events", "team_events", "stay"]:
         assert f"\n{name}: " in f"\n{out}"
     assert "dist_opt = 15000.0 (float in [0.0, None], tuned in [2000.0, 20000.0])" in out
     assert "weight = 2.0 (float in [0.0, None], tuned in [0.1, 10.0] (log))" in out
