@@ -81,6 +81,8 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
 
 PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "g_at_seconds", "heldout")
 PRIMARY_TESTS = ("mannwhitney", "welch")
+#: The primary test's budget keys: {key: (the metric it goes with, its unit)}.
+BUDGETS = {"steps": ("g_at_steps", "env steps"), "seconds": ("g_at_seconds", "wall seconds")}
 
 
 def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
@@ -102,13 +104,12 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         ("alpha", isinstance(p["alpha"], float) and 0 < p["alpha"] < 1, "a number in (0, 1)"),
         ("methods", isinstance(p["methods"], list) and p["methods"] and set(p["methods"]) <= set(others),
          f"a non-empty list of methods other than the baseline: {others}"),
-        ("steps", (p["metric"] != "g_at_steps") == (p["steps"] is None) and (p["steps"] is None or (
-            isinstance(p["steps"], int | float) and not isinstance(p["steps"], bool) and p["steps"] > 0)),
-         "a positive number of env steps with metric=g_at_steps, and only then"),
-        ("seconds", (p["metric"] != "g_at_seconds") == (p["seconds"] is None) and (p["seconds"] is None or (
-            isinstance(p["seconds"], int | float) and not isinstance(p["seconds"], bool) and p["seconds"] > 0)),
-         "a positive number of wall seconds with metric=g_at_seconds, and only then"),
     ]  # fmt: skip
+    for key, (metric, unit) in BUDGETS.items():  # each budget goes with its metric, and only with it
+        value = p[key]
+        checks.append((key, (p["metric"] != metric) == (value is None) and (value is None or (
+            isinstance(value, int | float) and not isinstance(value, bool) and value > 0)),
+            f"a positive number of {unit} with metric={metric}, and only then"))  # fmt: skip
     for key, ok, valid in checks:
         if not ok:
             raise ConfigError(f"primary.{key}={p.get(key)!r} is invalid: {valid}")

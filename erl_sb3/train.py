@@ -47,7 +47,7 @@ from erl_sb3.merl import (
 )
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
-from erl_sb3.merl.config import MERLConfig
+from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import make_learner
 from erl_sb3.merl.variation import make_variation
 from erl_sb3.rewards import make_reward
@@ -247,12 +247,9 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
 
 
 def _moved_keys(run: dict[str, Any]) -> dict[str, Any]:
-    """A saved run config with the keys that have moved since put where they are now: MERL's own
-    (``ea.rl_learner``, ``ea.variation``, ...) went from ``ea`` to ``merl``."""
-    ea = run.get("ea") or {}
-    moved = {f.name: ea.pop(f.name) for f in dataclasses.fields(MERLConfig) if f.name in ea}
-    if moved:
-        run["merl"] = {**moved, **(run.get("merl") or {})}
+    """A saved run config with the keys that have moved since put where they are now."""
+    if "ea" in run:
+        run["ea"], run["merl"] = moved_to_merl(run["ea"], run.get("merl"))
     return run
 
 

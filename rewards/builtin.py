@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from erl_sb3.rewards.base import Param, RewardFunction
 
-from erl_sb3.sim.core import distances, nearest_open_task, reachable
+from erl_sb3.sim.core import distances, nearest_open_task
 
 
 class NoReward(RewardFunction):
@@ -138,16 +138,11 @@ class DifferenceReward(RewardFunction):
     name = "difference"
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
-        n = state.alive.shape[-1]
+        b, n = state.alive.shape
         without = prev.alive.unsqueeze(-2) & ~torch.eye(n, dtype=torch.bool, device=sim.device)  # (B, i, N)
-        at_task = sim.agents_at_tasks(state.pos, prev.alive, state.tasks)  # (B, N, K)
-        # Tasks done with agent i removed: done before, or reached this step by another agent.
-        done_wo = prev.done_tasks.unsqueeze(-2) | (at_task.unsqueeze(-3) & without.unsqueeze(-1)).any(-2)
-        pos = state.pos.unsqueeze(-3).expand(-1, n, -1, -1)
-        alive_wo = reachable(pos, without, sim.base, sim.scenario.comm_range)  # (B, i, N)
-        g = sim.global_reward(state).unsqueeze(-1)
-        g_wo = (done_wo.sum(-1) + alive_wo.sum(-1)).to(sim.dtype)
-        return g - g_wo
+        each = _per_agent(prev, n)._replace(alive=without.flatten(0, 1))  # B * i counterfactuals
+        settled = sim.settle(each, state.pos.repeat_interleave(n, 0))
+        return sim.global_reward(state).unsqueeze(-1) - sim.global_reward(settled).view(b, n)
 
 
 class TeamEventsReward(RewardFunction):
@@ -173,9 +168,12 @@ class TeamEventsReward(RewardFunction):
         pos = torch.where(undone, prev.pos.unsqueeze(-3), state.pos.unsqueeze(-3)).flatten(
             0, 1
         )  # (B * i, N, 2)
-        alive = prev.alive.repeat_interleave(n, 0)
-        at_task = sim.agents_at_tasks(pos, alive, state.tasks.repeat_interleave(n, 0))  # (B * i, N, K)
-        done = prev.done_tasks.repeat_interleave(n, 0) | at_task.any(-2)
-        kept = reachable(pos, alive, sim.base, sim.scenario.comm_range)
-        g_without_move = (done.sum(-1) + kept.sum(-1)).to(sim.dtype).view(b, n)
-        return sim.global_reward(state).unsqueeze(-1) - g_without_move
+        settled = sim.settle(_per_agent(prev, n), pos)
+        return sim.global_reward(state).unsqueeze(-1) - sim.global_reward(settled).view(b, n)
+
+
+def _per_agent(state, n: int):  # noqa: ANN001, ANN202 (an MOPBSState)
+    """``state`` with each episode repeated ``n`` times, one copy per agent's counterfactual."""
+    return state._replace(
+        **{k: getattr(state, k).repeat_interleave(n, 0) for k in ("pos", "alive", "done_tasks", "tasks")}
+    )

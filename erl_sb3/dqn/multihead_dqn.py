@@ -15,7 +15,7 @@ from torch.nn import functional as F
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from erl_sb3.dqn.policies import MultiHeadDQNPolicy, MultiHeadQNetwork
-from erl_sb3.dqn.td import train_steps
+from erl_sb3.dqn.td import copy_into, train_steps
 
 LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
 
@@ -135,9 +135,8 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         on s' (B, N, A); with ``double_q`` the target values the online network's greedy action
         on s' (``next_online``) instead of its own."""
         if self.double_q:
-            next_q = next_target.gather(-1, next_online.max(-1, keepdim=True).indices).squeeze(
-                -1
-            )  # the first max
+            greedy = next_online.max(-1, keepdim=True).indices  # the first maximum, as argmax
+            next_q = next_target.gather(-1, greedy).squeeze(-1)
         else:
             next_q = next_target.amax(-1)
         return data.rewards + (1.0 - data.dones) * self.gamma * next_q
@@ -195,9 +194,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         expected = sum(p.numel() for p in self.q_net.parameters())
         if vector.shape != (expected,):
             raise ValueError(f"parameter vector has shape {tuple(vector.shape)}, expected ({expected},)")
-        params = list(self.q_net.parameters())
-        with th.no_grad():  # copy, not th.nn.utils.vector_to_parameters: that aliases the caller's tensor
-            for param, chunk in zip(params, vector.split([p.numel() for p in params]), strict=True):
-                param.copy_(chunk.view_as(param))
+        with th.no_grad():
+            copy_into(list(self.q_net.parameters()), vector)
         self.q_net_target.load_state_dict(self.q_net.state_dict())
         self.policy.optimizer.state.clear()

@@ -2,9 +2,8 @@
 in one pass, each ``nn.Linear`` a batched ``baddbmm``, linear heads fused into one product.
 
 The EA evaluates its population through it, the margin-loss distillation fits networks through it,
-and :meth:`MultiHeadDQN.train` takes its TD steps through it (the online network on s, on s' for
-double-DQN targets and the target network on s', as one population of 2 or 3): one forward for
-every use, with autograd through the vectors where they require it.
+and :meth:`MultiHeadDQN.train` takes its TD steps through it (:mod:`erl_sb3.dqn.td`): one forward
+for every use, with autograd through the vectors where they require it.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """The fused TD step of :meth:`MultiHeadDQN.train`: a train call's steps on the learner's trainable
 parameters held as one flat leaf.
 
-Per step the online network (on s, and on s' for double-DQN targets) and the target network (on
-s') run as one population of 2 or 3 through :class:`~erl_sb3.dqn.stacked.StackedQ`; the optimizer
+Per step the target network on s' (with the online one beside it, for double-DQN targets) runs as
+one population without gradients, and the online network on s as one with them, both through
+:class:`~erl_sb3.dqn.stacked.StackedQ`; the optimizer
 steps one tensor; the Polyak update is two in-place ops on the flat target vector; no value is read
 back to the host. The batches of all steps are drawn up front
 (:meth:`~erl_sb3.dqn.buffers.MultiAgentReplayBuffer.sample_steps`, the rows ``sample`` would draw).
@@ -76,8 +77,12 @@ class FlatTD:
             parameters_to_vector(model.q_net_target.parameters()).detach()[None]
         )[0]
         hyper = {k: v for k, v in optimizer.param_groups[0].items() if k != "params"}
-        if isinstance(optimizer, torch.optim.Adam | torch.optim.AdamW) and not hyper.get("foreach"):
-            hyper["fused"] = True  # one kernel: the same arithmetic as the per-parameter loop, faster
+        if (
+            isinstance(optimizer, torch.optim.Adam | torch.optim.AdamW)
+            and hyper.get("fused") is None
+            and not hyper.get("foreach")
+        ):
+            hyper["fused"] = True  # unless chosen: one kernel, the same arithmetic as the per-parameter loop
         self.optimizer = type(optimizer)([self.leaf], **hyper)
         states = [optimizer.state.get(p, {}) for p in self.trainable]
         if states[0]:
@@ -115,10 +120,10 @@ class FlatTD:
     def write_back(self) -> None:
         """The trained parameters, the optimizer's state and the target network into the modules."""
         with torch.no_grad():
-            _copy_into(self.trainable, self._from_tail(self.leaf.detach()))
+            copy_into(self.trainable, self._from_tail(self.leaf.detach()))
             flat_target = torch.empty_like(self.target)
             flat_target[self.stacked.layout] = self.target
-            _copy_into(list(self.model.q_net_target.parameters()), flat_target)
+            copy_into(list(self.model.q_net_target.parameters()), flat_target)
         state = self.optimizer.state.get(self.leaf, {})
         per_entry = {k: self._from_tail(v) for k, v in state.items() if _per_entry(v, self.leaf)}
         offset = 0
@@ -155,6 +160,8 @@ def _per_entry(value: Any, like: torch.Tensor) -> bool:
     return isinstance(value, torch.Tensor) and value.shape == like.shape
 
 
-def _copy_into(params: list[torch.Tensor], flat: torch.Tensor) -> None:
+def copy_into(params: list[torch.Tensor], flat: torch.Tensor) -> None:
+    """Copy the flat vector ``flat`` into ``params``, in order (not torch's ``vector_to_parameters``,
+    which makes the parameters views of the caller's tensor)."""
     for p, chunk in zip(params, flat.split([p.numel() for p in params]), strict=True):
         p.copy_(chunk.view_as(p))

@@ -204,6 +204,10 @@ class PopulationEvaluator:
         covered = (1.0 - closest / start.clamp_min(sim.scenario.task_radius)).clamp(0.0, 1.0)
         return torch.where(state.done_tasks, 1.0, covered).mean(-1)
 
+    def _check_collect(self, collect: bool) -> None:
+        if collect and self.reward is None:
+            raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
+
     @staticmethod
     def live_steps(history: list[MOPBSState]) -> tuple[torch.Tensor, torch.Tensor]:
         """(T + 1, B, N) the alive flags of a rollout, and (T, B) its steps that count: a transition
@@ -226,8 +230,7 @@ class PopulationEvaluator:
         task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`).
         Each agent acts at random with probability ``epsilon``: one rate, or (k,) one per policy."""
         sim, k = self.sim, pop.shape[0]
-        if collect and self.reward is None:
-            raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
+        self._check_collect(collect)
         epsilon = _per_row(epsilon, k, episodes)
         layers = self.q.layers(pop.to(sim.device, torch.float32))
         if tasks is None:

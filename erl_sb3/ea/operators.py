@@ -40,9 +40,7 @@ class EAConfig:
     reach_bonus: float = 0.0
     reevaluate: bool = False
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
-    evaluator: str = (
-        "local"  # local: one batched simulation here; ray: the population sharded over Ray actors
-    )
+    evaluator: str = "local"  # local: one batched simulation; ray: sharded over Ray actors
     actors: int = 2  # evaluator=ray: the actors (one CPU and one simulator each)
 
     def __post_init__(self) -> None:

@@ -81,8 +81,7 @@ class RayEvaluator(PopulationEvaluator):
         explores = bool((torch.as_tensor(epsilon) > 0).any())
         if explores or keep_history or len(pop) < len(self.shards):
             return super().evaluate(pop, episodes, generator, epsilon, collect, keep_history, tasks)
-        if collect and self.reward is None:
-            raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
+        self._check_collect(collect)
         tasks = self.draw_tasks(episodes, generator) if tasks is None else tasks
         rows = np.array_split(pop.detach().cpu().numpy(), len(self.shards))
         parts = self._ray.get(

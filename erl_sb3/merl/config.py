@@ -4,6 +4,8 @@ variation. The EA's settings (:class:`~erl_sb3.ea.EAConfig`, group ``ea``) know 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from typing import Any
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,3 +50,13 @@ class MERLConfig:
         for key in ("rl_explore_epsilon", "variation_share"):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 bad(key, "must be a probability in [0, 1]")
+
+
+def moved_to_merl(
+    ea: Mapping[str, Any], merl: Mapping[str, Any] | None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The ``ea`` and ``merl`` sections of a saved run config or checkpoint, with the MERL keys that
+    runs made before ``merl`` was its own group kept under ``ea`` moved where they are now."""
+    ea, merl = dict(ea), dict(merl or {})
+    merl.update({f.name: ea.pop(f.name) for f in dataclasses.fields(MERLConfig) if f.name in ea})
+    return ea, merl

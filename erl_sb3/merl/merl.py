@@ -47,7 +47,7 @@ from erl_sb3.merl.checkpoint import (
     set_numpy_rng_state,
     write_checkpoint,
 )
-from erl_sb3.merl.config import MERLConfig
+from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
 from erl_sb3.merl.variation import Variation, VariationSpec, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
@@ -392,8 +392,7 @@ class MERL:
 def saved_configs(settings: dict[str, Any]) -> tuple[EAConfig, MERLConfig]:
     """The EA's and MERL's settings in a checkpoint's ``settings``; a checkpoint written before MERL
     had its own config group kept MERL's keys among the EA's."""
-    ea, config = dict(settings["ea"]), dict(settings.get("merl") or {})
-    config.update({f.name: ea.pop(f.name) for f in dataclasses.fields(MERLConfig) if f.name in ea})
+    ea, config = moved_to_merl(settings["ea"], settings.get("merl"))
     return EAConfig(**ea), MERLConfig(**config)
 
 

@@ -136,11 +136,16 @@ class MOPBSSimulator:
         delta = self.moves[actions.long()]
         if s.current is not None:
             delta = delta + self.drift + (state.pos - self.base) @ self.drift_gradient.T
-        pos = state.pos + delta * state.alive.unsqueeze(-1)
+        return self.settle(state, state.pos + delta * state.alive.unsqueeze(-1))
+
+    def settle(self, state: MOPBSState, pos: torch.Tensor) -> MOPBSState:
+        """The rest of a step once its agents stand at ``pos`` (B, N, 2): what :meth:`step` does
+        after the moves, and what a counterfactual of the step (an agent held back or taken out)
+        is computed with."""
         # 2. An alive agent within task_radius completes a task, once and forever.
         done = state.done_tasks | self.agents_at_tasks(pos, state.alive, state.tasks).any(-2)
         # 3. Agents outside the base's connected component die, permanently.
-        alive = reachable(pos, state.alive, self.base, s.comm_range)
+        alive = reachable(pos, state.alive, self.base, self.scenario.comm_range)
         return MOPBSState(pos, alive, done, state.tasks, state.t + 1)
 
     def agents_at_tasks(self, pos: torch.Tensor, alive: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
