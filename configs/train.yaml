@@ -6,6 +6,7 @@ algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn 
 seed: 0
 generations: 100
 max_seconds: null     # wall seconds (resumed parts included) after which the run stops as a signal stops it: checkpoint and best policy written, resume= with more goes on
+stop_at_g: null       # stop (as max_seconds does) once the best G reaches this, e.g. the scenario's maximum, where nothing is left to gain
 name: null            # run directory name under runs_dir; default: <reward>-seed<seed>-<timestamp>
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)
@@ -21,6 +22,7 @@ ea:
   episodes: 1               # episodes per fitness evaluation (greedy policies: 1 suffices on a fixed scenario)
   elites: 100
   tournament_size: 10
+  crossover: rows           # the unit a child takes from one parent: rows (SSNE: each weight row) or heads (each agent's whole head)
   crossover_prob: 1.0
   mutation_prob: 0.9
   mutation_frac: 0.1
@@ -32,6 +34,7 @@ ea:
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
+  init: default             # the first population: default (PyTorch's layer init) or homing (random plans: each agent homes on its own random point within the tasks' reach)
   hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
   evaluator: local          # local: one batched simulation in this process; ray: greedy evaluations sharded over Ray actors (RAY_ADDRESS, or a `ray start` cluster on this machine), the same G seed for seed
   actors: 2                 # evaluator=ray: actors, one CPU and one simulator each

@@ -30,7 +30,7 @@ from erl_sb3.runs import RESUME_KEYS
 from erl_sb3.stats import ALTERNATIVES
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
-from erl_sb3.utils.io import atomic_write_bytes, read_metrics, run_lock
+from erl_sb3.utils.io import atomic_write_bytes, best_so_far, read_metrics, run_lock
 from erl_sb3.utils.ray_cluster import connect
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.threads import resolve_threads
@@ -50,6 +50,7 @@ class Cell:
     run_dir: str
     generations: int  # the experiment's, or the method's own (equal env steps at another population)
     max_seconds: float | None = None  # a wall-time budget: a cell that spent it is done
+    stop_at_g: float | None = None  # a goal: a cell whose best G reached it is done
 
 
 def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
@@ -79,10 +80,11 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
-PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "g_at_seconds", "heldout")
+PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "g_at_seconds", "seconds_to_g", "heldout")
 PRIMARY_TESTS = ("mannwhitney", "welch")
 #: The primary test's budget keys: {key: (the metric it goes with, its unit)}.
-BUDGETS = {"steps": ("g_at_steps", "env steps"), "seconds": ("g_at_seconds", "wall seconds")}
+BUDGETS = {"steps": ("g_at_steps", "env steps"), "seconds": ("g_at_seconds", "wall seconds"),
+           "g": ("seconds_to_g", "G to reach")}  # fmt: skip
 
 
 def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
@@ -93,9 +95,9 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         return None
     if not isinstance(primary, dict):
         raise ConfigError(f"primary={primary!r} is invalid: give a mapping {{metric, test, ...}} or null")
-    check_keys("primary", primary, ["metric", "steps", "seconds", "test", "alternative", "alpha", "methods"])
+    check_keys("primary", primary, ["metric", *BUDGETS, "test", "alternative", "alpha", "methods"])
     others = [m for m in cfg["methods"] if m != cfg["baseline"]]
-    p = {"steps": None, "seconds": None, "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
+    p = {**dict.fromkeys(BUDGETS), "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
          **primary}  # fmt: skip
     checks = [
         ("metric", p.get("metric") in PRIMARY_METRICS, f"choose from {list(PRIMARY_METRICS)}"),
@@ -144,9 +146,11 @@ def cell_generations(cfg: dict[str, Any], method: str) -> int:
     return _cell_settings(cfg, method).get("generations", cfg["generations"])
 
 
-def cell_max_seconds(cfg: dict[str, Any], method: str) -> float | None:
-    """A method's wall-time budget (``max_seconds``, its own or the shared ``train``'s), or None."""
-    return _cell_settings(cfg, method).get("max_seconds")
+def cell_stops(cfg: dict[str, Any], method: str) -> dict[str, float | None]:
+    """A method's wall-time budget and goal (``max_seconds`` and ``stop_at_g``, its own or the
+    shared ``train``'s; None where not set), as :func:`run_finished` takes them."""
+    settings = _cell_settings(cfg, method)
+    return {key: settings.get(key) for key in ("max_seconds", "stop_at_g")}
 
 
 def _cell_settings(cfg: dict[str, Any], method: str) -> dict[str, Any]:
@@ -172,7 +176,7 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
             composed = compose(args)
             validate(composed)
             check_threads(cfg, method, composed["threads"])
-            cells.append(Cell(method, seed, args, str(run_dir), generations, composed["max_seconds"]))
+            cells.append(Cell(method, seed, args, str(run_dir), generations, composed["max_seconds"], composed["stop_at_g"]))
     return cells
 
 
@@ -197,15 +201,18 @@ def _yaml_value(value: Any) -> str:
     )
 
 
-def run_finished(run_dir: Path, generations: int, max_seconds: float | None = None) -> bool:
-    """Whether a run wrote its best policy and all ``generations`` rows, or spent its
-    ``max_seconds`` of wall time."""
+def run_finished(
+    run_dir: Path, generations: int, max_seconds: float | None = None, stop_at_g: float | None = None
+) -> bool:
+    """Whether a run wrote its best policy and all ``generations`` rows, spent its ``max_seconds``
+    of wall time, or reached its goal ``stop_at_g``."""
     metrics = run_dir / "metrics.csv"
     if not (metrics.exists() and (run_dir / "best_policy.zip").exists()):
         return False
     rows = read_metrics(metrics)
     spent = max_seconds is not None and bool(rows) and float(rows[-1]["wall_time"]) >= max_seconds
-    return len(rows) >= generations or spent
+    reached = stop_at_g is not None and bool(rows) and float(best_so_far(rows)[-1]) >= stop_at_g
+    return len(rows) >= generations or spent or reached
 
 
 def cell_status(cell: Cell) -> str:
@@ -213,7 +220,7 @@ def cell_status(cell: Cell) -> str:
     run_dir = Path(cell.run_dir)
     if not (run_dir / "metrics.csv").exists():
         return "new"
-    return "done" if run_finished(run_dir, cell.generations, cell.max_seconds) else "stopped"
+    return "done" if run_finished(run_dir, cell.generations, cell.max_seconds, cell.stop_at_g) else "stopped"
 
 
 def changed_settings(cell: Cell) -> dict[str, tuple[Any, Any]]:

@@ -83,7 +83,7 @@ def load_runs(exp_dir: Path) -> Runs:
 def unfinished_cells(exp_dir: Path, runs: Runs, cfg: dict[str, Any]) -> list[str]:
     """``method/seed_<s>`` of every cell that has not written all its generations and its best
     policy, as the experiment config (``experiment.yaml``) sets them; none without one."""
-    from erl_sb3.experiment import cell_generations, cell_max_seconds, run_finished
+    from erl_sb3.experiment import cell_generations, cell_stops, run_finished
 
     if "generations" not in cfg:
         return []
@@ -91,7 +91,7 @@ def unfinished_cells(exp_dir: Path, runs: Runs, cfg: dict[str, Any]) -> list[str
         f"{m}/seed_{s}"
         for m, seeds in runs.items()
         for s in seeds
-        if not run_finished(exp_dir / m / f"seed_{s}", cell_generations(cfg, m), cell_max_seconds(cfg, m))
+        if not run_finished(exp_dir / m / f"seed_{s}", cell_generations(cfg, m), **cell_stops(cfg, m))
     ]
 
 
@@ -279,12 +279,15 @@ def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
 
 def run_metric(rows: list[dict[str, str]], metric: str, steps: float | None = None) -> float:
     """One run's score: ``final`` best G, ``curve_mean`` (mean of the best-so-far curve over the
-    generations), ``g_at_steps`` (the best G within ``steps`` env steps) or ``g_at_seconds`` (within
-    ``steps`` wall seconds)."""
+    generations), ``g_at_steps`` (the best G within ``steps`` env steps), ``g_at_seconds`` (within
+    ``steps`` wall seconds) or ``seconds_to_g`` (the wall seconds to reach G = ``steps``; inf if
+    never: lower is better)."""
     if metric == "g_at_steps":
         return g_at_steps(rows, steps)
     if metric == "g_at_seconds":
         return g_at_seconds(rows, steps)
+    if metric == "seconds_to_g":
+        return steps_to_reach(rows, steps, "wall_time")
     return curve_score(best_so_far(rows), {"final": "final", "curve_mean": "mean"}[metric])
 
 
@@ -438,14 +441,17 @@ def _primary_section(
     out: Path,
 ) -> list[str]:
     """The summary's pre-registered test: what was declared, then its table (also ``primary.csv``)."""
-    steps, seconds = primary["steps"], primary["seconds"]
-    budget = seconds if primary["metric"] == "g_at_seconds" else steps
+    from erl_sb3.experiment import BUDGETS
+
+    steps, seconds, goal = primary["steps"], primary["seconds"], primary["g"]
+    budget = next((primary[key] for key, (metric, _) in BUDGETS.items() if metric == primary["metric"]), None)
     values = heldout_values if primary["metric"] == "heldout" else per_seed(runs, primary["metric"], budget)
     missing = [m for m in [baseline, *primary["methods"]] if m not in (values or {})]
     lines = ["## Pre-registered test", "",
               f"Declared in the experiment config before the runs: {primary['metric']}"
               + (f" at {steps:.3g} env steps" if steps else "")
               + (f" within {seconds:.3g} wall seconds" if seconds else "")
+              + (f" to G = {goal:g} (inf: never reached)" if goal else "")
               + f", one {primary['test']} test per method ({primary['alternative']}) against {baseline}, "
               f"Holm-corrected over {len(primary['methods'])} comparisons, alpha {primary['alpha']}.", ""]  # fmt: skip
     if missing:

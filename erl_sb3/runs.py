@@ -24,7 +24,7 @@ DQN_KEYS = [
 ]  # fmt: skip
 #: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
 #: ``threads`` could change reductions, so it is not one: a run resumes exactly.)
-RESUME_KEYS = {"resume", "generations", "max_seconds", "progress", "log_interval", "checkpoint_every", "checkpoint",
+RESUME_KEYS = {"resume", "generations", "max_seconds", "stop_at_g", "progress", "log_interval", "checkpoint_every", "checkpoint",
                "device", "print_config"}  # fmt: skip
 
 

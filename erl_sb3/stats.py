@@ -56,8 +56,8 @@ def mannwhitney_p(x: np.ndarray, y: np.ndarray, alternative: str = "two-sided") 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
     """P(X > Y) as rliable defines it: over every pair of runs, 1 when x wins, 1/2 on a tie, 0 else
     (the Mann-Whitney U of ``x`` over n·m)."""
-    diff = np.asarray(x, float)[:, None] - np.asarray(y, float)[None, :]
-    return float(((diff > 0) + 0.5 * (diff == 0)).mean())
+    x, y = np.asarray(x, float)[:, None], np.asarray(y, float)[None, :]
+    return float(((x > y) + 0.5 * (x == y)).mean())  # compared, not subtracted: inf ties inf
 
 
 def probability_of_improvement_ci(x: np.ndarray, y: np.ndarray, seed: int = 0) -> tuple[float, float]:
@@ -67,8 +67,8 @@ def probability_of_improvement_ci(x: np.ndarray, y: np.ndarray, seed: int = 0) -
     x, y = np.asarray(x, float), np.asarray(y, float)
     xs = x[rng.integers(len(x), size=(BOOTSTRAP_RESAMPLES, len(x)))]
     ys = y[rng.integers(len(y), size=(BOOTSTRAP_RESAMPLES, len(y)))]
-    diff = xs[:, :, None] - ys[:, None, :]
-    p = ((diff > 0) + 0.5 * (diff == 0)).mean((1, 2))
+    xs, ys = xs[:, :, None], ys[:, None, :]
+    p = ((xs > ys) + 0.5 * (xs == ys)).mean((1, 2))
     return float(np.quantile(p, 0.025)), float(np.quantile(p, 0.975))
 
 

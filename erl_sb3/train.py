@@ -42,6 +42,7 @@ from erl_sb3.merl import (
     CheckpointCallback,
     MERLCallback,
     MetricsCallback,
+    StopAtG,
     StopAtSeconds,
     StopOnSignal,
 )
@@ -140,6 +141,10 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
         print(f"{run_dir} has run {ckpt['wall_time']:.0f} s and max_seconds={cfg['max_seconds']}: nothing to "
               f"do (give max_seconds= above {ckpt['wall_time']:.0f} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
+    if ckpt is not None and cfg["stop_at_g"] is not None and float(ckpt["best_scores"][0]) >= cfg["stop_at_g"]:
+        print(f"{run_dir} has reached G={float(ckpt['best_scores'][0]):g} and stop_at_g={cfg['stop_at_g']}: "
+              "nothing to do", file=sys.stderr)  # fmt: skip
+        return run_dir
     fresh = not run_dir.exists()
     print(f"run directory: {run_dir}", flush=True)
     try:
@@ -193,10 +198,12 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
     stop = StopOnSignal()
     files = CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"], cfg["checkpoint"], stop)
     clock = StopAtSeconds(cfg["max_seconds"] if cfg["max_seconds"] is not None else float("inf"))
+    goal = StopAtG(cfg["stop_at_g"] if cfg["stop_at_g"] is not None else float("inf"))
     callbacks = [
         MetricsCallback(run_dir, hparams=dotted_items(cfg)),
         CallbackList(callback),
         clock,
+        goal,
         files,
         stop,
     ]
@@ -208,6 +215,9 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
     if clock.stopped:
         print(f"stopped at max_seconds={cfg['max_seconds']} after {merl.num_generations} generations "
               f"({merl.wall_time:.0f} s): resume={run_dir} max_seconds=<more> goes on", file=sys.stderr)  # fmt: skip
+    if goal.stopped:
+        print(f"stopped at stop_at_g={cfg['stop_at_g']} after {merl.num_generations} generations "
+              f"({merl.wall_time:.0f} s)", file=sys.stderr)  # fmt: skip
     if stop.signal is not None and merl.num_generations < cfg["generations"]:
         raise TrainingStopped(run_dir, merl.num_generations - 1, stop.signal)
     return run_dir
@@ -294,13 +304,12 @@ def validate(cfg: dict[str, Any]) -> None:
     resolve_threads(cfg["threads"])
     for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
         check_integer(key, cfg[key], low)
-    seconds = cfg["max_seconds"]
-    if seconds is not None and (
-        isinstance(seconds, bool) or not isinstance(seconds, int | float) or not seconds > 0
-    ):
-        raise ConfigError(f"max_seconds={seconds!r} is invalid: expected a number of seconds > 0, or null")
-    if seconds is not None and cfg["algorithm"] == "dqn":
-        raise ConfigError("max_seconds is for algorithm=merl runs; the RL-only baseline counts env steps")
+    for key, what in (("max_seconds", "a number of seconds > 0"), ("stop_at_g", "a G > 0")):
+        value = cfg[key]
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float) or not value > 0):
+            raise ConfigError(f"{key}={value!r} is invalid: expected {what}, or null")
+        if value is not None and cfg["algorithm"] == "dqn":
+            raise ConfigError(f"{key} is for algorithm=merl runs; the RL-only baseline counts env steps")
 
 
 def _parse(argv: list[str]) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 """EA operators and batched population evaluation."""
 
+import dataclasses
 import math
 
 import pytest
@@ -60,6 +61,45 @@ def test_crossover_children_take_each_row_from_one_parent():
         assert ((values == 0).all(1) | (values == 1).all(1)).all()
     share = child.mean().item()
     assert 0.4 < share < 0.6  # rows come from either parent with probability 1/2
+
+
+def test_head_crossover_takes_each_agents_whole_head_from_one_parent():
+    net = small_net()
+    ids = row_ids(net, "heads")
+    names = [name for name, p in net.named_parameters() for _ in range(p.numel())]
+    # trunk: 8 rows and 8 bias entries as before; then one unit per head
+    assert int(ids.max()) + 1 == 8 + 8 + 4
+    for h in range(4):
+        in_head = torch.tensor([n.startswith(f"heads.{h}.") for n in names])
+        assert ids[in_head].unique().numel() == 1
+        assert not (ids[~in_head] == ids[in_head][0]).any()
+    d = ids.numel()
+    child = crossover(torch.zeros(200, d), torch.ones(200, d), ids, gen())
+    for h in range(4):
+        head = child[:, torch.tensor([n.startswith(f"heads.{h}.") for n in names])]
+        assert ((head == 0).all(1) | (head == 1).all(1)).all()
+        assert 0.3 < head[:, 0].mean().item() < 0.7
+
+
+def test_homing_start_plays_random_plans_within_the_tasks_reach():
+    """ea.init=homing: every initial member's agents walk to their own random points, all within
+    the farthest task's distance of the base, and then stay near them."""
+    from erl_sb3.dqn.homing import random_homing
+
+    scenario = make_scenario("scale")
+    env = MOPBSEnv(scenario=scenario)
+    model = MultiHeadDQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": [], "heading": True})
+    reach = scenario.task_reach / scenario.obs_scale
+    assert scenario.task_reach == pytest.approx(30000.0, rel=1e-6)
+    pop = random_homing(model, 32, reach, gen())
+    with pytest.warns(UserWarning, match="no relay is needed"):
+        far = dataclasses.replace(scenario, comm_range=1e9)  # nobody is lost: the walk is seen whole
+    ev = PopulationEvaluator(MOPBSSimulator(far), model.q_net).evaluate(pop, 1, gen(), keep_history=True)
+    final = ev.final.pos / scenario.obs_scale  # (32, N, 2), base at the origin
+    assert (final.norm(dim=-1) <= reach + 2 * scenario.speed / scenario.obs_scale).all()
+    assert final.norm(dim=-1).std() > 0.1 * reach  # points spread over the disc, not one plan
+    halfway = ev.history[60].pos / scenario.obs_scale
+    assert (final - halfway).norm(dim=-1).max() <= 2 * scenario.speed / scenario.obs_scale  # they stay
 
 
 def test_mutation_touches_about_the_configured_fraction():

@@ -1,5 +1,6 @@
 """Hand-built parameter vectors: policies that home on given points, for benchmarks that must run
-every step, for tests, and for the EA's hold-position control (``ea.hold_position``)."""
+every step, for tests, for the EA's hold-position control (``ea.hold_position``) and for its
+random-plan start (``ea.init=homing``)."""
 
 from __future__ import annotations
 
@@ -66,3 +67,14 @@ def homing_vector(
                 flag, second = switch[i]
                 lin.weight[:m, 3 * n + flag] = moves @ (torch.as_tensor(second) - target[i])
     return model.parameters_to_vector()
+
+
+def random_homing(model: MultiHeadDQN, k: int, radius: float, generator: torch.Generator) -> torch.Tensor:
+    """(k, D) random plans in the network's own terms: in each, every agent homes on its own point
+    drawn uniformly from the disc of ``radius`` (observation units) around the base. The points
+    know nothing of the tasks; the EA moves them (the biases) and grows the other weights."""
+    n = len(model.q_net.heads)
+    r = radius * torch.rand(k, n, generator=generator).sqrt()
+    angle = 2 * torch.pi * torch.rand(k, n, generator=generator)
+    points = torch.stack([r * angle.cos(), r * angle.sin()], -1)
+    return torch.stack([homing_vector(model, p) for p in points])

@@ -9,6 +9,7 @@ from the ``generator`` passed in, so a run is reproducible and resumable.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -28,6 +29,7 @@ class EAConfig:
     episodes: int = 1
     elites: int = 1
     tournament_size: int = 3
+    crossover: str = "rows"  # the unit a child takes from one parent: rows (SSNE) or heads (whole agent policies)
     crossover_prob: float = 1.0
     mutation_prob: float = 0.9
     mutation_frac: float = 0.1
@@ -39,6 +41,7 @@ class EAConfig:
     epsilon: float = 0.0  # per-agent random-action probability in the members' rollouts
     reach_bonus: float = 0.0
     reevaluate: bool = False
+    init: str = "default"  # the initial population: default (PyTorch's layer init) or homing (random plans)
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
     evaluator: str = "local"  # local: one batched simulation; ray: sharded over Ray actors
     actors: int = 2  # evaluator=ray: the actors (one CPU and one simulator each)
@@ -55,6 +58,10 @@ class EAConfig:
             bad("elites", f"must be in [0, population_size={self.population_size})")
         if self.tournament_size < 1:
             bad("tournament_size", "must be >= 1")
+        if self.init not in ("default", "homing"):
+            bad("init", "must be 'default' (PyTorch's layer init) or 'homing' (agents home on random points)")
+        if self.crossover not in ("rows", "heads"):
+            bad("crossover", "must be 'rows' (each weight row from one parent) or 'heads' (each agent's head)")
         if self.evaluator not in ("local", "ray"):
             bad("evaluator", "must be 'local' (one batched simulation) or 'ray' (sharded over Ray actors)")
         if self.actors < 1:
@@ -77,11 +84,20 @@ class EAConfig:
             bad("reset_prob", "super_mutation_prob + reset_prob must be <= 1")
 
 
-def row_ids(module: nn.Module) -> torch.Tensor:
-    """(D,) for every entry of the flat parameter vector, the id of the crossover row it belongs to:
-    a row of a matrix (dim >= 2, rows along dim 0) or a single entry of a vector (bias)."""
-    ids, offset = [], 0
-    for p in module.parameters():
+def row_ids(module: nn.Module, unit: str = "rows") -> torch.Tensor:
+    """(D,) for every entry of the flat parameter vector, the id of the crossover unit it belongs
+    to: a row of a matrix (dim >= 2, rows along dim 0) or a single entry of a vector (bias); with
+    ``unit="heads"`` every parameter of agent head ``heads.<i>`` shares one id, so a child takes
+    each agent's whole policy from one parent (the trunk's rows still cross one by one)."""
+    ids, offset, heads = [], 0, {}
+    for name, p in module.named_parameters():
+        head = re.match(r"heads\.(\d+)\.", name) if unit == "heads" else None
+        if head is not None:
+            if head.group(1) not in heads:
+                heads[head.group(1)] = offset
+                offset += 1
+            ids.append(torch.full((p.numel(),), heads[head.group(1)]))
+            continue
         if p.dim() >= 2:
             rows = p.shape[0]
             ids.append(torch.arange(rows).repeat_interleave(p[0].numel()) + offset)

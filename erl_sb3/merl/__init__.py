@@ -9,6 +9,7 @@ from erl_sb3.merl.callbacks import (
     MERLCallback,
     MetricsCallback,
     ProgressBarCallback,
+    StopAtG,
     StopAtSeconds,
     StopOnSignal,
 )
@@ -42,6 +43,7 @@ __all__ = [
     "PersistentLearner",
     "ProgressBarCallback",
     "QFilteredCrossover",
+    "StopAtG",
     "StopAtSeconds",
     "StopOnSignal",
     "Variation",

@@ -258,6 +258,19 @@ class StopAtSeconds(MERLCallback):
         return not self.stopped
 
 
+class StopAtG(MERLCallback):
+    """Stops a run after the generation at which its best G (the best member ever) reaches ``g``,
+    as :class:`StopAtSeconds` stops it."""
+
+    def __init__(self, g: float) -> None:
+        self.g = g
+        self.stopped = False
+
+    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
+        self.stopped = float(merl.best_scores[0]) >= self.g
+        return not self.stopped
+
+
 class StopOnSignal(MERLCallback):
     """SIGINT/SIGTERM stop training after the current generation (so its checkpoint is written);
     a second signal stops at once (:class:`~erl_sb3.utils.signals.StopSignals`). Call

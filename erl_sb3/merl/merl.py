@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from erl_sb3.dqn import MultiHeadDQN
-from erl_sb3.dqn.homing import homing_vector
+from erl_sb3.dqn.homing import homing_vector, random_homing
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
@@ -129,10 +129,10 @@ class MERL:
         model.mopbs_scenario = self.scenario.to_dict()  # saved in every zip, so a policy knows its scenario
         self.sim = MOPBSSimulator(self.scenario, device=self.device)
         self.evaluator = make_evaluator(self.ea, self.sim, model.q_net, self.reward)
-        self.rows = row_ids(model.q_net)
+        self.rows = row_ids(model.q_net, self.ea.crossover)
         self.generator = torch.Generator().manual_seed(self.seed)
         k = self.ea.population_size
-        self.population = initial_population(model, k).to(self.device)
+        self.population = self._initial_population(k).to(self.device)
         if self.ea.hold_position:
             base = torch.zeros(self.scenario.n_agents, 2)  # observation units: relative to the base
             self.population[: self.ea.hold_position] = homing_vector(model, base).to(self.device)
@@ -147,6 +147,17 @@ class MERL:
         self.new_transitions = 0  # transitions stored since the learner last trained
         self.wall_time = 0.0  # seconds spent in learn(), over every call and resume
         self._t0 = time.perf_counter()
+
+    def _initial_population(self, k: int) -> torch.Tensor:
+        """The first population ``ea.init`` names: fresh networks, or random plans (every agent
+        homing on a random point within the tasks' reach)."""
+        if self.ea.init == "default":
+            return initial_population(self.model, k)
+        try:
+            reach = self.scenario.task_reach / self.scenario.obs_scale
+            return random_homing(self.model, k, reach, self.generator)
+        except ValueError as e:
+            raise ValueError(f"ea.init=homing cannot build this network: {e} (or use ea.init=default)") from e
 
     # --- the loop ------------------------------------------------------------------------------
     def learn(

@@ -75,6 +75,13 @@ class Scenario:
         )
 
     @property
+    def task_reach(self) -> float:
+        """The farthest from the base a task lies (a random one can lie)."""
+        if self.random_tasks is not None:
+            return self.random_tasks.radius[1]
+        return max(math.dist(t, self.base) for t in self.tasks)
+
+    @property
     def max_global_reward(self) -> int:
         return self.n_tasks + self.n_agents
 

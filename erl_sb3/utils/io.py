@@ -128,10 +128,11 @@ def g_within(rows: list[dict[str, str]], column: str, budget: float) -> float:
     return float(best_so_far(rows)[i - 1]) if i > 0 else float("nan")
 
 
-def steps_to_reach(rows: list[dict[str, str]], g: float) -> float:
-    """The env steps at which a run's best G first reached ``g`` (inf if it never did)."""
+def steps_to_reach(rows: list[dict[str, str]], g: float, column: str = "env_steps") -> float:
+    """The env steps (or another cumulative ``column``: ``wall_time``) at which a run's best G
+    first reached ``g`` (inf if it never did)."""
     reached = best_so_far(rows) >= g
-    return float(rows[int(reached.argmax())]["env_steps"]) if reached.any() else float("inf")
+    return float(rows[int(reached.argmax())][column]) if reached.any() else float("inf")
 
 
 CURVE_SCORES = {

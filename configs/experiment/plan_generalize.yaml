@@ -1,0 +1,26 @@
+# Learning a plan that generalizes: trained on random task positions (`random_nearest`: each
+# agent's nearest open task observed), scored on 100 held-out random scenarios (seeds never used in
+# training), at equal wall time: 300 s of one core a cell. References on those draws: random walk
+# 3.95, nearest-task chain 7.57 (a linear heading policy of this observation). EA-only runs at the
+# best held-out setting measured (experiment=generalize). `best` is learner=plan
+# (docs/results_pages/plan.md). The primary test below was declared in docs/results.md before any
+# of these cells ran.
+name: plan_generalize
+seeds: 10
+generations: 1000000      # wall time is the budget: max_seconds stops every cell
+workers: null
+executor: local
+runs_dir: runs
+progress: true
+baseline: ea_only
+train: {scenario: random_nearest, dqn.heading: true, ea.population_size: 1000, ea.elites: 50, ea.episodes: 10, ea.reevaluate: true, max_seconds: 300, threads: 1, checkpoint_every: 100}
+methods:
+  ea_only: {reward: none}
+  best: {learner: plan, reward: none}
+primary:                  # the pre-registered test against the baseline
+  metric: heldout         # mean G of the best policy on the held-out scenarios
+  test: mannwhitney
+  alternative: greater
+  alpha: 0.05
+  methods: [best]
+evaluate: {scenario: random_nearest, episodes: 100, seed: 1000003}
