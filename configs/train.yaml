@@ -24,6 +24,7 @@ ea:
   tournament_size: 10
   crossover: rows           # the unit a child takes from one parent: rows (SSNE: each weight row) or heads (each agent's whole head)
   crossover_prob: 1.0
+  archive_share: 0.0        # the share of children whose second parent is drawn from a MAP-Elites archive (pyribs; the best member per done-task subset x agents alive), uniformly over its cells; 0: no archive
   mutation_prob: 0.9
   mutation_frac: 0.1
   mutation_strength: 0.5

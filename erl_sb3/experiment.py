@@ -176,7 +176,17 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
             composed = compose(args)
             validate(composed)
             check_threads(cfg, method, composed["threads"])
-            cells.append(Cell(method, seed, args, str(run_dir), generations, composed["max_seconds"], composed["stop_at_g"]))
+            cells.append(
+                Cell(
+                    method,
+                    seed,
+                    args,
+                    str(run_dir),
+                    generations,
+                    composed["max_seconds"],
+                    composed["stop_at_g"],
+                )
+            )
     return cells
 
 

@@ -373,12 +373,16 @@ def budget_table(runs: Runs, budgets: list[float]) -> list[dict[str, Any]]:
 
 
 def compare(x: np.ndarray, y: np.ndarray, test: str, alternative: str) -> dict[str, float]:
-    """Every effect size and test of ``x`` against the baseline's ``y``."""
+    """Every effect size and test of ``x`` against the baseline's ``y``. The probability of
+    improvement is P(X > Y), or P(X < Y) where ``alternative="less"`` says lower is better (wall
+    seconds to a goal)."""
     diff, lo, hi = mean_difference_ci(x, y)
-    p_lo, p_hi = probability_of_improvement_ci(x, y)
+    better, worse = (y, x) if alternative == "less" else (x, y)
+    p_lo, p_hi = probability_of_improvement_ci(better, worse)
     p = mannwhitney_p(x, y, alternative) if test == "mannwhitney" else welch_p(x, y, alternative)
-    return {"mean": float(x.mean()), "baseline_mean": float(y.mean()), "mean_diff": diff, "diff_ci_low": lo,
-            "diff_ci_high": hi, "p_improvement": probability_of_improvement(x, y), "p_improvement_ci_low": p_lo,
+    return {"mean": float(x.mean()), "baseline_mean": float(y.mean()), "median": float(np.median(x)),
+            "baseline_median": float(np.median(y)), "mean_diff": diff, "diff_ci_low": lo, "diff_ci_high": hi,
+            "p_improvement": probability_of_improvement(better, worse), "p_improvement_ci_low": p_lo,
             "p_improvement_ci_high": p_hi, "p": p}  # fmt: skip
 
 

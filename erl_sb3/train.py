@@ -141,7 +141,11 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
         print(f"{run_dir} has run {ckpt['wall_time']:.0f} s and max_seconds={cfg['max_seconds']}: nothing to "
               f"do (give max_seconds= above {ckpt['wall_time']:.0f} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
-    if ckpt is not None and cfg["stop_at_g"] is not None and float(ckpt["best_scores"][0]) >= cfg["stop_at_g"]:
+    if (
+        ckpt is not None
+        and cfg["stop_at_g"] is not None
+        and float(ckpt["best_scores"][0]) >= cfg["stop_at_g"]
+    ):
         print(f"{run_dir} has reached G={float(ckpt['best_scores'][0]):g} and stop_at_g={cfg['stop_at_g']}: "
               "nothing to do", file=sys.stderr)  # fmt: skip
         return run_dir
@@ -306,7 +310,9 @@ def validate(cfg: dict[str, Any]) -> None:
         check_integer(key, cfg[key], low)
     for key, what in (("max_seconds", "a number of seconds > 0"), ("stop_at_g", "a G > 0")):
         value = cfg[key]
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float) or not value > 0):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int | float) or not value > 0
+        ):
             raise ConfigError(f"{key}={value!r} is invalid: expected {what}, or null")
         if value is not None and cfg["algorithm"] == "dqn":
             raise ConfigError(f"{key} is for algorithm=merl runs; the RL-only baseline counts env steps")

@@ -20,7 +20,7 @@ from erl_sb3.ea import (
     tournament_select,
 )
 from erl_sb3.merl import MERLConfig, initial_population
-from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.sim import MOPBSSimulator, MOPBSState, make_scenario
 
 
 def gen(seed=0):
@@ -371,3 +371,50 @@ def test_sharded_evaluation_on_a_two_node_ray_cluster_equals_the_local_one(ray_c
     if collect:
         for a, b in zip(sharded.transitions, local.transitions, strict=True):
             assert torch.equal(a, b)
+
+
+def test_the_archive_keeps_the_fittest_member_per_cell_and_lends_them_uniformly():
+    from erl_sb3.ea import EliteArchive
+
+    archive = EliteArchive(solution_dim=3, n_tasks=2, n_agents=2)  # 4 task subsets x 3 alive counts
+    done = torch.tensor([[1, 0], [1, 0], [0, 1], [1, 1]], dtype=torch.bool)
+    alive = torch.tensor([[1, 1], [1, 1], [1, 0], [0, 0]], dtype=torch.bool)
+    final = MOPBSState(torch.zeros(4, 2, 2), alive, done, torch.zeros(4, 2, 2), 10)
+    cells = archive.measures(final, 4, 1)
+    assert cells.tolist() == [[1.5, 2.5], [1.5, 2.5], [2.5, 1.5], [3.5, 0.5]]  # bitmask, alive
+    vectors = torch.arange(12, dtype=torch.float32).view(4, 3)
+    archive.add(vectors, torch.tensor([1.0, 3.0, 2.0, 0.5]), cells)
+    assert len(archive) == 3  # members 0 and 1 share a cell: the fitter one (1) stays
+    state = archive.state_dict()
+    assert state["objective"].tolist() == [3.0, 2.0, 0.5]
+    drawn, fitness = archive.sample(3000, gen())
+    counts = {f: int((fitness == f).sum()) for f in (3.0, 2.0, 0.5)}
+    assert all(900 < c < 1100 for c in counts.values())  # uniform over cells, not fitness
+    assert torch.equal(drawn[fitness == 3.0][0], vectors[1])
+    again = EliteArchive(solution_dim=3, n_tasks=2, n_agents=2)
+    again.load_state_dict(state)
+    assert all(torch.equal(again.state_dict()[k], v) for k, v in state.items())
+    with pytest.raises(ValueError, match="at most 16 tasks"):
+        EliteArchive(solution_dim=3, n_tasks=17, n_agents=2)
+
+
+def test_archive_parents_are_drawn_for_the_configured_share_of_children():
+    from erl_sb3.ea import EliteArchive, breed
+
+    archive = EliteArchive(solution_dim=4, n_tasks=1, n_agents=1)
+    stone = torch.full((1, 4), 7.0)
+    archive.add(stone, torch.tensor([0.0]), torch.tensor([[1.5, 1.5]]).numpy())
+    pop, fitness = torch.zeros(10, 4), torch.arange(10.0)
+    cfg = EAConfig(population_size=10, archive_share=0.5, mutation_prob=0.0, crossover_prob=1.0)
+    rows = torch.arange(4)
+    seen = {}
+
+    def vary(children, a, b, fa, fb):
+        seen.update(b=b, fb=fb)
+        return children
+
+    _, parents = breed(pop, fitness, 40, cfg, rows, gen(), vary, archive)
+    from_stone = (seen["b"] == 7.0).all(1)
+    assert bool(from_stone[:20].all()) and not bool(from_stone[20:].any())
+    assert bool((seen["fb"][:20] == 0.0).all())  # with the stone's own fitness
+    assert len(parents) == 40 + 20  # the archive's parents are no population members

@@ -10,7 +10,7 @@ import torch
 
 from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
 from erl_sb3.convert import main as convert_main
-from erl_sb3.ea import EAConfig
+from erl_sb3.ea import EAConfig, selection_fitness
 from erl_sb3.merl import CloneLearner, Learner, MERLCallback, MERLConfig, make_learner
 from erl_sb3.train import main
 
@@ -362,3 +362,24 @@ def test_a_replay_ratio_trains_in_proportion_to_the_new_transitions():
     assert merl.model._n_updates == round(0.1 * stored) and merl.new_transitions == 0
     merl.learn(1)  # the migrant's transitions after training count towards the next one
     assert merl.new_transitions > 0
+
+
+def test_a_run_with_the_map_elites_archive_resumes_exactly(tmp_path):
+    """ea.archive_share: the archive is saved with the checkpoint and its draws come from the
+    run's generator, so a resumed run repeats the straight one; the best member of every cell
+    it filled is in it."""
+    options = {"ea": {"archive_share": 0.5, "crossover": "heads"}, "reward": "none"}
+    straight = Recorder()
+    whole = small_merl(**options).learn(4, callback=straight)
+    first, second = Recorder(), Recorder()
+    merl = small_merl(**options).learn(2, callback=first)
+    merl.save(tmp_path)
+    resumed = MERL.load(tmp_path, device="cpu")
+    assert len(resumed.archive) == len(merl.archive) > 0
+    for key, value in merl.archive.state_dict().items():
+        assert torch.equal(resumed.archive.state_dict()[key], value)
+    resumed.learn(2, callback=second)
+    assert repr(rows_of(first.rows + second.rows)) == repr(rows_of(straight.rows))  # NaN columns too
+    state = whole.archive.state_dict()
+    best = float(selection_fitness(whole.best_scores[None], whole.ea)[0])
+    assert float(state["objective"].max()) == pytest.approx(best)  # the best ever sits in its cell

@@ -12,7 +12,7 @@ from scipy import stats
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
 from erl_sb3.merl.callbacks import METRICS
-from erl_sb3.report import load_runs, report, step_grid_curves, summary
+from erl_sb3.report import compare, load_runs, report, run_metric, step_grid_curves, summary
 from erl_sb3.stats import (
     holm,
     mannwhitney_p,
@@ -85,6 +85,21 @@ def test_g_at_seconds_counts_wall_time_as_g_at_steps_counts_env_steps():
         load_experiment(["experiment=budget", "primary={metric: g_at_seconds, seconds: 300}"])
     )
     assert primary["seconds"] == 300 and primary["steps"] is None
+
+
+def test_seconds_to_g_is_the_wall_time_a_run_first_reached_the_goal():
+    r = [{"wall_time": str(t), "env_steps": "1", "best_fitness": str(b)} for t, b in ((0.5, 2.0), (1.5, 8.0))]
+    assert [run_metric(r, "seconds_to_g", g) for g in (2, 5, 8)] == [0.5, 1.5, 1.5]
+    assert run_metric(r, "seconds_to_g", 9) == math.inf  # never reached
+    primary = check_primary(load_experiment(["experiment=plan_default"]))
+    assert (primary["metric"], primary["g"], primary["alternative"]) == ("seconds_to_g", 8, "less")
+    # Lower is better: the probability of improvement counts the faster runs, and never-reached
+    # runs tie one another.
+    faster, slower = np.array([1.0, 2.0, math.inf]), np.array([3.0, math.inf, math.inf])
+    row = compare(faster, slower, "mannwhitney", "less")
+    assert row["p_improvement"] == pytest.approx(7 / 9)  # 1 and 2 beat all three; inf ties two infs
+    assert row["median"] == 2.0 and row["baseline_median"] == math.inf
+    assert row["p"] == pytest.approx(stats.mannwhitneyu(faster, slower, alternative="less").pvalue)
 
 
 def test_primary_parsing_fills_defaults_and_refuses_bad_values():

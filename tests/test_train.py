@@ -396,3 +396,32 @@ def test_max_seconds_stops_a_run_as_a_signal_does_and_a_resume_with_more_goes_on
     assert metrics(run_dir) == straight
     assert main([*TINY, f"runs_dir={tmp_path}", "max_seconds=0"]) == 2
     assert "max_seconds=0 is invalid: expected a number of seconds > 0, or null" in capsys.readouterr().err
+
+
+def test_stop_at_g_ends_a_run_once_its_best_g_reaches_the_goal(tmp_path, capsys):
+    from erl_sb3.experiment import run_finished
+
+    straight = metrics(run(tmp_path, "straight", "generations=4", "reward=none"))
+    best = [float(r["best_fitness"]) for r in straight]
+    goal = max(best[:2])
+    reached_at = next(i for i in range(4) if max(best[: i + 1]) >= goal)
+    run_dir = run(tmp_path, "goal", "generations=4", "reward=none", f"stop_at_g={goal}")
+    assert len(metrics(run_dir)) == reached_at + 1 and (run_dir / "best_policy.zip").exists()
+    assert f"stopped at stop_at_g={goal}" in capsys.readouterr().err
+    assert run_finished(run_dir, 4, stop_at_g=goal) and not run_finished(run_dir, 4)
+    train(parse_cli([f"resume={run_dir}", f"stop_at_g={goal}"]))
+    assert "nothing to do" in capsys.readouterr().err and len(metrics(run_dir)) == reached_at + 1
+    train(parse_cli([f"resume={run_dir}", "stop_at_g=null"]))
+    assert metrics(run_dir) == straight
+    assert main([*TINY, f"runs_dir={tmp_path}", "stop_at_g=0"]) == 2
+    assert "stop_at_g=0 is invalid: expected a G > 0, or null" in capsys.readouterr().err
+
+
+def test_homing_start_needs_linear_heads_and_says_so(tmp_path, capsys):
+    run_dir = run(tmp_path, "plan", "generations=1", "reward=none", "learner=plan")
+    assert len(metrics(run_dir)) == 1
+    assert main([*TINY, f"runs_dir={tmp_path}", "learner=plan", "dqn.head_arch=[8]"]) == 2
+    assert (
+        "ea.init=homing cannot build this network: homing_vector needs linear heads"
+        in capsys.readouterr().err
+    )

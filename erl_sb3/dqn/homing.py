@@ -8,6 +8,12 @@ import torch
 
 from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
 from erl_sb3.sim.core import action_directions
+from erl_sb3.utils.errors import ReportedError
+
+
+class HomingError(ReportedError, ValueError):
+    """The network cannot hold a homing policy (its heads are MLPs, or its trunk cannot pass the
+    positions through): bad input, exit status 2 on the command line."""
 
 
 def _trunk_layers(q: torch.nn.Module, switch: dict | None) -> list[torch.nn.Linear]:
@@ -15,10 +21,10 @@ def _trunk_layers(q: torch.nn.Module, switch: dict | None) -> list[torch.nn.Line
     a trunk (if any) of equal widths >= 4 * n_agents without a switch."""
     layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
     if len(q.heads[0]) != 1 + (q.heading or q.dueling):
-        raise ValueError("homing_vector needs linear heads")
+        raise HomingError("homing_vector needs linear heads")
     width = layers[0].out_features if layers else 0
     if layers and (switch or width < 4 * len(q.heads) or any(m.out_features != width for m in layers)):
-        raise ValueError("homing_vector needs equal trunk widths >= 4 * n_agents, and no trunk for a switch")
+        raise HomingError("homing_vector needs equal trunk widths >= 4 * n_agents, and no trunk for a switch")
     return layers
 
 

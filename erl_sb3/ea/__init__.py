@@ -1,5 +1,6 @@
 """The evolutionary half of MERL: SSNE operators and batched population evaluation."""
 
+from erl_sb3.ea.archive import EliteArchive
 from erl_sb3.ea.evaluation import Evaluation, PopulationEvaluator, Transitions
 from erl_sb3.ea.operators import (
     FATES,
@@ -19,6 +20,7 @@ from erl_sb3.ea.sharded import RayEvaluator, make_evaluator
 __all__ = [
     "FATES",
     "EAConfig",
+    "EliteArchive",
     "NextGeneration",
     "Evaluation",
     "PopulationEvaluator",

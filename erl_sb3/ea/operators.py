@@ -16,6 +16,8 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from erl_sb3.ea.archive import EliteArchive
+
 #: A hook that rewrites children: (children, first parents, second parents, first fitness,
 #: second fitness) -> children, all row for row.
 Vary = Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
@@ -29,8 +31,11 @@ class EAConfig:
     episodes: int = 1
     elites: int = 1
     tournament_size: int = 3
-    crossover: str = "rows"  # the unit a child takes from one parent: rows (SSNE) or heads (whole agent policies)
+    crossover: str = (
+        "rows"  # the unit a child takes from one parent: rows (SSNE) or heads (whole agent policies)
+    )
     crossover_prob: float = 1.0
+    archive_share: float = 0.0  # children whose second parent is a MAP-Elites archive elite (0: no archive)
     mutation_prob: float = 0.9
     mutation_frac: float = 0.1
     mutation_strength: float = 0.1
@@ -61,7 +66,9 @@ class EAConfig:
         if self.init not in ("default", "homing"):
             bad("init", "must be 'default' (PyTorch's layer init) or 'homing' (agents home on random points)")
         if self.crossover not in ("rows", "heads"):
-            bad("crossover", "must be 'rows' (each weight row from one parent) or 'heads' (each agent's head)")
+            bad(
+                "crossover", "must be 'rows' (each weight row from one parent) or 'heads' (each agent's head)"
+            )
         if self.evaluator not in ("local", "ray"):
             bad("evaluator", "must be 'local' (one batched simulation) or 'ray' (sharded over Ray actors)")
         if self.actors < 1:
@@ -70,6 +77,7 @@ class EAConfig:
             bad("hold_position", f"must be in [0, population_size={self.population_size}]")
         for key in (
             "crossover_prob",
+            "archive_share",
             "mutation_prob",
             "mutation_frac",
             "super_mutation_prob",
@@ -151,21 +159,29 @@ def breed(
     rows: torch.Tensor,
     generator: torch.Generator,
     vary: Vary | None = None,
+    archive: EliteArchive | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(n, D) children and the (2n,) indices of their parents: two tournament-selected parents
-    each, row-wise crossover (with ``crossover_prob``, else a copy of the first parent), then
-    mutation, then ``vary`` (children, first parents, second parents, their fitness) if given."""
+    """(n, D) children and the indices of their population parents: two tournament-selected
+    parents each (the second, for ``cfg.archive_share`` of the children, an elite drawn from the
+    ``archive`` instead), crossover (with ``crossover_prob``, else a copy of the first parent),
+    then mutation, then ``vary`` (children, first parents, second parents, their fitness) if given."""
     if n == 0:
         return pop[:0].clone(), torch.zeros(0, dtype=torch.long)
     first = tournament_select(fitness, n, cfg.tournament_size, generator)
     second = tournament_select(fitness, n, cfg.tournament_size, generator)
     a, b = pop[first.to(pop.device)], pop[second.to(pop.device)]
+    fitness_b = fitness[second]
+    if archive is not None and len(archive) and cfg.archive_share > 0:
+        m = round(cfg.archive_share * n)  # the tournaments drew in random order: a random share
+        stones, stone_fitness = archive.sample(m, generator)
+        b, fitness_b = torch.cat([stones.to(b), b[m:]]), torch.cat([stone_fitness, fitness_b[m:]])
+        second = second[m:]
     crossed = torch.rand(n, 1, generator=generator) < cfg.crossover_prob
     children = mutate(
         torch.where(crossed.to(pop.device), crossover(a, b, rows, generator), a), cfg, generator
     )
     if vary is not None:
-        children = vary(children, a, b, fitness[first], fitness[second])
+        children = vary(children, a, b, fitness[first], fitness_b)
     return children, torch.cat([first, second])
 
 
@@ -208,6 +224,7 @@ def next_generation(
     judge: int | None = None,
     vary: Vary | None = None,
     rl_slot: str = "child",
+    archive: EliteArchive | None = None,
 ) -> NextGeneration:
     """The next population and its known scores, and the fate of an earlier migrant.
 
@@ -217,7 +234,7 @@ def next_generation(
     its index is passed as ``judge``) or first replaces the worst member, so it competes for elite
     and parent places in this very selection (``"worst"``: it is the one judged). The judged member
     is an ``elite``, else ``selected`` if a tournament picked it as a parent, else ``discarded``.
-    ``vary`` rewrites the children as in :func:`breed`.
+    ``vary`` rewrites the children and ``archive`` lends second parents as in :func:`breed`.
     """
     k = pop.shape[0]
     if rl_vector is not None and rl_slot == "worst":
@@ -229,7 +246,7 @@ def next_generation(
     elites = elite_indices(fitness, cfg.elites)
     migrants = [] if rl_vector is None else [rl_vector.reshape(1, -1)]
     n_children = k - cfg.elites - len(migrants)
-    children, parents = breed(pop, fitness, n_children, cfg, rows, generator, vary)
+    children, parents = breed(pop, fitness, n_children, cfg, rows, generator, vary, archive)
     new_pop = torch.cat([pop[elites.to(pop.device)], *migrants, children])
     unknown = torch.full((n_children, scores.shape[1]), float("nan"))
     new_scores = torch.cat([scores[elites], *([rl_scores.reshape(1, -1)] if migrants else []), unknown])

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from erl_sb3.dqn import MultiHeadDQN
-from erl_sb3.dqn.homing import homing_vector, random_homing
+from erl_sb3.dqn.homing import HomingError, homing_vector, random_homing
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
@@ -33,6 +33,7 @@ from erl_sb3.ea import (
     row_ids,
     selection_fitness,
 )
+from erl_sb3.ea.archive import EliteArchive
 from erl_sb3.ea.sharded import make_evaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
@@ -130,6 +131,11 @@ class MERL:
         self.sim = MOPBSSimulator(self.scenario, device=self.device)
         self.evaluator = make_evaluator(self.ea, self.sim, model.q_net, self.reward)
         self.rows = row_ids(model.q_net, self.ea.crossover)
+        self.archive = (
+            EliteArchive(len(self.rows), self.scenario.n_tasks, self.scenario.n_agents)
+            if self.ea.archive_share > 0
+            else None
+        )
         self.generator = torch.Generator().manual_seed(self.seed)
         k = self.ea.population_size
         self.population = self._initial_population(k).to(self.device)
@@ -156,8 +162,10 @@ class MERL:
         try:
             reach = self.scenario.task_reach / self.scenario.obs_scale
             return random_homing(self.model, k, reach, self.generator)
-        except ValueError as e:
-            raise ValueError(f"ea.init=homing cannot build this network: {e} (or use ea.init=default)") from e
+        except HomingError as e:
+            raise HomingError(
+                f"ea.init=homing cannot build this network: {e} (or use ea.init=default)"
+            ) from e
 
     # --- the loop ------------------------------------------------------------------------------
     def learn(
@@ -205,6 +213,7 @@ class MERL:
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
             judge=self.migrant_index, vary=self._vary if self.critic_guides() else None, rl_slot=self.config.rl_slot,
+            archive=self.archive,
         )  # fmt: skip
         self.wall_time = time.perf_counter() - self._t0
         row = {
@@ -232,6 +241,9 @@ class MERL:
         ev = self.evaluator.evaluate(members, self.ea.episodes, self.generator, epsilon,
                                      collect=self.reward.dense, tasks=self.episode_tasks)  # fmt: skip
         self.scores[todo] = ev.scores[: len(todo)]
+        if self.archive is not None:
+            cells = self.archive.measures(ev.final, len(members), self.ea.episodes)[: len(todo)]
+            self.archive.add(members[: len(todo)], selection_fitness(self.scores[todo], self.ea), cells)
         self.env_steps += ev.env_steps
         if ev.transitions is not None:
             self.store(ev.transitions)
@@ -334,6 +346,7 @@ class MERL:
             "model": bytes_tensor(model_zip.getvalue()),
             "replay_buffer": self.model.replay_buffer.state_dict() if replay_buffer else None,
             "migrant_index": self.migrant_index,
+            "archive": self.archive.state_dict() if self.archive is not None else None,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
                          "merl": dataclasses.asdict(self.config),
                          "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
@@ -395,6 +408,8 @@ class MERL:
         )
         self.migrant_index = ckpt.get("migrant_index", self._format_1_migrant_index())
         self.new_transitions = ckpt.get("new_transitions", 0)
+        if self.archive is not None and ckpt.get("archive") is not None:
+            self.archive.load_state_dict(ckpt["archive"])
         self.generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
         set_numpy_rng_state(ckpt["numpy_rng"])  # SB3 draws from NumPy's global generator
