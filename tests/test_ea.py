@@ -418,3 +418,24 @@ def test_archive_parents_are_drawn_for_the_configured_share_of_children():
     assert bool(from_stone[:20].all()) and not bool(from_stone[20:].any())
     assert bool((seen["fb"][:20] == 0.0).all())  # with the stone's own fitness
     assert len(parents) == 40 + 20  # the archive's parents are no population members
+
+
+def test_a_followed_point_makes_the_nearest_task_chain_a_homing_plan():
+    """homing_vector(follow=...) on random_nearest: tips follow their own nearest open task, relays
+    half of their tip's; the greedy team plays the scripted nearest-task chain, move for move."""
+    from erl_sb3.dqn.homing import observed_points
+    from erl_sb3.sim.scripted import NearestTaskChainPolicy, run_policy
+
+    scenario = make_scenario("random_nearest")
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100,
+                         policy_kwargs={"net_arch": [], "heading": True})  # fmt: skip
+    points = observed_points(scenario)  # after positions, alive flags and task flags: tasks, then nearest
+    assert points == [3 * 4 + 4 + 2 * j for j in range(8)]
+    nearest = points[4:]
+    follow = {i: (nearest[i - i % 2], 1.0 if i % 2 == 0 else 0.5) for i in range(4)}
+    plan = homing_vector(model, torch.zeros(4, 2), follow=follow)
+    sim = MOPBSSimulator(scenario)
+    tasks = sim.reset(50, seed=3).tasks
+    ev = PopulationEvaluator(sim, model.q_net).evaluate(plan[None], 50, gen(), tasks=tasks)
+    final, _ = run_policy(sim, NearestTaskChainPolicy(sim), 50, seed=3)
+    assert torch.equal(ev.episode_fitness[0], sim.global_reward(final))

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from erl_sb3.dqn import MultiHeadDQN
-from erl_sb3.dqn.homing import HomingError, homing_vector, random_homing
+from erl_sb3.dqn.homing import HomingError, homing_vector, observed_points, random_homing
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
@@ -161,7 +161,7 @@ class MERL:
             return initial_population(self.model, k)
         try:
             reach = self.scenario.task_reach / self.scenario.obs_scale
-            return random_homing(self.model, k, reach, self.generator)
+            return random_homing(self.model, k, reach, self.generator, observed_points(self.scenario))
         except HomingError as e:
             raise HomingError(
                 f"ea.init=homing cannot build this network: {e} (or use ea.init=default)"
