@@ -242,13 +242,7 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
         saved = Path(cfg["resume"]) / "config.yaml"
         if not saved.exists():
             raise ConfigError(f"resume={cfg['resume']!r}: no config.yaml there, so it is not a run directory")
-        resumed = _moved_keys(yaml.safe_load(saved.read_text()))
-        # Keys added to erl_sb3 since the run was made take today's defaults.
-        for key, value in compose([]).items():
-            if key not in resumed:
-                resumed[key] = value
-            elif key in ("ea", "merl", "dqn", "rl_only"):
-                resumed[key] = {**value, **resumed[key]}
+        resumed = _with_new_keys(_moved_keys(yaml.safe_load(saved.read_text())))
         given = {item.split("=", 1)[0].lstrip("+~") for item in argv}
         changeable = given & RESUME_KEYS
         if any(item.startswith("config=") for item in argv):
@@ -258,6 +252,25 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
             resumed[key] = cfg[key]
         cfg = resumed
     return cfg
+
+
+#: The sections whose keys added since a run was made take the Python default, which keeps the
+#: run's behaviour as it was (an EA or MERL option is added off); today's train.yaml may differ.
+NEUTRAL = {"ea": EAConfig, "merl": MERLConfig}
+
+
+def _with_new_keys(run: dict[str, Any]) -> dict[str, Any]:
+    """A saved run config with every key added to erl_sb3 since it was made: an ``ea`` or ``merl``
+    key at its neutral Python default (:data:`NEUTRAL`), any other at today's default."""
+    for key, value in compose([]).items():
+        if key not in run:
+            run[key] = value
+        elif key in NEUTRAL:
+            neutral = {f.name: f.default for f in dataclasses.fields(NEUTRAL[key])}
+            run[key] = {**value, **{k: v for k, v in neutral.items() if k in value}, **run[key]}
+        elif key in ("dqn", "rl_only"):
+            run[key] = {**value, **run[key]}
+    return run
 
 
 def _moved_keys(run: dict[str, Any]) -> dict[str, Any]:
