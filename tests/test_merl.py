@@ -383,3 +383,12 @@ def test_a_run_with_the_map_elites_archive_resumes_exactly(tmp_path):
     state = whole.archive.state_dict()
     best = float(selection_fitness(whole.best_scores[None], whole.ea)[0])
     assert float(state["objective"].max()) == pytest.approx(best)  # the best ever sits in its cell
+
+
+@pytest.mark.parametrize("init", ["default", "homing"])
+def test_the_hold_control_holds_whatever_the_first_population(init):
+    merl = small_merl(reward="none", ea={"hold_position": 2, "init": init})
+    merl.evaluate_population()
+    assert merl.scores[:2, 0].tolist() == [4.0, 4.0]  # every robot connected, no task: G = n_agents
+    assert merl.scores[:2, 1].tolist() == [0.0, 0.0]
+    assert not torch.equal(merl.population[2], merl.population[0])

@@ -60,14 +60,7 @@ def homing_vector(
     with torch.no_grad():
         for p in q.parameters():
             p.zero_()
-        if layers:
-            width = layers[0].out_features
-            for i in range(n):
-                for d in range(2):
-                    for col, sign in columns(i, d):
-                        layers[0].weight[col, 3 * i + d] = sign
-            for layer in layers[1:]:
-                layer.weight.copy_(torch.eye(width))
+        _pass_positions(layers, n, columns)
         # What a head outputs for a heading h: the 8 move values, or h itself (heading heads); a
         # dueling head's last output, V, stays 0.
         moves = torch.eye(2) if q.heading else action_directions().float()
@@ -85,6 +78,18 @@ def homing_vector(
                 column, w = follow[i]
                 lin.weight[:m, column : column + 2] += w * moves
     return model.parameters_to_vector()
+
+
+def _pass_positions(layers: list[torch.nn.Linear], n: int, columns) -> None:  # noqa: ANN001
+    """Set a trunk (if any) to carry every agent's position through as ReLU pairs."""
+    if not layers:
+        return
+    for i in range(n):
+        for d in range(2):
+            for col, sign in columns(i, d):
+                layers[0].weight[col, 3 * i + d] = sign
+    for layer in layers[1:]:
+        layer.weight.copy_(torch.eye(layers[0].out_features))
 
 
 def observed_points(scenario: Scenario) -> list[int]:

@@ -31,9 +31,7 @@ class EAConfig:
     episodes: int = 1
     elites: int = 1
     tournament_size: int = 3
-    crossover: str = (
-        "rows"  # the unit a child takes from one parent: rows (SSNE) or heads (whole agent policies)
-    )
+    crossover: str = "rows"  # what a child takes from one parent: rows (SSNE) or heads (whole agents)
     crossover_prob: float = 1.0
     archive_share: float = 0.0  # children whose second parent is a MAP-Elites archive elite (0: no archive)
     mutation_prob: float = 0.9

@@ -139,9 +139,6 @@ class MERL:
         self.generator = torch.Generator().manual_seed(self.seed)
         k = self.ea.population_size
         self.population = self._initial_population(k).to(self.device)
-        if self.ea.hold_position:
-            base = torch.zeros(self.scenario.n_agents, 2)  # observation units: relative to the base
-            self.population[: self.ea.hold_position] = homing_vector(model, base).to(self.device)
         self.scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks done, agents alive, reach
         # The best member ever (by selection fitness) and its scores; none yet: G = -inf, reach 0.
         self.best_vector = self.population[0].clone()
@@ -156,16 +153,22 @@ class MERL:
 
     def _initial_population(self, k: int) -> torch.Tensor:
         """The first population ``ea.init`` names: fresh networks, or random plans (every agent
-        homing on a random point within the tasks' reach)."""
+        homing on a random point within the tasks' reach); its first ``ea.hold_position`` members
+        then hold position at the base (the control)."""
         if self.ea.init == "default":
-            return initial_population(self.model, k)
-        try:
-            reach = self.scenario.task_reach / self.scenario.obs_scale
-            return random_homing(self.model, k, reach, self.generator, observed_points(self.scenario))
-        except HomingError as e:
-            raise HomingError(
-                f"ea.init=homing cannot build this network: {e} (or use ea.init=default)"
-            ) from e
+            pop = initial_population(self.model, k)
+        else:
+            try:
+                reach = self.scenario.task_reach / self.scenario.obs_scale
+                pop = random_homing(self.model, k, reach, self.generator, observed_points(self.scenario))
+            except HomingError as e:
+                raise HomingError(
+                    f"ea.init=homing cannot build this network: {e} (or use ea.init=default)"
+                ) from e
+        if self.ea.hold_position:
+            base = torch.zeros(self.scenario.n_agents, 2)  # observation units: relative to the base
+            pop[: self.ea.hold_position] = homing_vector(self.model, base)
+        return pop
 
     # --- the loop ------------------------------------------------------------------------------
     def learn(
