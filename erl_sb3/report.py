@@ -398,6 +398,18 @@ def comparison_table(
     return rows
 
 
+def reach_table(runs: Runs, g: float) -> list[dict[str, Any]]:
+    """Per method: how many runs reached G = ``g``, and the median wall seconds and env steps at
+    which their best G first did (inf for a run that never did)."""
+    rows = []
+    for method, seeds in runs.items():
+        seconds = np.array([steps_to_reach(r, g, "wall_time") for r in seeds.values()])
+        steps = np.array([steps_to_reach(r, g) for r in seeds.values()])
+        rows.append({"method": method, "runs": len(seeds), "runs_reaching": int(np.isfinite(seconds).sum()),
+                     "median_seconds": float(np.median(seconds)), "median_env_steps": float(np.median(steps))})  # fmt: skip
+    return rows
+
+
 def steps_to_baseline(runs: Runs, baseline: str) -> list[dict[str, Any]]:
     """Per method, paired with the baseline's run of the same seed: the env steps it took to reach
     that run's final best G, as a share of what the baseline spent (inf: never). Its median is a
@@ -530,6 +542,12 @@ def summary(
     if primary is not None:
         lines += _primary_section(runs, primary, baseline, heldout_values, out)
     lines += _exploratory_section(runs, baseline, primary, heldout_values, out)
+    if primary is not None and primary["metric"] == "seconds_to_g":
+        goal = reach_table(runs, primary["g"])
+        _write_table(goal, out / "reach_goal", f"wall seconds and env steps to reach G = {primary['g']:g}")
+        lines += [f"## Wall seconds and env steps to reach G = {primary['g']:g}", "",
+                  "Medians over each method's runs (inf: more than half never reached it).", "",
+                  *_markdown(goal), ""]  # fmt: skip
     budgets = budget_table(runs, budgets_of(runs, primary))
     _write_table(budgets, out / "budgets", "best G within each env-step budget")
     lines += ["## Best G within each env-step budget", "", *_markdown(budgets), ""]

@@ -12,7 +12,7 @@ from scipy import stats
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
 from erl_sb3.merl.callbacks import METRICS
-from erl_sb3.report import compare, load_runs, report, run_metric, step_grid_curves, summary
+from erl_sb3.report import compare, load_runs, reach_table, report, run_metric, step_grid_curves, summary
 from erl_sb3.stats import (
     holm,
     mannwhitney_p,
@@ -100,6 +100,15 @@ def test_seconds_to_g_is_the_wall_time_a_run_first_reached_the_goal():
     assert row["p_improvement"] == pytest.approx(7 / 9)  # 1 and 2 beat all three; inf ties two infs
     assert row["median"] == 2.0 and row["baseline_median"] == math.inf
     assert row["p"] == pytest.approx(stats.mannwhitneyu(faster, slower, alternative="less").pvalue)
+    never = [{"wall_time": "9", "env_steps": "90", "best_fitness": "3"}]
+    (table,) = reach_table({"m": {0: r, 1: r, 2: never}}, 8)
+    assert table == {
+        "method": "m",
+        "runs": 3,
+        "runs_reaching": 2,
+        "median_seconds": 1.5,
+        "median_env_steps": 1.0,
+    }
 
 
 def test_primary_parsing_fills_defaults_and_refuses_bad_values():

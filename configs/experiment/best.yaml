@@ -9,7 +9,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {}
+train: {ea.init: default, dqn.heading: false}
 methods:
   ea_only: {reward: none}
   merl_l1: {reward: l1}

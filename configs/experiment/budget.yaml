@@ -10,7 +10,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {ea.population_size: 100, ea.elites: 5}
+train: {ea.population_size: 100, ea.elites: 5, ea.init: default, dqn.heading: false}
 methods:
   # EA-only at the population that did best at this budget on seeds 100-104 (G within 5e5 env steps:
   # population 50: 4.4, 100: 4.4, 200: 5.6, 400: 4.8), with as many evaluations as the MERL arms.

@@ -11,7 +11,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {ea.population_size: 200, ea.elites: 10}
+train: {ea.population_size: 200, ea.elites: 10, ea.init: default, dqn.heading: false}
 methods:
   ea_only: {reward: none}  # as in experiment=budget: population 200, 10 elites, 50 generations
   merl_critic: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}

@@ -11,7 +11,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {scenario: current, ea.population_size: 100, ea.elites: 5}
+train: {scenario: current, ea.population_size: 100, ea.elites: 5, ea.init: default, dqn.heading: false}
 methods:
   ea_only: {reward: none, ea.population_size: 200, ea.elites: 10, generations: 50}
   ea_only_hold: {reward: none, ea.population_size: 200, ea.elites: 10, generations: 50, ea.hold_position: 1}  # control (G = 4 at once)

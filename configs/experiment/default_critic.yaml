@@ -12,7 +12,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {}
+train: {ea.init: default, dqn.heading: false}
 methods:
   ea_only: {reward: none}
   merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.005, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter, merl.variation_share: 0.05}

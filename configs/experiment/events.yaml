@@ -10,7 +10,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {ea.population_size: 100, ea.elites: 5}
+train: {ea.population_size: 100, ea.elites: 5, ea.init: default, dqn.heading: false}
 methods:
   ea_only: {reward: none, ea.population_size: 200, ea.elites: 10, generations: 50}  # as in experiment=budget
   merl_events: {reward: events}

@@ -9,6 +9,7 @@ runs_dir: runs
 progress: true
 baseline: ea_only
 train:                    # the best held-out setting measured (docs/results.md, Z6/Z7)
+  ea.init: default
   scenario: random_nearest  # scenario=random plus each agent's nearest open task observed
   dqn.heading: true
   ea.population_size: 1000

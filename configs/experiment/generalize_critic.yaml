@@ -15,6 +15,7 @@ runs_dir: runs
 progress: true
 baseline: ea_only
 train:                    # as in experiment=generalize
+  ea.init: default
   scenario: random_nearest
   dqn.heading: true
   ea.population_size: 1000

@@ -11,6 +11,8 @@ runs_dir: runs
 progress: true
 baseline: ea_only         # the report's reference for % change and Welch's t-test
 train:                    # train overrides shared by every method: the paper's settings
+  ea.init: default
+  dqn.heading: false
   scenario: paper
   ea.population_size: 10
   ea.elites: 1

@@ -12,6 +12,8 @@ runs_dir: runs
 progress: true
 baseline: ea_only
 train:                    # the paper's settings, as in experiment=paper
+  ea.init: default
+  dqn.heading: false
   scenario: paper
   ea.population_size: 10
   ea.elites: 1

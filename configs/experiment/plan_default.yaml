@@ -15,7 +15,7 @@ progress: true
 baseline: ea_only
 train: {max_seconds: 300, stop_at_g: 8, threads: 1}
 methods:
-  ea_only: {reward: none}
+  ea_only: {reward: none, ea.init: default, dqn.heading: false}   # the first population and heads of the train defaults when this was declared
   best: {learner: plan, reward: none}
   plan_l1: {learner: plan, reward: l1}   # exploratory: the RL half on top of the plan start
 primary:                  # the pre-registered test against the baseline

@@ -15,7 +15,7 @@ progress: true
 baseline: ea_only
 train: {scenario: random_nearest, dqn.heading: true, ea.population_size: 1000, ea.elites: 50, ea.episodes: 10, ea.reevaluate: true, max_seconds: 300, threads: 1, checkpoint_every: 100}
 methods:
-  ea_only: {reward: none}
+  ea_only: {reward: none, ea.init: default}   # the first population of the train defaults when this was declared
   best: {learner: plan, reward: none}
 primary:                  # the pre-registered test against the baseline
   metric: heldout         # mean G of the best policy on the held-out scenarios

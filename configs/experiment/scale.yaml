@@ -10,7 +10,7 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {scenario: scale, ea.population_size: 100, ea.elites: 5}
+train: {scenario: scale, ea.population_size: 100, ea.elites: 5, ea.init: default, dqn.heading: false}
 methods:
   ea_only: {reward: none}
   ea_only_hold: {reward: none, ea.hold_position: 1}   # control: one initial member holds position at the base (G = 8 at once)
