@@ -1,7 +1,7 @@
 # MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>; preset: learner=<configs/learner/*>.
 reward: l1
 scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
-learner: null         # a preset of the merl/dqn learner keys below, set before key=value overrides: critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values: the paper's Algorithm 1 learner)
+learner: null         # a preset of the ea/merl/dqn keys below, set before key=value overrides: plan (configs/learner/plan.yaml: random plans as the first population, the best measured method, which these defaults already are), critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values)
 algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
@@ -35,7 +35,7 @@ ea:
   epsilon: 0.0              # per-agent random-action probability in EA rollouts
   reevaluate: false         # re-evaluate the elites every generation too (random scenarios: no lucky elites)
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
-  init: default             # the first population: default (PyTorch's layer init) or homing (random plans: each agent homes on its own random point within the tasks' reach)
+  init: homing              # the first population: homing (random plans: each agent homes on its own random point within the tasks' reach, or follows an observed task; measured best, docs/results_pages/plan.md) or default (PyTorch's layer init)
   hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
   evaluator: local          # local: one batched simulation in this process; ray: greedy evaluations sharded over Ray actors (RAY_ADDRESS, or a `ray start` cluster on this machine), the same G seed for seed
   actors: 2                 # evaluator=ray: actors, one CPU and one simulator each
@@ -54,7 +54,7 @@ merl:                       # how the learner joins the EA, and the critic-guide
 dqn:
   net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])
   head_arch: []
-  heading: false            # heads output a 2-D heading; action values are its projections on the 8 moves
+  heading: true             # heads output a 2-D heading; action values are its projections on the 8 moves (homing on a point is then a linear head)
   learning_rate: 0.0001
   gamma: 0.9
   batch_size: 256

@@ -5,7 +5,7 @@
 the line) replaces it with a whole resolved config. Its group keys (``reward``, ``scenario``) name
 an option file ``configs/<group>/<option>.yaml`` whose mapping replaces them. A preset key
 (``learner``) names an option file whose keys (any but group and preset keys; ``learner=critic``
-sets ``merl.*`` and ``dqn.*`` ones) are set over the base's values,
+sets ``merl.*``, ``dqn.*`` and ``ea.init`` ones) are set over the base's values,
 before the command line's ``a.b=value`` overrides; a ``config=<file>`` has its presets applied
 already, so only a preset given on the command line is applied over it. Values and files are
 parsed by OmegaConf (YAML 1.2 numbers: ``3e-4`` is a float), and ``${a.b}`` interpolations are

@@ -322,14 +322,15 @@ def plot_step_curves(
     runs: Runs, out: Path, title: str, references: dict[str, float] | None = None, column: str = "env_steps"
 ) -> None:
     """Best G against env steps (or, with ``column="wall_time"``, wall seconds): each seed (thin),
-    the mean over seeds and its bootstrap 95% band. A method's grid spans the costs where every one
-    of its seeds has a result (from the costliest first generation to the shortest run's end), so
-    every point averages every seed."""
+    the mean over seeds and its bootstrap 95% band. A method's grid spans the costs from its
+    costliest first generation, where every seed has a result, to its longest run's end; a run that
+    ended sooner (its goal reached, its generations done) keeps its final G, as the budget metrics
+    count it, so every point averages every seed."""
     fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
     _reference_lines(ax, references or {})
     for method, seeds in runs.items():
         start = max(float(r[0][column]) for r in seeds.values())
-        end = min(float(r[-1][column]) for r in seeds.values())
+        end = max(float(r[-1][column]) for r in seeds.values())
         grid = np.linspace(start, max(start, end), GRID_POINTS)
         values = step_grid_curves(seeds, grid, column)
         (line,) = ax.plot(grid, values.mean(0), label=f"{method} (n={len(values)})")

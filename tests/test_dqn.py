@@ -262,7 +262,9 @@ def test_the_readme_dqn_example_is_the_rl_only_baseline(doc_blocks):
     namespace = {}
     exec(compile(example.split("model.learn")[0], "multihead_dqn.md", "exec"), namespace)
     ours = namespace["model"]
-    cfg = compose(["algorithm=dqn", "reward=l2", "scenario=paper", "dqn.net_arch=[64,64]"])
+    cfg = compose(
+        ["algorithm=dqn", "reward=l2", "scenario=paper", "dqn.net_arch=[64,64]", "dqn.heading=false"]
+    )
     theirs = make_dqn(cfg, make_scenario("paper"), make_reward("l2"), "cpu")
     keys = ["learning_rate", "gamma", "batch_size", "buffer_size", "learning_starts", "train_freq",
             "gradient_steps", "target_update_interval", "max_grad_norm", "exploration_fraction",

@@ -30,7 +30,7 @@ from erl_sb3.utils.config_files import config_dir
 from erl_sb3.utils.io import read_metrics
 
 TINY = {"ea.population_size": 4, "ea.elites": 1, "dqn.gradient_steps": 5, "dqn.buffer_size": 10000, "dqn.batch_size": 32,
-        "dqn.net_arch": [8], "scenario.horizon": 20}  # fmt: skip
+        "dqn.net_arch": [8], "scenario.horizon": 20, "ea.init": "default"}  # fmt: skip
 METHODS = "methods={ea_only: {reward: none}, merl_l1: {reward: l1}}"
 
 

@@ -15,7 +15,7 @@ from erl_sb3.train import main, run_directory
 from erl_sb3.utils.io import read_metrics
 
 TINY = [
-    "scenario=paper", "scenario.horizon=20", "ea.population_size=4", "ea.elites=1", "dqn.net_arch=[8]",
+    "scenario=paper", "scenario.horizon=20", "ea.population_size=4", "ea.elites=1", "dqn.net_arch=[8]", "ea.init=default",
     "dqn.buffer_size=2000", "dqn.gradient_steps=2", "dqn.batch_size=16", "progress=false", "reward=l1",
 ]  # fmt: skip
 

@@ -21,7 +21,7 @@ WALL = {"generation_seconds", "wall_time"}
 RECORDED = [
     "scenario=paper", "ea.population_size=6", "ea.elites=1", "dqn.buffer_size=20000", "dqn.gradient_steps=10",
     "dqn.batch_size=32", "dqn.net_arch=[16]", "scenario.horizon=30", "progress=false", "checkpoint_every=2",
-    "generations=5", "seed=3",
+    "generations=5", "seed=3", "ea.init=default", "dqn.heading=false",  # the train defaults then
 ]  # fmt: skip
 RECORDED_RUNS = {
     "clone_l2": ["reward=l2", "merl.rl_learner=clone", "ea.reach_bonus=0.5"],

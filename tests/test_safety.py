@@ -21,7 +21,7 @@ from erl_sb3.merl.checkpoint import bytes_tensor
 from erl_sb3.report import main as report_main
 from erl_sb3.train import main as train_main
 
-TINY = ["scenario=paper", "scenario.horizon=20", "ea.population_size=4", "ea.elites=1", "dqn.net_arch=[8]",
+TINY = ["scenario=paper", "scenario.horizon=20", "ea.population_size=4", "ea.elites=1", "dqn.net_arch=[8]", "ea.init=default",
         "dqn.buffer_size=2000", "dqn.gradient_steps=2", "dqn.batch_size=16", "progress=false"]  # fmt: skip
 
 

@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from erl_sb3 import MultiHeadDQN
+from erl_sb3.config import compose
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.train import main, parse_cli, train
 
@@ -425,3 +427,17 @@ def test_homing_start_needs_linear_heads_and_says_so(tmp_path, capsys):
         "ea.init=homing cannot build this network: homing_vector needs linear heads"
         in capsys.readouterr().err
     )
+
+
+def test_a_run_from_before_a_new_ea_key_resumes_with_that_option_off(tmp_path):
+    """train.yaml now starts from random plans (ea.init=homing); a run whose config predates the
+    key ran from PyTorch's init, and resumes so (the option's neutral Python default)."""
+    straight = metrics(run(tmp_path, "straight", "generations=3", "reward=none", "ea.init=default"))
+    run_dir = run(tmp_path, "old", "generations=2", "reward=none", "ea.init=default")
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    del saved["ea"]["init"], saved["ea"]["crossover"], saved["ea"]["archive_share"]
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(saved))
+    assert compose([])["ea"]["init"] == "homing"
+    train(parse_cli([f"resume={run_dir}", "generations=3"]))
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["ea"]["init"] == "default"
+    assert metrics(run_dir) == straight

@@ -19,7 +19,8 @@ from erl_sb3.tune import load_space, main, run_score, run_study
 from erl_sb3.utils.io import read_metrics
 
 TINY = ["generations=2", "ea.population_size=4", "ea.elites=1", "dqn.gradient_steps=5", "dqn.buffer_size=10000",
-        "dqn.batch_size=32", "dqn.net_arch=[8]", "scenario.horizon=20", "progress=false"]  # fmt: skip
+        "dqn.batch_size=32", "dqn.net_arch=[8]", "ea.init=default", "dqn.heading=false", "scenario.horizon=20",
+        "progress=false"]  # fmt: skip
 
 
 def states(study):

@@ -6,6 +6,10 @@
 #   python -m erl_sb3.train learner=critic reward=events
 # At populations of 100-200 (experiment=critic, scale_critic) the same hybrid used
 # dqn.replay_ratio=0.1 and merl.variation_share=0.5. Measured in docs/results_pages/hybrid.md.
+# It was measured from PyTorch's layer init with plain heads, which it keeps (the train defaults now
+# start from random plans with heading heads).
+ea:
+  init: default
 merl:
   rl_learner: persistent
   rl_slot: worst
@@ -13,6 +17,7 @@ merl:
   variation: qfilter
   variation_share: 0.05
 dqn:
+  heading: false
   replay_ratio: 0.005
   dueling: true
   double_q: true

@@ -110,9 +110,12 @@ def random_homing(
     drawn uniformly from the disc of ``radius`` (observation units) around the base. Where the
     observation holds ``points`` (:func:`observed_points`), each agent instead follows, with
     probability 1/2, a random fraction in [0, 1] of a random one of them (a task, a nearest open
-    task: its own or a teammate's). None of this reads where the tasks are; the EA moves the points
-    and fractions and grows the other weights."""
+    task: its own or a teammate's), where the heads read the observation directly (no trunk: a
+    trunk passes only the positions through). None of this reads where the tasks are; the EA moves
+    the points and fractions and grows the other weights."""
     n = len(model.q_net.heads)
+    if any(isinstance(m, torch.nn.Linear) for m in model.q_net.trunk):
+        points = None
     r = radius * torch.rand(k, n, generator=generator).sqrt()
     angle = 2 * torch.pi * torch.rand(k, n, generator=generator)
     targets = torch.stack([r * angle.cos(), r * angle.sin()], -1)
