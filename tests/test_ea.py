@@ -439,3 +439,19 @@ def test_a_followed_point_makes_the_nearest_task_chain_a_homing_plan():
     ev = PopulationEvaluator(sim, model.q_net).evaluate(plan[None], 50, gen(), tasks=tasks)
     final, _ = run_policy(sim, NearestTaskChainPolicy(sim), 50, seed=3)
     assert torch.equal(ev.episode_fitness[0], sim.global_reward(final))
+
+
+@pytest.mark.parametrize("heading", [True, False])
+def test_the_batched_random_plans_are_homing_vectors_one_by_one(heading):
+    """plan_vectors builds every plan at once: the same vectors as homing_vector, plan by plan."""
+    from erl_sb3.dqn.homing import observed_points, plan_vectors, random_plans
+
+    scenario = make_scenario("random_nearest")
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100,
+                         policy_kwargs={"net_arch": [], "heading": heading})  # fmt: skip
+    plans = random_plans(40, 4, 1.2, gen(), observed_points(scenario))
+    assert 0 < int((plans.column >= 0).sum()) < 160  # some agents follow a point, some do not
+    batched = plan_vectors(model, plans)
+    for m in range(40):
+        follow = {i: (int(c), float(plans.share[m, i])) for i, c in enumerate(plans.column[m]) if c >= 0}
+        assert torch.equal(batched[m], homing_vector(model, plans.targets[m], follow=follow))

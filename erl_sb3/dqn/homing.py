@@ -4,6 +4,8 @@ random-plan start (``ea.init=homing``)."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 
 from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
@@ -96,36 +98,73 @@ def observed_points(scenario: Scenario) -> list[int]:
     """The first column of each (x, y) point the observation holds besides the agents' own
     positions: the tasks' positions (``obs_task_positions``) and each agent's nearest open task
     (``obs_nearest_task``), relative to the base in observation units, like the targets."""
-    s, n, k = scenario, scenario.n_agents, scenario.n_tasks
-    start = 3 * n + k * s.obs_task_flags
-    tasks = [start + 2 * j for j in range(k)] if s.obs_task_positions else []
-    start += 2 * k * s.obs_task_positions
-    return tasks + ([start + 2 * j for j in range(n)] if s.obs_nearest_task else [])
+    s, columns = scenario, scenario.obs_columns
+    tasks = [columns["task_positions"] + 2 * j for j in range(s.n_tasks)] if s.obs_task_positions else []
+    return tasks + (
+        [columns["nearest_task"] + 2 * j for j in range(s.n_agents)] if s.obs_nearest_task else []
+    )
+
+
+class Plans(NamedTuple):
+    """k random plans of n agents: each agent's fixed target (k, n, 2; observation units) and the
+    observed point it follows (``column`` (k, n), -1 for none) with its fraction ``share`` (k, n)."""
+
+    targets: torch.Tensor
+    column: torch.Tensor
+    share: torch.Tensor
+
+
+def random_plans(
+    k: int, n: int, radius: float, generator: torch.Generator, points: list[int] | None
+) -> Plans:
+    """Every agent homes on its own point drawn uniformly from the disc of ``radius`` around the
+    base; where the observation holds ``points`` (:func:`observed_points`), each agent instead
+    follows, with probability 1/2, a random fraction in [0, 1] of a random one of them (a task, a
+    nearest open task: its own or a teammate's). None of this reads where the tasks are."""
+    r = radius * torch.rand(k, n, generator=generator).sqrt()
+    angle = 2 * torch.pi * torch.rand(k, n, generator=generator)
+    targets = torch.stack([r * angle.cos(), r * angle.sin()], -1)
+    if not points:
+        return Plans(targets, torch.full((k, n), -1), torch.zeros(k, n))
+    follows = torch.rand(k, n, generator=generator) < 0.5
+    which = torch.randint(len(points), (k, n), generator=generator)
+    share = torch.rand(k, n, generator=generator)
+    column = torch.where(follows, torch.tensor(points)[which], -1)
+    return Plans(torch.where(follows[..., None], 0.0, targets), column, torch.where(follows, share, 0.0))
+
+
+def plan_vectors(model: MultiHeadDQN, plans: Plans) -> torch.Tensor:
+    """(k, D) the parameter vectors :func:`homing_vector` builds for each plan (its targets, and
+    ``follow`` where a column is set), all at once: the plans differ only in the heads' biases (the
+    targets) and in two weight columns per follower (the followed point)."""
+    q = model.q_net
+    _trunk_layers(q, bool((plans.column >= 0).any()))  # a followed point needs the heads on the observation
+    base = homing_vector(model, torch.zeros(len(q.heads), 2))
+    offsets, at = {}, 0
+    for p in q.parameters():
+        offsets[id(p)], at = at, at + p.numel()
+    moves = torch.eye(2) if q.heading else action_directions().float()
+    m = len(moves)
+    pop = base.expand(len(plans.targets), -1).clone()
+    for i, head in enumerate(q.heads):
+        lin = head[0]
+        pop[:, offsets[id(lin.bias)] + torch.arange(m)] = plans.targets[:, i] @ moves.T
+        rows = offsets[id(lin.weight)] + torch.arange(m)[:, None] * lin.in_features  # (m, 1)
+        for column in plans.column[:, i].unique().tolist():
+            if column >= 0:
+                members = (plans.column[:, i] == column).nonzero().squeeze(1)
+                slots = (rows + column + torch.arange(2)).flatten()  # weight[:m, column : column + 2]
+                pop[members[:, None], slots] = (plans.share[members, i, None, None] * moves).flatten(1)
+    return pop
 
 
 def random_homing(
     model: MultiHeadDQN, k: int, radius: float, generator: torch.Generator, points: list[int] | None = None
 ) -> torch.Tensor:
-    """(k, D) random plans in the network's own terms: in each, every agent homes on its own point
-    drawn uniformly from the disc of ``radius`` (observation units) around the base. Where the
-    observation holds ``points`` (:func:`observed_points`), each agent instead follows, with
-    probability 1/2, a random fraction in [0, 1] of a random one of them (a task, a nearest open
-    task: its own or a teammate's), where the heads read the observation directly (no trunk: a
-    trunk passes only the positions through). None of this reads where the tasks are; the EA moves
-    the points and fractions and grows the other weights."""
-    n = len(model.q_net.heads)
+    """(k, D) random plans (:func:`random_plans`) in the network's own terms
+    (:func:`plan_vectors`); the EA moves the points and fractions and grows the other weights.
+    Observed points are followed only where the heads read the observation directly (no trunk: a
+    trunk passes only the positions through)."""
     if any(isinstance(m, torch.nn.Linear) for m in model.q_net.trunk):
         points = None
-    r = radius * torch.rand(k, n, generator=generator).sqrt()
-    angle = 2 * torch.pi * torch.rand(k, n, generator=generator)
-    targets = torch.stack([r * angle.cos(), r * angle.sin()], -1)
-    if not points:
-        return torch.stack([homing_vector(model, t) for t in targets])
-    follows = torch.rand(k, n, generator=generator) < 0.5
-    which = torch.randint(len(points), (k, n), generator=generator)
-    share = torch.rand(k, n, generator=generator)
-    vectors = []
-    for m in range(k):
-        follow = {i: (points[int(which[m, i])], float(share[m, i])) for i in range(n) if follows[m, i]}
-        vectors.append(homing_vector(model, torch.where(follows[m, :, None], 0.0, targets[m]), follow=follow))
-    return torch.stack(vectors)
+    return plan_vectors(model, random_plans(k, len(model.q_net.heads), radius, generator, points))

@@ -63,16 +63,23 @@ class Scenario:
         return self.random_tasks.n_tasks if self.random_tasks is not None else len(self.tasks or ())
 
     @property
+    def obs_columns(self) -> dict[str, int]:
+        """The first column of each part of the observation, in the order
+        :meth:`~erl_sb3.sim.core.MOPBSSimulator.observe` writes them (the agents' x, y and alive
+        flag, agent after agent; then, where observed, the task flags, the task positions, each
+        agent's nearest open task and the remaining time), and ``end``, the observation's size."""
+        n, k = self.n_agents, self.n_tasks
+        widths = {"agents": 3 * n, "task_flags": k * self.obs_task_flags,
+                  "task_positions": 2 * k * self.obs_task_positions,
+                  "nearest_task": 2 * n * self.obs_nearest_task, "time": int(self.obs_time)}  # fmt: skip
+        columns, start = {}, 0
+        for part, width in widths.items():
+            columns[part], start = start, start + width
+        return {**columns, "end": start}
+
+    @property
     def obs_dim(self) -> int:
-        k = self.n_tasks
-        n = self.n_agents
-        return (
-            3 * n
-            + k * self.obs_task_flags
-            + 2 * k * self.obs_task_positions
-            + 2 * n * self.obs_nearest_task
-            + self.obs_time
-        )
+        return self.obs_columns["end"]
 
     @property
     def task_reach(self) -> float:
