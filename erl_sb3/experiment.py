@@ -30,7 +30,7 @@ from erl_sb3.runs import RESUME_KEYS
 from erl_sb3.stats import ALTERNATIVES
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.config_files import config_options, config_path, load_mapping
-from erl_sb3.utils.io import atomic_write_bytes, best_so_far, read_metrics, run_lock
+from erl_sb3.utils.io import STOPS, atomic_write_bytes, best_so_far, budget_spent, read_metrics, run_lock
 from erl_sb3.utils.ray_cluster import connect
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.threads import resolve_threads
@@ -82,9 +82,10 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
 
 PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "g_at_seconds", "seconds_to_g", "heldout")
 PRIMARY_TESTS = ("mannwhitney", "welch")
-#: The primary test's budget keys: {key: (the metric it goes with, its unit)}.
-BUDGETS = {"steps": ("g_at_steps", "env steps"), "seconds": ("g_at_seconds", "wall seconds"),
-           "g": ("seconds_to_g", "G to reach")}  # fmt: skip
+#: The primary test's budget keys: {key: (the metric it goes with, its unit, how a summary says it)}.
+BUDGETS = {"steps": ("g_at_steps", "env steps", "at {:.3g} env steps"),
+           "seconds": ("g_at_seconds", "wall seconds", "within {:.3g} wall seconds"),
+           "g": ("seconds_to_g", "G to reach", "to G = {:g} (inf: never reached)")}  # fmt: skip
 
 
 def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
@@ -107,7 +108,7 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         ("methods", isinstance(p["methods"], list) and p["methods"] and set(p["methods"]) <= set(others),
          f"a non-empty list of methods other than the baseline: {others}"),
     ]  # fmt: skip
-    for key, (metric, unit) in BUDGETS.items():  # each budget goes with its metric, and only with it
+    for key, (metric, unit, _) in BUDGETS.items():  # each budget goes with its metric, and only with it
         value = p[key]
         checks.append((key, (p["metric"] != metric) == (value is None) and (value is None or (
             isinstance(value, int | float) and not isinstance(value, bool) and value > 0)),
@@ -150,7 +151,7 @@ def cell_stops(cfg: dict[str, Any], method: str) -> dict[str, float | None]:
     """A method's wall-time budget and goal (``max_seconds`` and ``stop_at_g``, its own or the
     shared ``train``'s; None where not set), as :func:`run_finished` takes them."""
     settings = _cell_settings(cfg, method)
-    return {key: settings.get(key) for key in ("max_seconds", "stop_at_g")}
+    return {key: settings.get(key) for key in STOPS}
 
 
 def _cell_settings(cfg: dict[str, Any], method: str) -> dict[str, Any]:
@@ -176,17 +177,8 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
             composed = compose(args)
             validate(composed)
             check_threads(cfg, method, composed["threads"])
-            cells.append(
-                Cell(
-                    method,
-                    seed,
-                    args,
-                    str(run_dir),
-                    generations,
-                    composed["max_seconds"],
-                    composed["stop_at_g"],
-                )
-            )
+            stops = {key: composed[key] for key in STOPS}
+            cells.append(Cell(method, seed, args, str(run_dir), generations, **stops))
     return cells
 
 
@@ -220,9 +212,10 @@ def run_finished(
     if not (metrics.exists() and (run_dir / "best_policy.zip").exists()):
         return False
     rows = read_metrics(metrics)
-    spent = max_seconds is not None and bool(rows) and float(rows[-1]["wall_time"]) >= max_seconds
-    reached = stop_at_g is not None and bool(rows) and float(best_so_far(rows)[-1]) >= stop_at_g
-    return len(rows) >= generations or spent or reached
+    if len(rows) >= generations:
+        return True
+    return bool(rows) and budget_spent(float(rows[-1]["wall_time"]), float(best_so_far(rows)[-1]), max_seconds,
+                                       stop_at_g) is not None  # fmt: skip
 
 
 def cell_status(cell: Cell) -> str:

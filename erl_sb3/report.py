@@ -63,7 +63,7 @@ from erl_sb3.utils.io import (
     steps_to_reach,
 )
 
-FIXED_BUDGETS = (1e5, 1e6, 1e7)
+FIXED_BUDGETS = (1e5, 5e5, 1e6, 1e7)  # 5e5: the equal-env-steps budget of the benchmarks
 GRID_POINTS = 200
 #: {method: {seed: its metrics rows}}
 Runs = dict[str, dict[int, list[dict[str, str]]]]
@@ -347,7 +347,7 @@ def plot_step_curves(
 
 
 def budgets_of(runs: Runs, primary: dict[str, Any] | None) -> list[float]:
-    """The budgets the report tabulates: 1e5, 1e6, 1e7 up to the longest run, the pre-registered
+    """The budgets the report tabulates: 1e5, 5e5, 1e6, 1e7 up to the longest run, the pre-registered
     one, and the largest that every run reaches."""
     ends = [final_env_steps(r) for seeds in runs.values() for r in seeds.values()]
     found = {b for b in FIXED_BUDGETS if b <= max(ends)} | {min(ends)}
@@ -460,15 +460,13 @@ def _primary_section(
     """The summary's pre-registered test: what was declared, then its table (also ``primary.csv``)."""
     from erl_sb3.experiment import BUDGETS
 
-    steps, seconds, goal = primary["steps"], primary["seconds"], primary["g"]
-    budget = next((primary[key] for key, (metric, _) in BUDGETS.items() if metric == primary["metric"]), None)
+    key = next((key for key, (metric, *_) in BUDGETS.items() if metric == primary["metric"]), None)
+    budget = primary[key] if key else None
     values = heldout_values if primary["metric"] == "heldout" else per_seed(runs, primary["metric"], budget)
     missing = [m for m in [baseline, *primary["methods"]] if m not in (values or {})]
     lines = ["## Pre-registered test", "",
               f"Declared in the experiment config before the runs: {primary['metric']}"
-              + (f" at {steps:.3g} env steps" if steps else "")
-              + (f" within {seconds:.3g} wall seconds" if seconds else "")
-              + (f" to G = {goal:g} (inf: never reached)" if goal else "")
+              + (" " + BUDGETS[key][2].format(budget) if key else "")
               + f", one {primary['test']} test per method ({primary['alternative']}) against {baseline}, "
               f"Holm-corrected over {len(primary['methods'])} comparisons, alpha {primary['alpha']}.", ""]  # fmt: skip
     if missing:

@@ -42,8 +42,7 @@ from erl_sb3.merl import (
     CheckpointCallback,
     MERLCallback,
     MetricsCallback,
-    StopAtG,
-    StopAtSeconds,
+    StopAtBudget,
     StopOnSignal,
 )
 from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
@@ -62,7 +61,7 @@ from erl_sb3.runs import (
 from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.errors import ReportedError
-from erl_sb3.utils.io import atomic_write_bytes, run_lock
+from erl_sb3.utils.io import STOPS, atomic_write_bytes, budget_spent, run_lock
 from erl_sb3.utils.threads import resolve_threads
 
 
@@ -137,17 +136,16 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
         print(f"{run_dir} has run {ckpt['generation']} generations and generations={cfg['generations']}: "
               f"nothing to do (give generations= above {ckpt['generation']} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
-    if ckpt is not None and cfg["max_seconds"] is not None and ckpt["wall_time"] >= cfg["max_seconds"]:
-        print(f"{run_dir} has run {ckpt['wall_time']:.0f} s and max_seconds={cfg['max_seconds']}: nothing to "
-              f"do (give max_seconds= above {ckpt['wall_time']:.0f} to go on)", file=sys.stderr)  # fmt: skip
-        return run_dir
-    if (
-        ckpt is not None
-        and cfg["stop_at_g"] is not None
-        and float(ckpt["best_scores"][0]) >= cfg["stop_at_g"]
-    ):
-        print(f"{run_dir} has reached G={float(ckpt['best_scores'][0]):g} and stop_at_g={cfg['stop_at_g']}: "
-              "nothing to do", file=sys.stderr)  # fmt: skip
+    spent = None if ckpt is None else budget_spent(ckpt["wall_time"], float(ckpt["best_scores"][0]),
+                                                   cfg["max_seconds"], cfg["stop_at_g"])  # fmt: skip
+    if spent is not None:
+        reached = (
+            f"{ckpt['wall_time']:.0f} s"
+            if spent == "max_seconds"
+            else f"G = {float(ckpt['best_scores'][0]):g}"
+        )
+        print(f"{run_dir} has reached {reached} and {spent}={cfg[spent]}: nothing to do (give {spent}= above "
+              f"{cfg[spent]} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
     fresh = not run_dir.exists()
     print(f"run directory: {run_dir}", flush=True)
@@ -201,13 +199,11 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
         merl.restore(ckpt)
     stop = StopOnSignal()
     files = CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"], cfg["checkpoint"], stop)
-    clock = StopAtSeconds(cfg["max_seconds"] if cfg["max_seconds"] is not None else float("inf"))
-    goal = StopAtG(cfg["stop_at_g"] if cfg["stop_at_g"] is not None else float("inf"))
+    budget = StopAtBudget(cfg["max_seconds"], cfg["stop_at_g"])
     callbacks = [
         MetricsCallback(run_dir, hparams=dotted_items(cfg)),
         CallbackList(callback),
-        clock,
-        goal,
+        budget,
         files,
         stop,
     ]
@@ -216,12 +212,10 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
                    log_interval=cfg["log_interval"] or None)  # fmt: skip
     finally:
         stop.restore()
-    if clock.stopped:
-        print(f"stopped at max_seconds={cfg['max_seconds']} after {merl.num_generations} generations "
-              f"({merl.wall_time:.0f} s): resume={run_dir} max_seconds=<more> goes on", file=sys.stderr)  # fmt: skip
-    if goal.stopped:
-        print(f"stopped at stop_at_g={cfg['stop_at_g']} after {merl.num_generations} generations "
-              f"({merl.wall_time:.0f} s)", file=sys.stderr)  # fmt: skip
+    if budget.stopped:
+        key = budget.stopped
+        print(f"stopped at {key}={cfg[key]} after {merl.num_generations} generations ({merl.wall_time:.0f} s): "
+              f"resume={run_dir} {key}=<more> goes on", file=sys.stderr)  # fmt: skip
     if stop.signal is not None and merl.num_generations < cfg["generations"]:
         raise TrainingStopped(run_dir, merl.num_generations - 1, stop.signal)
     return run_dir
@@ -321,7 +315,7 @@ def validate(cfg: dict[str, Any]) -> None:
     resolve_threads(cfg["threads"])
     for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
         check_integer(key, cfg[key], low)
-    for key, what in (("max_seconds", "a number of seconds > 0"), ("stop_at_g", "a G > 0")):
+    for key, what in zip(STOPS, ("a number of seconds > 0", "a G > 0"), strict=True):
         value = cfg[key]
         if value is not None and (
             isinstance(value, bool) or not isinstance(value, int | float) or not value > 0

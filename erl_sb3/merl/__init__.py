@@ -9,8 +9,7 @@ from erl_sb3.merl.callbacks import (
     MERLCallback,
     MetricsCallback,
     ProgressBarCallback,
-    StopAtG,
-    StopAtSeconds,
+    StopAtBudget,
     StopOnSignal,
 )
 from erl_sb3.merl.config import MERLConfig
@@ -43,8 +42,7 @@ __all__ = [
     "PersistentLearner",
     "ProgressBarCallback",
     "QFilteredCrossover",
-    "StopAtG",
-    "StopAtSeconds",
+    "StopAtBudget",
     "StopOnSignal",
     "Variation",
     "initial_population",

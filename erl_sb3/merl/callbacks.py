@@ -19,7 +19,7 @@ from tqdm import tqdm
 from erl_sb3.config import check_integer
 from erl_sb3.merl.checkpoint import CHECKPOINT
 from erl_sb3.runs import draw_policy, save_policy
-from erl_sb3.utils.io import MetricsCSV
+from erl_sb3.utils.io import MetricsCSV, budget_spent
 from erl_sb3.utils.signals import StopSignals
 
 if TYPE_CHECKING:
@@ -244,31 +244,21 @@ class CheckpointCallback(MERLCallback):
             tqdm.write(f"best G {best:.2f} (drawn episode: G {g:.0f}); run directory: {self.run_dir}")
 
 
-class StopAtSeconds(MERLCallback):
+class StopAtBudget(MERLCallback):
     """Stops a run after the generation at which its wall time (a resumed run's earlier parts
-    included) reaches ``seconds``; the run ends as after a signal, with its checkpoint and best
-    policy written, and a resume with more ``seconds`` goes on exactly."""
+    included) reaches ``max_seconds`` or its best G (the best member ever) reaches ``stop_at_g``;
+    the run ends as after a signal, with its checkpoint and best policy written, and a resume with
+    a larger budget goes on exactly. ``stopped`` names the stop reached (:func:`budget_spent`)."""
 
-    def __init__(self, seconds: float) -> None:
-        self.seconds = seconds
-        self.stopped = False
-
-    def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
-        self.stopped = merl.wall_time >= self.seconds
-        return not self.stopped
-
-
-class StopAtG(MERLCallback):
-    """Stops a run after the generation at which its best G (the best member ever) reaches ``g``,
-    as :class:`StopAtSeconds` stops it."""
-
-    def __init__(self, g: float) -> None:
-        self.g = g
-        self.stopped = False
+    def __init__(self, max_seconds: float | None = None, stop_at_g: float | None = None) -> None:
+        self.max_seconds, self.stop_at_g = max_seconds, stop_at_g
+        self.stopped: str | None = None
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
-        self.stopped = float(merl.best_scores[0]) >= self.g
-        return not self.stopped
+        self.stopped = budget_spent(
+            merl.wall_time, float(merl.best_scores[0]), self.max_seconds, self.stop_at_g
+        )
+        return self.stopped is None
 
 
 class StopOnSignal(MERLCallback):

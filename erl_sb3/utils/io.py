@@ -135,6 +135,23 @@ def steps_to_reach(rows: list[dict[str, str]], g: float, column: str = "env_step
     return float(rows[int(reached.argmax())][column]) if reached.any() else float("inf")
 
 
+#: The train keys that end a run before its generations are done (:func:`budget_spent`).
+STOPS = ("max_seconds", "stop_at_g")
+
+
+def budget_spent(
+    wall_time: float, best_g: float, max_seconds: float | None = None, stop_at_g: float | None = None
+) -> str | None:
+    """The stop a run with this wall time (resumed parts included) and best G has reached:
+    ``"max_seconds"`` (its wall-time budget), ``"stop_at_g"`` (its goal) or None. The one rule that
+    stops a run (``StopAtBudget``), makes its resume a no-op and marks an experiment cell done."""
+    if max_seconds is not None and wall_time >= max_seconds:
+        return "max_seconds"
+    if stop_at_g is not None and best_g >= stop_at_g:
+        return "stop_at_g"
+    return None
+
+
 CURVE_SCORES = {
     "final": lambda curve: curve[-1],  # the best G reached
     "mean": lambda curve: curve.mean(),  # the normalized area under the learning curve
