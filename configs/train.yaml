@@ -41,7 +41,7 @@ ea:
   actors: 2                 # evaluator=ray: actors, one CPU and one simulator each
 merl:                       # how the learner joins the EA, and the critic-guided variation
   rl_every: 1               # every n-th generation the champion is trained by DQN and migrates (0: never)
-  rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); distill: persistent, the migrant is the champion distilled towards it; or module:Class (a Learner)
+  rl_learner: clone         # clone: DQN starts from the champion every generation (paper); persistent: from the first one only (ERL); distill: persistent, the migrant is the champion distilled towards it; portfolio: critics of several discounts and a Monte-Carlo one (portfolio_* below); or module:Class (a Learner)
   rl_slot: child            # child: the RL copy takes a child's slot; worst: it replaces the worst member
   rl_explore: 0             # the learner's own epsilon-greedy rollouts per generation, batched with the population's (data only, counted in env steps)
   rl_explore_epsilon: 0.2   # their per-agent random-action probability
@@ -51,6 +51,9 @@ merl:                       # how the learner joins the EA, and the critic-guide
   distill_lr: 0.01          # step size as a share of each network's RMS weight,
   distill_margin: 0.05      # the target action's required lead as a share of the state's Q spread,
   distill_batch: 256        # stored states the targets are set on
+  portfolio_gammas: [0.9, 0.99, 0.999]  # rl_learner=portfolio (CERL): the TD critics' discounts, trained in one stacked step,
+  portfolio_mc: true        # and a critic of Monte-Carlo returns (each agent's reward over the rest of its complete episode);
+  portfolio_ucb: 1.0        # UCB1 on the G of each critic's migrants picks the one that migrates (exploration weight, in units of G)
 dqn:
   net_arch: []              # trunk layers; [] = linear heads on the observation (the paper: [64, 64])
   head_arch: []

@@ -6,7 +6,8 @@ default, with the train config's ``threads=auto``).
   the process's resident-memory growth while filling it).
 * checkpoint: seconds to save the default config's checkpoint after 3 generations (its replay
   buffer included) and to load it with MERL.load.
-* learner: one TD step of learner=critic (ms), the Q-filtered crossover on 95 children (s), and a
+* learner: one TD step of learner=critic (ms) and one of the portfolio's four stacked critics
+  (merl.rl_learner=portfolio, ms), the Q-filtered crossover on 95 children (s), and a
   critic generation against an EA-only one, at the default population and on scale at population
   100, as ratios measured in one run.
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
@@ -32,6 +33,7 @@ default, with the train config's ``threads=auto``).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import math
 import resource
@@ -511,7 +513,8 @@ def bench_learner(
     threads: Any = None,
 ) -> dict[str, Any]:
     """What the RL half costs, measured in one run: one TD step of ``learner=critic`` at the
-    default configuration (milliseconds, batch ``dqn.batch_size``, the mean of ``td_steps``); the
+    default configuration (milliseconds, batch ``dqn.batch_size``, the mean of ``td_steps``) and one
+    of the critic portfolio's stacked step (``merl.rl_learner=portfolio``'s four critics); the
     Q-filtered crossover on ``children`` children (seconds, ``merl.distill_steps`` steps each); and
     seconds per generation of the hybrid against EA-only (``reward=none``), at the default
     population (``learner=critic reward=events``) and on ``scale`` at population 100 (the
@@ -538,6 +541,7 @@ def bench_learner(
             seconds[name] = (time.perf_counter() - t) / generations
             if name == "default_critic":
                 out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+                out["portfolio_td_step_ms"] = round(1e3 * _portfolio_step_seconds(merl, td_steps), 3)
                 out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
     for where in ("default", "scale"):
         ea, critic = seconds[f"{where}_ea"], seconds[f"{where}_critic"]
@@ -551,6 +555,23 @@ def _td_step_seconds(merl: Any, steps: int) -> float:
     model.train(10, model.batch_size)  # warm-up
     t = time.perf_counter()
     model.train(steps, model.batch_size)
+    return (time.perf_counter() - t) / steps
+
+
+def _portfolio_step_seconds(merl: Any, steps: int) -> float:
+    """One stacked TD step of ``rl_learner=portfolio``'s critics (train.yaml's discounts and the
+    Monte-Carlo critic), started from the run's critic."""
+    from erl_sb3.dqn.td import StackedTD, trainable_parameters
+    from erl_sb3.merl.learners import PortfolioLearner
+
+    model = merl.model
+    gammas, monte_carlo = PortfolioLearner.critics(dataclasses.replace(merl.config, portfolio_mc=True))
+    start = model.parameters_to_vector().expand(len(gammas), -1)
+    trainable = sum(p.numel() for p in trainable_parameters(model))
+    td = StackedTD(model, start, start, trainable, gammas, monte_carlo)
+    td.train(10, model.batch_size)  # warm-up
+    t = time.perf_counter()
+    td.train(steps, model.batch_size)
     return (time.perf_counter() - t) / steps
 
 

@@ -83,5 +83,5 @@ def test_learner_bench_times_the_td_step_qfilter_and_generations():
         "scenario.horizon=20",
     ]
     result = bench_learner(1, td_steps=3, children=2, overrides=small)
-    assert result["td_step_ms"] > 0 and result["qfilter_s"] > 0
+    assert result["td_step_ms"] > 0 and result["portfolio_td_step_ms"] > 0 and result["qfilter_s"] > 0
     assert result["default_ratio"] > 0 and result["scale_ratio"] > 0

@@ -390,3 +390,77 @@ def test_the_fused_train_step_equals_the_step_at_a_time(heads, double_q, train_t
         assert states[0][p].keys() == states[1][q].keys()
         for key in states[0][p]:
             th.testing.assert_close(states[0][p][key], states[1][q][key], rtol=1e-5, atol=1e-7)
+
+
+def fill_with_returns(model, n=500, seed=0):
+    """fill_random, with a known return on every row but a few (nan, as for SB3's own rollouts)."""
+    fill_random(model, n, seed)
+    returns = np.random.default_rng(seed + 1).normal(size=(n, 1, 4)).astype(np.float32)
+    returns[:50, :, 1] = np.nan
+    model.replay_buffer.returns[:n] = returns
+
+
+@pytest.mark.parametrize("double_q", [False, True])
+def test_a_stack_of_critics_trains_each_as_its_own_td_step(double_q):
+    """StackedTD on K critics with their own discounts gives, critic for critic, what K separate
+    DQNs of those discounts give on the same batches (each clipped by its own gradient norm)."""
+    from erl_sb3.dqn.td import StackedTD, trainable_parameters
+
+    kw = dict(policy_kwargs=HEADS["dueling"], double_q=double_q, tau=0.1, target_update_interval=3,
+              learning_rate=3e-3, max_grad_norm=0.5)  # fmt: skip
+    stacked, *alone = make_model(**kw), make_model(gamma=0.9, **kw), make_model(gamma=0.99, **kw)
+    for model in (stacked, *alone):
+        fill_random(model)
+    start = stacked.parameters_to_vector()
+    trainable = sum(p.numel() for p in trainable_parameters(stacked))
+    td = StackedTD(stacked, start.expand(2, -1), start.expand(2, -1), trainable,
+                   th.tensor([0.9, 0.99]), th.tensor([False, False]))  # fmt: skip
+    td.train(10, 32)
+    online, target, state = td.result()
+    td = StackedTD(
+        stacked, online, target, trainable, th.tensor([0.9, 0.99]), th.tensor([False, False]), state
+    )
+    td.train(10, 32)  # and goes on from its saved optimizer state
+    online, target, _ = td.result()
+    for k, model in enumerate(alone):
+        model.train(10, 32)
+        model.train(10, 32)
+        th.testing.assert_close(online[k], model.parameters_to_vector(), rtol=1e-5, atol=1e-6)
+        th.testing.assert_close(
+            target[k], th.nn.utils.parameters_to_vector(model.q_net_target.parameters()), rtol=1e-5, atol=1e-6
+        )
+
+
+def test_a_monte_carlo_critic_regresses_on_the_stored_returns():
+    """Its loss is each head's squared error against the row's return, over rows whose agent was
+    alive and whose return is known; bootstrapped critics beside it are unchanged by it."""
+    from erl_sb3.dqn.td import StackedTD, trainable_parameters
+
+    model = make_model(gamma=0.9, policy_kwargs=HEADS["dueling"])
+    fill_with_returns(model)
+    rng = dict(model.replay_buffer.rng.bit_generator.state)
+    start = model.parameters_to_vector().expand(2, -1)
+    trainable = sum(p.numel() for p in trainable_parameters(model))
+    td = StackedTD(model, start, start, trainable, th.tensor([0.9, 1.0]), th.tensor([False, True]))
+    loss = td.train(1, 64)[0]
+    model.replay_buffer.rng.bit_generator.state = rng
+    data = model.replay_buffer.sample(64)
+    with th.no_grad():
+        q = model.q_net(data.observations).gather(-1, data.actions.unsqueeze(-1)).squeeze(-1)
+        known = data.alive * data.returns.isfinite()
+        mc = ((q - data.returns.nan_to_num()) ** 2 * known).sum(0) / known.sum(0)
+        td_loss = model.head_losses(data)
+    assert bool(data.returns.isnan().any()) and bool(known.sum(0).all())
+    assert float(loss) == pytest.approx(float(mc.sum() + td_loss.sum()), rel=1e-5)
+
+
+def test_the_buffer_keeps_returns_and_loads_a_checkpoint_made_without_them():
+    model = make_model()
+    fill_with_returns(model, n=40)
+    state = model.replay_buffer.state_dict()
+    np.testing.assert_array_equal(state["rows"]["returns"].numpy(), model.replay_buffer.returns[:40])
+    del state["rows"]["returns"]  # as saved before the buffer kept returns
+    other = make_model()
+    other.replay_buffer.load_state_dict(state)
+    assert np.isnan(other.replay_buffer.returns[:40]).all()
+    np.testing.assert_array_equal(other.replay_buffer.rewards[:40], model.replay_buffer.rewards[:40])

@@ -203,6 +203,11 @@ def test_batched_evaluation_gives_every_policy_its_gym_env_score(scenario, net):
     assert t.observations.shape[0] == ev.env_steps
     assert t.rewards.shape == t.alive.shape == t.dones.shape == (ev.env_steps, 4)
     assert torch.all(t.rewards[~t.alive] == 0)
+    # Returns: the first step's rows (every episode's first, 12 x 2) hold their episode's whole reward.
+    torch.testing.assert_close(t.returns[: 12 * 2].sum(0), t.rewards.sum(0))
+    one = PopulationEvaluator(sim, model.q_net, reward).evaluate(pop[3:4], 1, gen(), collect=True).transitions
+    torch.testing.assert_close(one.returns[:-1] - one.returns[1:], one.rewards[:-1])  # rows in time order
+    torch.testing.assert_close(one.returns[-1], one.rewards[-1])
 
 
 def test_a_rate_per_policy_explores_only_those_policies():

@@ -152,7 +152,10 @@ CRITIC = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize(("learner", "options"), [("clone", {}), ("persistent", {}), ("persistent", CRITIC)])
+@pytest.mark.parametrize(
+    ("learner", "options"),
+    [("clone", {}), ("persistent", {}), ("persistent", CRITIC), ("portfolio", CRITIC)],
+)
 def test_save_load_resumes_exactly(tmp_path, learner, options):
     straight = Recorder()
     small_merl(learner=learner, **options).learn(4, callback=straight)
@@ -392,3 +395,40 @@ def test_the_hold_control_holds_whatever_the_first_population(init):
     assert merl.scores[:2, 0].tolist() == [4.0, 4.0]  # every robot connected, no task: G = n_agents
     assert merl.scores[:2, 1].tolist() == [0.0, 0.0]
     assert not torch.equal(merl.population[2], merl.population[0])
+
+
+def test_the_portfolio_trains_every_critic_and_migrates_the_ucb_choice():
+    """Four critics (three discounts and Monte-Carlo targets) start from the first champion and all
+    move; each is tried once in turn, then UCB1 picks; the model holds the chosen critic."""
+    merl = small_merl(learner="portfolio").learn(6)
+    learner = merl.learner
+    assert learner.online.shape == (4, merl.population.shape[1])
+    assert sum(learner.counts) == 6 and min(learner.counts) >= 1
+    assert torch.equal(merl.model.parameters_to_vector(), learner.online[learner.chosen])
+    heads = merl.model.parameters_to_vector().numel() - sum(
+        p.numel() for p in merl.model.q_net.trunk.parameters()
+    )
+    moved = (learner.online[:, -heads:] - learner.online[:, -heads:].mean(0)).abs().amax(1)
+    assert bool((moved > 0).all())  # different discounts and targets: different critics
+    assert learner.choose(0.0) == max(range(4), key=lambda k: learner.sums[k] / learner.counts[k])
+
+
+def test_ucb_tries_each_critic_then_weighs_means_against_counts():
+    from erl_sb3.merl.learners import PortfolioLearner
+
+    learner = PortfolioLearner()
+    learner.counts, learner.sums = [1, 0, 2], [5.0, 0.0, 12.0]
+    assert learner.choose(1.0) == 1  # untried first
+    learner.counts, learner.sums = [1, 10, 10], [5.0, 60.0, 50.0]
+    assert learner.choose(0.0) == 1  # the best mean (6.0)
+    assert learner.choose(1.0) == 0  # 5 + sqrt(2 ln 21) beats 6 + sqrt(2 ln 21 / 10)
+
+
+def test_portfolio_settings_are_checked():
+    with pytest.raises(ValueError, match=r"merl.portfolio_gammas=\[0.9, 1.5\] is invalid: must be a list"):
+        MERLConfig(portfolio_gammas=[0.9, 1.5])
+    with pytest.raises(ValueError, match="no critic left"):
+        MERLConfig(portfolio_gammas=[], portfolio_mc=False)
+    with pytest.raises(ValueError, match="merl.portfolio_ucb=-1"):
+        MERLConfig(portfolio_ucb=-1)
+    assert MERLConfig(portfolio_gammas=[0.5]).portfolio_gammas == (0.5,)

@@ -2,9 +2,11 @@
 # agent's nearest open task observed), scored on 100 held-out random scenarios (seeds never used in
 # training), at equal wall time: 300 s of one core a cell. References on those draws: random walk
 # 3.95, nearest-task chain 7.57 (a linear heading policy of this observation). EA-only runs at the
-# best held-out setting measured (experiment=generalize). `best` is learner=plan
-# (docs/results_pages/plan.md). The primary test below was declared in docs/results.md before any
-# of these cells ran.
+# best held-out setting measured (experiment=generalize). `best` is learner=plan_random: random
+# plans, 200 members scored on 50 episodes each (docs/results_pages/plan.md). The first `best`,
+# learner=plan at EA-only's 1000 x 10, was tested first (docs/results.md, 2026-12-18: 7.53 against
+# 6.88); this test of learner=plan_random was declared in docs/results.md before any of its cells
+# ran. `portfolio` (exploratory): the same start with CERL's critic portfolio on the events reward.
 name: plan_generalize
 seeds: 10
 generations: 1000000      # wall time is the budget: max_seconds stops every cell
@@ -13,10 +15,11 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {scenario: random_nearest, dqn.heading: true, ea.population_size: 1000, ea.elites: 50, ea.episodes: 10, ea.reevaluate: true, max_seconds: 300, threads: 1, checkpoint_every: 100}
+train: {scenario: random_nearest, dqn.heading: true, ea.reevaluate: true, max_seconds: 300, threads: 1, checkpoint_every: 100}
 methods:
-  ea_only: {reward: none, ea.init: default}   # the first population of the train defaults when this was declared
-  best: {learner: plan, reward: none}
+  ea_only: {reward: none, ea.init: default, ea.population_size: 1000, ea.elites: 50, ea.episodes: 10}   # PyTorch's init: the first population of the train defaults when this was declared
+  best: {learner: plan_random, reward: none}
+  portfolio: {learner: plan_random, reward: events, merl.rl_learner: portfolio, merl.rl_slot: worst, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}
 primary:                  # the pre-registered test against the baseline
   metric: heldout         # mean G of the best policy on the held-out scenarios
   test: mannwhitney

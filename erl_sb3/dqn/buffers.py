@@ -18,6 +18,9 @@ class MultiAgentReplayBufferSamples(NamedTuple):
     dones: th.Tensor  # (B, N) float: agent i's value stops at s' (it died, or the episode ended)
     rewards: th.Tensor  # (B, N) float
     alive: th.Tensor  # (B, N) float: agent i was alive at s (its head learns from this row)
+    returns: th.Tensor | None = (
+        None  # (B, N) float: agent i's reward summed over the rest of the episode (nan: unknown)
+    )
 
 
 class MultiAgentReplayBuffer(ReplayBuffer):
@@ -28,6 +31,9 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     :meth:`extend_batch` (the EA's rollouts: one slice write per array). Actions are stored as
     uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 120 MiB.
     Sampling draws from the buffer's own seeded generator, so it is part of the saved state.
+    Each row also keeps the per-agent return of the rest of its episode, the Monte-Carlo target
+    (:class:`~erl_sb3.dqn.td.StackedTD`): known for the EA's complete episodes, nan for rows
+    that arrive one step at a time.
     """
 
     def __init__(
@@ -55,11 +61,12 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         self.rewards = np.zeros((*shape, n), dtype=np.float32)
         self.dones = np.zeros((*shape, n), dtype=bool)
         self.alive = np.zeros((*shape, n), dtype=bool)
+        self.returns = np.zeros((*shape, n), dtype=np.float32)
         # Time-outs are folded into the per-agent dones when a transition is written.
         self.timeouts = np.zeros((0, self.n_envs), dtype=bool)
         self.rng = np.random.default_rng(seed)
 
-    _ROWS = ("observations", "next_observations", "actions", "rewards", "dones", "alive")
+    _ROWS = ("observations", "next_observations", "actions", "rewards", "dones", "alive", "returns")
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle only the filled rows, so saving a fresh 1e6 buffer does not write 120 MiB of zeros."""
@@ -72,6 +79,8 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     def __setstate__(self, state: dict[str, Any]) -> None:
         size = state["buffer_size"]
         for key in self._ROWS:
+            if key not in state:  # a buffer pickled before returns were kept
+                state[key] = _unknown_returns(state["rewards"])
             rows = state[key]
             if len(rows) < size:
                 full = np.zeros((size, *rows.shape[1:]), dtype=rows.dtype)
@@ -94,7 +103,9 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         """Continue from :meth:`state_dict`'s ``state``; rows of another shape, type or number than
         this buffer holds are a ValueError."""
         for key in self._ROWS:
-            rows, into = state["rows"][key].numpy(), getattr(self, key)
+            saved = state["rows"].get(key)  # a checkpoint from before returns were kept has none
+            rows = _unknown_returns(state["rows"]["rewards"].numpy()) if saved is None else saved.numpy()
+            into = getattr(self, key)
             if rows.shape[1:] != into.shape[1:] or rows.dtype != into.dtype or len(rows) > self.buffer_size:
                 raise ValueError(
                     f"replay buffer {key}: the checkpoint has {rows.dtype} rows of shape {rows.shape}, "
@@ -119,6 +130,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             self.rewards,
             self.dones,
             self.alive,
+            self.returns,
         )
         return sum(a.nbytes for a in arrays)
 
@@ -141,7 +153,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         dones = ~alive_next | ended[:, None]
         self._write(
             slice(self.pos, self.pos + 1), obs[None], next_obs[None], action.reshape(1, self.n_envs, -1),
-            rewards[None], dones[None], prev_alive[None],
+            rewards[None], dones[None], prev_alive[None], _unknown_returns(rewards[None]),
         )  # fmt: skip
 
     def extend_batch(
@@ -152,10 +164,16 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         rewards: np.ndarray | th.Tensor,
         dones: np.ndarray | th.Tensor,
         alive: np.ndarray | th.Tensor,
+        returns: np.ndarray | th.Tensor | None = None,
     ) -> None:
         """Write T transitions at once (leading dim T, a multiple of ``n_envs``) with one slice write
-        per array (two where the ring wraps around); when T exceeds the capacity, the newest stay."""
-        arrays = [_numpy(x) for x in (observations, next_observations, actions, rewards, dones, alive)]
+        per array (two where the ring wraps around); when T exceeds the capacity, the newest stay.
+        ``returns`` (T, N), the rest of each episode's reward per agent, is nan where not given."""
+        if returns is None:
+            returns = _unknown_returns(_numpy(rewards))
+        arrays = [
+            _numpy(x) for x in (observations, next_observations, actions, rewards, dones, alive, returns)
+        ]
         t = arrays[0].shape[0]
         if t % self.n_envs:
             raise ValueError(f"extend_batch needs a multiple of n_envs={self.n_envs} transitions, got {t}")
@@ -171,13 +189,14 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         if first < rows:
             self._write(slice(0, rows - first), *(a[first:] for a in arrays))
 
-    def _write(self, rows: slice, obs, next_obs, actions, rewards, dones, alive) -> None:
+    def _write(self, rows: slice, obs, next_obs, actions, rewards, dones, alive, returns) -> None:
         self.observations[rows] = obs
         self.next_observations[rows] = next_obs
         self.actions[rows] = actions
         self.rewards[rows] = rewards
         self.dones[rows] = dones
         self.alive[rows] = alive
+        self.returns[rows] = returns
         self.pos = rows.stop
         if self.pos == self.buffer_size:
             self.full = True
@@ -219,8 +238,14 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             rows(self.dones).astype(np.float32),
             self._normalize_reward(rows(self.rewards), env),
             rows(self.alive).astype(np.float32),
+            rows(self.returns),
         )
         return MultiAgentReplayBufferSamples(*(self.to_torch(d) for d in data))
+
+
+def _unknown_returns(rewards: np.ndarray) -> np.ndarray:
+    """Returns for rows whose episode's rest is not known: nan, shaped as their rewards."""
+    return np.full(rewards.shape, np.nan, dtype=np.float32)
 
 
 def _numpy(x: np.ndarray | th.Tensor) -> np.ndarray:

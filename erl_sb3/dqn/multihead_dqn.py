@@ -129,24 +129,33 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
             self.logger.record("train/loss", self.last_loss)
 
     def td_target_values(
-        self, data: MultiAgentReplayBufferSamples, next_target: th.Tensor, next_online: th.Tensor | None
-    ) -> th.Tensor:
-        """(B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a) from the target network's values
-        on s' (B, N, A); with ``double_q`` the target values the online network's greedy action
-        on s' (``next_online``) instead of its own."""
+        self, data: MultiAgentReplayBufferSamples, next_target: th.Tensor, next_online: th.Tensor | None,
+        gamma: float | th.Tensor | None = None,
+    ) -> th.Tensor:  # fmt: skip
+        """(..., B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a) from the target network's
+        values on s' (..., B, N, A); with ``double_q`` the target values the online network's greedy
+        action on s' (``next_online``) instead of its own. ``gamma`` defaults to ``self.gamma``; a
+        stack of critics gives one per critic, (K, 1, 1)."""
         if self.double_q:
             greedy = next_online.max(-1, keepdim=True).indices  # the first maximum, as argmax
             next_q = next_target.gather(-1, greedy).squeeze(-1)
         else:
             next_q = next_target.amax(-1)
-        return data.rewards + (1.0 - data.dones) * self.gamma * next_q
+        return data.rewards + (1.0 - data.dones) * (self.gamma if gamma is None else gamma) * next_q
 
-    def td_losses(self, q: th.Tensor, target: th.Tensor, data: MultiAgentReplayBufferSamples) -> th.Tensor:
-        """(N,) each head's TD loss of values ``q`` (B, N, A) against ``target`` (B, N), averaged
-        over the rows where its agent was alive at s."""
-        q_taken = th.gather(q, -1, data.actions.long().unsqueeze(-1)).squeeze(-1)  # (B, N)
-        per_row = LOSSES[self.loss](q_taken, target, reduction="none") * data.alive
-        return per_row.sum(0) / data.alive.sum(0).clamp_min(1.0)
+    def td_losses(
+        self,
+        q: th.Tensor,
+        target: th.Tensor,
+        data: MultiAgentReplayBufferSamples,
+        mask: th.Tensor | None = None,
+    ) -> th.Tensor:
+        """(..., N) each head's TD loss of values ``q`` (..., B, N, A) against ``target``
+        (..., B, N), averaged over the rows where its agent was alive at s (and ``mask`` holds)."""
+        q_taken = th.gather(q, -1, data.actions.long().expand(q.shape[:-1]).unsqueeze(-1)).squeeze(-1)
+        weight = data.alive if mask is None else data.alive * mask
+        per_row = LOSSES[self.loss](q_taken, target, reduction="none") * weight
+        return per_row.sum(-2) / weight.sum(-2).clamp_min(1.0)
 
     def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
         """(B, N) the TD targets of ``data`` from the modules (:meth:`td_target_values`)."""

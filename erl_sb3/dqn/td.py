@@ -1,15 +1,21 @@
-"""The fused TD step of :meth:`MultiHeadDQN.train`: a train call's steps on the learner's trainable
-parameters held as one flat leaf.
+"""The fused TD step of :meth:`MultiHeadDQN.train`, for one critic or a stack of them: a train
+call's steps on K critics' trainable parameters held as one (K, D_trainable) leaf.
 
-Per step the target network on s' (with the online one beside it, for double-DQN targets) runs as
-one population without gradients, and the online network on s as one with them, both through
-:class:`~erl_sb3.dqn.stacked.StackedQ`; the optimizer
-steps one tensor; the Polyak update is two in-place ops on the flat target vector; no value is read
-back to the host. The batches of all steps are drawn up front
+Per step the target networks on s' (with the online ones beside them, for double-DQN targets) run
+as one population without gradients, and the online networks on s as one with them, both through
+:class:`~erl_sb3.dqn.stacked.StackedQ`; the optimizer steps one tensor; each critic's gradient is
+clipped to its own norm; the Polyak update is two in-place ops on the flat targets; no value is
+read back to the host. Each critic has its own discount, or learns Monte-Carlo targets: the
+stored return of the rest of its episode (:attr:`MultiAgentReplayBufferSamples.returns`), rows
+without one left out. The batches of all steps are drawn up front
 (:meth:`~erl_sb3.dqn.buffers.MultiAgentReplayBuffer.sample_steps`, the rows ``sample`` would draw).
-The parameters, the optimizer's state and the target network are written back to the modules at
+
+:class:`FlatTD` is the one-critic case on the modules of a :class:`MultiHeadDQN`: the
+parameters, the optimizer's state and the target network are read from them and written back at
 the end, so saving, loading and the EA see the usual per-parameter tensors. Elementwise this is
 the per-parameter step; only sums (the batched products, the gradient norm) may round differently.
+A portfolio (:class:`~erl_sb3.merl.portfolio.PortfolioLearner`) keeps K critics as tensors and
+trains them through :class:`StackedTD` at about the cost of one.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import torch
-from torch.nn.utils import clip_grad_norm_, parameters_to_vector
+from torch.nn.utils import parameters_to_vector
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
 from erl_sb3.dqn.stacked import StackedQ
@@ -32,6 +38,7 @@ class TDLearner(Protocol):
     q_net_target: torch.nn.Module
     replay_buffer: Any
     double_q: bool
+    gamma: float
     max_grad_norm: float
     tau: float
     target_update_interval: int
@@ -39,43 +46,51 @@ class TDLearner(Protocol):
     _vec_normalize_env: Any
 
     def td_target_values(
-        self, data: Any, next_target: torch.Tensor, next_online: torch.Tensor | None
-    ) -> torch.Tensor: ...
+        self, data: Any, next_target: torch.Tensor, next_online: torch.Tensor | None,
+        gamma: float | torch.Tensor | None = None,
+    ) -> torch.Tensor: ...  # fmt: skip
 
-    def td_losses(self, q: torch.Tensor, target: torch.Tensor, data: Any) -> torch.Tensor: ...
+    def td_losses(
+        self, q: torch.Tensor, target: torch.Tensor, data: Any, mask: torch.Tensor | None = None
+    ) -> torch.Tensor: ...
 
 
 #: Steps whose batches are drawn and converted at once (bounds the memory: 256 batches of 256).
 CHUNK = 256
 
 
-class FlatTD:
-    """``model``'s trainable parameters (its optimizer's, the Q-network's last ones: the heads, or
-    every parameter with ``train_trunk``) as one leaf, with the optimizer's state and the target
-    network flattened beside it, for one :meth:`MultiHeadDQN.train` call."""
+class StackedTD:
+    """K critics of ``model``'s Q-network shape, trained together on ``model``'s replay buffer with
+    its loss, targets, clipping, Polyak rate and optimizer type and settings.
 
-    def __init__(self, model: TDLearner) -> None:
-        self.model = model
-        optimizer = model.policy.optimizer
-        params = list(model.q_net.parameters())
-        self.trainable = [p for group in optimizer.param_groups for p in group["params"]]
-        if len(optimizer.param_groups) != 1 or [
-            id(p) for p in params[len(params) - len(self.trainable) :]
-        ] != [id(p) for p in self.trainable]:
-            raise ValueError(
-                "MultiHeadDQN.train needs one optimizer group over the Q-network's last parameters"
-            )
+    :param online: (K, D) the critics' parameter vectors (the order of ``q_net.parameters()``).
+    :param target: (K, D) their target networks.
+    :param trainable: how many of the last entries train (the heads', or D with ``train_trunk``).
+    :param gammas: (K,) each critic's discount.
+    :param monte_carlo: (K,) which critics learn the stored returns instead of bootstrapped targets.
+    :param state: the optimizer's state over the (K, trainable) entries, as :meth:`result` gives
+        it (None: a fresh optimizer).
+    """
+
+    def __init__(
+        self, model: TDLearner, online: torch.Tensor, target: torch.Tensor, trainable: int,
+        gammas: torch.Tensor, monte_carlo: torch.Tensor, state: dict[str, torch.Tensor] | None = None,
+    ) -> None:  # fmt: skip
+        self.model, self.k = model, len(online)
         self.stacked = StackedQ(model.q_net)
         # Everything in the stacked layout (the trunk first there too), so a step only views it.
         layout = self.stacked.layout
-        full = self.stacked.to_layout(parameters_to_vector(params).detach()[None])[0]
-        self.offset = len(full) - sum(p.numel() for p in self.trainable)
+        full = self.stacked.to_layout(online.detach())
+        self.offset = full.shape[1] - trainable
         self.tail = layout[self.offset :] - self.offset  # layout position -> entry of the trainable tail
-        self.frozen = full[: self.offset]
-        self.leaf = full[self.offset :].clone().requires_grad_(True)
-        self.target = self.stacked.to_layout(
-            parameters_to_vector(model.q_net_target.parameters()).detach()[None]
-        )[0]
+        self.frozen = full[:, : self.offset]
+        self.leaf = full[:, self.offset :].clone().requires_grad_(True)
+        self.target = self.stacked.to_layout(target.detach())
+        device = self.leaf.device
+        self.gammas = gammas.to(device, torch.float32).view(-1, 1, 1)
+        self.monte_carlo = monte_carlo.to(device).view(-1, 1, 1)
+        self.any_mc = bool(monte_carlo.any())
+        optimizer = model.policy.optimizer
         hyper = {k: v for k, v in optimizer.param_groups[0].items() if k != "params"}
         if (
             isinstance(optimizer, torch.optim.Adam | torch.optim.AdamW)
@@ -84,32 +99,41 @@ class FlatTD:
         ):
             hyper["fused"] = True  # unless chosen: one kernel, the same arithmetic as the per-parameter loop
         self.optimizer = type(optimizer)([self.leaf], **hyper)
-        states = [optimizer.state.get(p, {}) for p in self.trainable]
-        if states[0]:
+        if state:
             self.optimizer.state[self.leaf] = {
-                key: torch.cat([s[key].reshape(-1) for s in states])[self.tail]
-                if _per_entry(states[0][key], self.trainable[0]) else states[0][key].clone()
-                for key in states[0]
-            }  # fmt: skip
+                key: value[:, self.tail] if _per_entry(value, self.leaf) else value.clone()
+                for key, value in state.items()
+            }
 
     def theta(self) -> torch.Tensor:
-        """The whole online parameter vector (D,), the trainable part the leaf."""
-        return torch.cat([self.frozen, self.leaf]) if self.offset else self.leaf
+        """The critics' whole online vectors (K, D), in layout order, the trainable part the leaf."""
+        return torch.cat([self.frozen, self.leaf], 1) if self.offset else self.leaf
 
     def step(self, data: MultiAgentReplayBufferSamples) -> torch.Tensor:
-        """One TD update on the batch ``data``; returns its loss (a tensor: nothing is synced)."""
-        model, theta, stacked = self.model, self.theta(), self.stacked
-        with torch.no_grad():  # the target network on s' and, for double-DQN, the online one too
-            nets = [theta.detach(), self.target] if model.double_q else [self.target]
+        """One TD update of every critic on the batch ``data``; returns the loss summed over the
+        critics (a tensor: nothing is synced)."""
+        model, theta, stacked, k = self.model, self.theta(), self.stacked, self.k
+        with torch.no_grad():  # the target networks on s' and, for double-DQN, the online ones too
+            nets = torch.cat([theta.detach(), self.target]) if model.double_q else self.target
             q_next = stacked.q_values(
-                stacked.from_layout(torch.stack(nets)), data.next_observations.expand(len(nets), -1, -1)
+                stacked.from_layout(nets), data.next_observations.expand(len(nets), -1, -1)
             )
-            target = model.td_target_values(data, q_next[-1], q_next[0] if model.double_q else None)
-        q = stacked.q_values(stacked.from_layout(theta[None]), data.observations[None])[0]
-        loss = model.td_losses(q, target, data).sum()
+            target = model.td_target_values(
+                data, q_next[-k:], q_next[:k] if model.double_q else None, self.gammas
+            )
+            mask = None
+            if self.any_mc:  # Monte-Carlo critics: the stored return; rows without one left out
+                known = data.returns.isfinite()
+                target = torch.where(self.monte_carlo, data.returns.nan_to_num(), target)
+                mask = torch.where(self.monte_carlo, known, True)
+        q = stacked.q_values(stacked.from_layout(theta), data.observations.expand(k, -1, -1))
+        loss = model.td_losses(q, target, data, mask).sum()
         self.leaf.grad = None  # what zero_grad() does, without its overhead
         loss.backward()
-        clip_grad_norm_([self.leaf], model.max_grad_norm)
+        with torch.no_grad():  # clip_grad_norm_'s rule, one norm per critic
+            grad = self.leaf.grad
+            norm = torch.linalg.vector_norm(grad, dim=1, keepdim=True)
+            grad.mul_((model.max_grad_norm / (norm + 1e-6)).clamp(max=1.0))
         self.optimizer.step()
         model._n_updates += 1
         if model._n_updates % model.target_update_interval == 0:
@@ -117,47 +141,102 @@ class FlatTD:
                 self.target.mul_(1 - model.tau).add_(self.theta().detach(), alpha=model.tau)
         return loss.detach()
 
-    def write_back(self) -> None:
-        """The trained parameters, the optimizer's state and the target network into the modules."""
+    def result(self) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+        """(online (K, D), target (K, D), optimizer state): the trained critics in parameter order,
+        their state over the trainable entries in parameter order too."""
         with torch.no_grad():
-            copy_into(self.trainable, self._from_tail(self.leaf.detach()))
-            flat_target = torch.empty_like(self.target)
-            flat_target[self.stacked.layout] = self.target
-            copy_into(list(self.model.q_net_target.parameters()), flat_target)
+            online, target = torch.empty_like(self.target), torch.empty_like(self.target)
+            online[:, self.stacked.layout] = self.theta().detach()
+            target[:, self.stacked.layout] = self.target
         state = self.optimizer.state.get(self.leaf, {})
-        per_entry = {k: self._from_tail(v) for k, v in state.items() if _per_entry(v, self.leaf)}
-        offset = 0
-        for p in self.trainable:
-            self.model.policy.optimizer.state[p] = {
-                key: value[offset : offset + p.numel()].view_as(p).clone()
-                if key in per_entry
-                else value.clone()
-                for key, value in {**state, **per_entry}.items()
-            }
-            offset += p.numel()
+        return online, target, {
+            key: self._from_tail(value) if _per_entry(value, self.leaf) else value.clone()
+            for key, value in state.items()
+        }  # fmt: skip
 
     def _from_tail(self, values: torch.Tensor) -> torch.Tensor:
         """Trainable entries in layout order -> in parameter order."""
         out = torch.empty_like(values)
-        out[self.tail] = values
+        out[:, self.tail] = values
         return out
+
+    def train(self, gradient_steps: int, batch_size: int) -> list[torch.Tensor]:
+        """``gradient_steps`` steps on batches of ``model``'s replay buffer; their losses."""
+        model, losses = self.model, []
+        for start in range(0, gradient_steps, CHUNK):
+            steps = min(CHUNK, gradient_steps - start)
+            batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
+            losses += [
+                self.step(MultiAgentReplayBufferSamples(*(x[i] for x in batches))) for i in range(steps)
+            ]
+        return losses
+
+
+class FlatTD(StackedTD):
+    """One critic: ``model``'s own Q-network, target network and optimizer state (its optimizer's
+    parameters, the Q-network's last ones: the heads, or every parameter with ``train_trunk``),
+    read from the modules and written back by :meth:`write_back`."""
+
+    def __init__(self, model: TDLearner) -> None:
+        optimizer, params = model.policy.optimizer, list(model.q_net.parameters())
+        self.trainable = trainable_parameters(model)
+        states = [optimizer.state.get(p, {}) for p in self.trainable]
+        state = {
+            key: torch.cat([s[key].reshape(-1) for s in states])[None]
+            if states[0][key].shape == self.trainable[0].shape else states[0][key]
+            for key in states[0]
+        } if states[0] else None  # fmt: skip
+        super().__init__(
+            model,
+            parameters_to_vector(params).detach()[None],
+            parameters_to_vector(model.q_net_target.parameters()).detach()[None],
+            sum(p.numel() for p in self.trainable),
+            torch.tensor([model.gamma]),
+            torch.tensor([False]),
+            state,
+        )
+
+    def write_back(self) -> None:
+        """The trained parameters, the optimizer's state and the target network into the modules."""
+        online, target, state = self.result()
+        with torch.no_grad():
+            copy_into(self.trainable, online[0, self.offset :])
+            copy_into(list(self.model.q_net_target.parameters()), target[0])
+        offset = 0
+        for p in self.trainable:
+            self.model.policy.optimizer.state[p] = {
+                key: value[0, offset : offset + p.numel()].view_as(p).clone()
+                if _per_entry(value, self.leaf)
+                else value.clone()
+                for key, value in state.items()
+            }
+            offset += p.numel()
+
+
+def trainable_parameters(model: TDLearner) -> list[torch.Tensor]:
+    """The parameters ``model``'s optimizer trains: they must be one group over the Q-network's
+    last parameters (the heads, or all of them with ``train_trunk``), what a flat tail can hold."""
+    optimizer, params = model.policy.optimizer, list(model.q_net.parameters())
+    trainable = [p for group in optimizer.param_groups for p in group["params"]]
+    if len(optimizer.param_groups) != 1 or [id(p) for p in params[len(params) - len(trainable) :]] != [
+        id(p) for p in trainable
+    ]:
+        raise ValueError("MultiHeadDQN.train needs one optimizer group over the Q-network's last parameters")
+    return trainable
 
 
 def train_steps(model: TDLearner, gradient_steps: int, batch_size: int) -> list[torch.Tensor]:
-    """``gradient_steps`` fused TD steps on ``model``'s replay buffer; their losses."""
-    td, losses = FlatTD(model), []
-    for start in range(0, gradient_steps, CHUNK):
-        steps = min(CHUNK, gradient_steps - start)
-        batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
-        losses += [td.step(MultiAgentReplayBufferSamples(*(x[i] for x in batches))) for i in range(steps)]
+    """``gradient_steps`` fused TD steps of ``model``'s own Q-network; their losses."""
+    td = FlatTD(model)
+    losses = td.train(gradient_steps, batch_size)
     td.write_back()
     return losses
 
 
 def _per_entry(value: Any, like: torch.Tensor) -> bool:
-    """Whether an optimizer state value holds one entry per parameter entry (exp_avg, say), not a
-    scalar (step)."""
-    return isinstance(value, torch.Tensor) and value.shape == like.shape
+    """Whether an optimizer state value holds one entry per trained entry (exp_avg, say), not a
+    scalar (step): its last dimension is the leaf's."""
+    return isinstance(value, torch.Tensor) and value.dim() == 2 and value.shape[1:] == like.shape[1:]
 
 
 def copy_into(params: list[torch.Tensor], flat: torch.Tensor) -> None:

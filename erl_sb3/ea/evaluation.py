@@ -23,6 +23,7 @@ class Transitions(NamedTuple):
     rewards: torch.Tensor
     dones: torch.Tensor
     alive: torch.Tensor
+    returns: torch.Tensor  # (T, N) each agent's reward summed from this step to the episode's end
 
 
 class Evaluation(NamedTuple):
@@ -181,15 +182,17 @@ class PopulationEvaluator:
     ) -> Transitions:  # fmt: skip
         """The rollout's transitions where ``live`` (T, B), labelled by the reward after the rollout:
         the same calls, in the same order, as step by step; checked once per batch, however cheap
-        the plugin's own checks were kept."""
+        the plugin's own checks were kept. The episodes are complete, so each transition also gets
+        its agents' returns: the rewards, while alive, summed from that step to the end."""
         assert self.reward is not None
         rewards_t = [
             self.reward(self.sim, s, a, n) for s, a, n in zip(history, actions_t, history[1:], strict=False)
         ]
-        o = torch.stack(obs)
+        o, rewards = torch.stack(obs), torch.stack(rewards_t)
+        returns = (rewards * alive_t[:-1]).flip(0).cumsum(0).flip(0)
         transitions = Transitions(
-            o[:-1][live], torch.stack(actions_t)[live], o[1:][live], torch.stack(rewards_t)[live],
-            ~alive_t[1:][live], alive_t[:-1][live],
+            o[:-1][live], torch.stack(actions_t)[live], o[1:][live], rewards[live],
+            ~alive_t[1:][live], alive_t[:-1][live], returns[live],
         )  # fmt: skip
         self.reward.check(transitions.rewards, tuple(transitions.alive.shape), "in a population rollout")
         return transitions

@@ -19,6 +19,7 @@ from erl_sb3.merl.learners import (
     DistillLearner,
     Learner,
     PersistentLearner,
+    PortfolioLearner,
     make_learner,
 )
 from erl_sb3.merl.merl import MERL, initial_population
@@ -40,6 +41,7 @@ __all__ = [
     "MERLCallback",
     "MetricsCallback",
     "PersistentLearner",
+    "PortfolioLearner",
     "ProgressBarCallback",
     "QFilteredCrossover",
     "StopAtBudget",

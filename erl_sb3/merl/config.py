@@ -23,11 +23,28 @@ class MERLConfig:
     distill_lr: float = 0.01
     distill_margin: float = 0.05
     distill_batch: int = 256
+    portfolio_gammas: tuple[float, ...] = (
+        0.9,
+        0.99,
+        0.999,
+    )  # rl_learner=portfolio: the TD critics' discounts
+    portfolio_mc: bool = True  # and a critic of Monte-Carlo returns (the rest of each complete episode)
+    portfolio_ucb: float = 1.0  # UCB1's exploration weight on the migrants' G (in units of G)
 
     def __post_init__(self) -> None:
         def bad(key: str, valid: str) -> None:
             raise ValueError(f"merl.{key}={getattr(self, key)!r} is invalid: {valid}")
 
+        gammas = self.portfolio_gammas
+        if not isinstance(gammas, list | tuple) or not all(
+            isinstance(g, int | float) and 0 < g <= 1 for g in gammas
+        ):
+            bad("portfolio_gammas", "must be a list of discounts in (0, 1]")
+        object.__setattr__(self, "portfolio_gammas", tuple(float(g) for g in gammas))  # a YAML list
+        if not gammas and not self.portfolio_mc:
+            bad("portfolio_gammas", "must name a discount where portfolio_mc is false (no critic left)")
+        if not self.portfolio_ucb >= 0:
+            bad("portfolio_ucb", "must be >= 0 (0: always the best mean)")
         if self.rl_every < 0:
             bad("rl_every", "must be >= 0 (0 never migrates)")
         if self.rl_slot not in ("child", "worst"):

@@ -3,21 +3,25 @@ into a migrant, the vector that joins the next population.
 
 Built-ins: ``clone`` (paper Algorithm 1: the DQN starts from the champion every generation),
 ``persistent`` (ERL: the DQN starts from the first champion and trains on across generations) and
-``distill`` (a persistent critic whose migrant is the champion distilled towards it).
+``distill`` (a persistent critic whose migrant is the champion distilled towards it) and
+``portfolio`` (CERL's critics of several discounts and a Monte-Carlo one, trained together).
 A config names one of these or a class of its own as ``package.module:Class``.
 """
 
 from __future__ import annotations
 
 import abc
+import math
 from typing import TYPE_CHECKING
 
 import torch
 
+from erl_sb3.dqn.td import StackedTD, trainable_parameters
 from erl_sb3.merl.variation import towards_critic
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
+    from erl_sb3.merl.config import MERLConfig
     from erl_sb3.merl.protocol import MERLRun as MERL
 
 
@@ -35,6 +39,9 @@ class Learner(abc.ABC):
     @abc.abstractmethod
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         """The migrant's parameter vector, given the champion's ``champion`` (D,)."""
+
+    def scored(self, merl: MERL, scores: torch.Tensor) -> None:  # noqa: B027 (optional hook)
+        """Told the migrant's scores (4,: G, tasks, agents alive, reach) once it was evaluated."""
 
 
 class CloneLearner(Learner):
@@ -69,11 +76,70 @@ class DistillLearner(PersistentLearner):
         return towards_critic(merl, champion[None].to(merl.device))[0]
 
 
+class PortfolioLearner(Learner):
+    """CERL's portfolio (Khadka et al. 2019): persistent critics of discounts
+    ``merl.portfolio_gammas`` and, with ``merl.portfolio_mc``, a Monte-Carlo one, all started from
+    the first champion and trained on each migration in one stacked TD step
+    (:class:`~erl_sb3.dqn.td.StackedTD`: the DQN's batches, loss and optimizer settings, at about
+    one critic's dispatch cost).
+
+    Why several: a task's reward arrives at least 29 steps after a trip starts, about 0.05 of its
+    value at gamma 0.9; at 0.99 or 0.999 it stays within the horizon, for a slower, noisier TD
+    target; the EA's episodes are complete, so the Monte-Carlo critic learns each agent's actual
+    return of the rest of its episode instead. Which trade-off pays depends on the scenario, so
+    the learner chooses by results: the migrant is the network of the critic with the highest
+    UCB1 value on the G of its earlier migrants, ``mean_k + merl.portfolio_ucb * sqrt(2 ln n /
+    n_k)`` (in units of G; each critic is tried once first). The chosen critic is also loaded into
+    ``merl.model``, so the learner's exploration rollouts and critic-guided variations use it.
+    """
+
+    def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
+        cfg, model = merl.config, merl.model
+        gammas, monte_carlo = self.critics(cfg)
+        if getattr(self, "online", None) is None:  # the first migration: every critic from the champion
+            start = champion.to(model.device)[None].expand(len(gammas), -1)
+            self.online, self.target, self.state = start.clone(), start.clone(), {}
+            self.counts, self.sums, self.chosen = [0] * len(gammas), [0.0] * len(gammas), 0
+        trainable = sum(p.numel() for p in trainable_parameters(model))
+        td = StackedTD(model, self.online, self.target, trainable, gammas, monte_carlo, self.state or None)
+        losses = td.train(merl.pending_steps(), model.batch_size)
+        self.online, self.target, self.state = td.result()
+        model.last_loss = float(torch.stack(losses).double().mean()) if losses else math.nan
+        self.chosen = self.choose(cfg.portfolio_ucb)
+        model.vector_to_parameters(self.online[self.chosen])
+        return self.online[self.chosen].clone()
+
+    @staticmethod
+    def critics(cfg: MERLConfig) -> tuple[torch.Tensor, torch.Tensor]:
+        """(K,) the critics' discounts and (K,) which learn Monte-Carlo returns (the last, if any)."""
+        k = len(cfg.portfolio_gammas) + cfg.portfolio_mc
+        return torch.tensor([*cfg.portfolio_gammas, 1.0])[:k], torch.arange(k) >= len(cfg.portfolio_gammas)
+
+    def scored(self, merl: MERL, scores: torch.Tensor) -> None:
+        """The chosen critic's migrant scored ``scores`` (G first)."""
+        self.counts[self.chosen] += 1
+        self.sums[self.chosen] += float(scores[0])
+
+    def choose(self, c: float) -> int:
+        """UCB1's critic: the first untried one, else the highest mean plus its exploration bonus."""
+        if 0 in self.counts:
+            return self.counts.index(0)
+        n = sum(self.counts)
+        ucb = [
+            s / k + c * math.sqrt(2 * math.log(n) / k) for s, k in zip(self.sums, self.counts, strict=True)
+        ]
+        return max(range(len(ucb)), key=ucb.__getitem__)
+
+
 #: The learners a config names by a short name, with what each does.
 LEARNERS: dict[str, tuple[type[Learner], str]] = {
     "clone": (CloneLearner, "loaded with the champion every generation"),
     "persistent": (PersistentLearner, "loaded once, then trains on across generations"),
     "distill": (DistillLearner, "a persistent critic; the migrant is the champion distilled towards it"),
+    "portfolio": (
+        PortfolioLearner,
+        "critics of several discounts and a Monte-Carlo one; UCB picks the migrant",
+    ),
 }
 
 LearnerSpec = str | Learner | type[Learner]

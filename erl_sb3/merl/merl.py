@@ -256,12 +256,17 @@ class MERL:
         self.model.replay_buffer.extend_batch(*transitions)
         self.new_transitions += len(transitions.actions)
 
+    def pending_steps(self) -> int:
+        """The TD steps the learner takes now: ``model.steps_for`` the transitions stored since it
+        last trained (``dqn.replay_ratio`` per transition, or ``dqn.gradient_steps``); counted
+        from here on."""
+        steps, self.new_transitions = self.model.steps_for(self.new_transitions), 0
+        return steps
+
     def train_model(self) -> None:
-        """The learner's TD steps on its buffer: ``model.steps_for`` the transitions stored since it
-        last trained (``dqn.replay_ratio`` per transition, or ``dqn.gradient_steps``), in batches
-        of ``model.batch_size``. The built-in learners train through this."""
-        self.model.train(self.model.steps_for(self.new_transitions), self.model.batch_size)
-        self.new_transitions = 0
+        """The learner's :meth:`pending_steps` TD steps on its buffer, in batches of
+        ``model.batch_size``. The built-in learners train through this or a stack of critics."""
+        self.model.train(self.pending_steps(), self.model.batch_size)
 
     def champion(self) -> int:
         """The index of the generation's best member (by selection fitness); it may become the best ever."""
@@ -290,6 +295,7 @@ class MERL:
                                      collect=True, tasks=self.episode_tasks)  # fmt: skip
         self.env_steps += ev.env_steps
         self.store(ev.transitions)
+        self.learner.scored(self, ev.scores[0])
         self._offer_best(vector, ev.scores[0])
         return vector, ev.scores[0], getattr(self.model, "last_loss", math.nan)
 
