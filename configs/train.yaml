@@ -1,7 +1,7 @@
 # MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>; preset: learner=<configs/learner/*>.
 reward: l1
 scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
-learner: null         # a preset of the ea/merl/dqn keys below, set before key=value overrides: plan (configs/learner/plan.yaml: random plans as the first population, the best measured method, which these defaults already are), critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values)
+learner: null         # a preset of the ea/merl/dqn keys below, set before key=value overrides: plan (configs/learner/plan.yaml: random plans as the first population, the best measured method, which these defaults already are), plan_random (plan sized for random task positions: 200 members x 50 episodes), critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values)
 algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
 seed: 0
 generations: 100
