@@ -112,7 +112,8 @@ def test_a_bad_learner_preset_names_the_option_and_the_key(tmp_path):
     with pytest.raises(ConfigError, match="cannot set 'reward.name'"):
         compose([f"learner={tmp_path / 'group.yaml'}"])
     with pytest.raises(
-        ConfigError, match=r"learner=3 is invalid: give one of the learner options \['critic', 'plan', 'plan_random'\]"
+        ConfigError,
+        match=r"learner=3 is invalid: give one of the learner options \['critic', 'plan', 'plan_random'\]",
     ):
         compose(["learner=3"])
 
