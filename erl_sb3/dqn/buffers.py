@@ -29,7 +29,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     Transitions arrive through ``add`` (SB3's own rollout collection; the per-agent values come
     from ``info["agent_rewards"]``, ``info["alive"]`` and ``info["prev_alive"]``) or through
     :meth:`extend_batch` (the EA's rollouts: one slice write per array). Actions are stored as
-    uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 120 MiB.
+    uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 134 MiB.
     Sampling draws from the buffer's own seeded generator, so it is part of the saved state.
     Each row also keeps the per-agent return of the rest of its episode, the Monte-Carlo target
     (:class:`~erl_sb3.dqn.td.StackedTD`): known for the EA's complete episodes, nan for rows
@@ -69,7 +69,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     _ROWS = ("observations", "next_observations", "actions", "rewards", "dones", "alive", "returns")
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle only the filled rows, so saving a fresh 1e6 buffer does not write 120 MiB of zeros."""
+        """Pickle only the filled rows, so saving a fresh 1e6 buffer does not write 134 MiB of zeros."""
         state = self.__dict__.copy()
         if not self.full:
             for key in self._ROWS:
