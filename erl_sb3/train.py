@@ -49,7 +49,7 @@ from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import make_learner
-from erl_sb3.merl.variation import make_variation
+from erl_sb3.merl.variation import check_variation, make_variation
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.runs import (
@@ -298,7 +298,10 @@ def validate(cfg: dict[str, Any]) -> None:
     MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
     check_dqn(cfg["dqn"])
     make_learner(cfg["merl"]["rl_learner"])
-    make_variation(cfg["merl"]["variation"])
+    try:
+        check_variation(make_variation(cfg["merl"]["variation"]), cfg["ea"]["archive_share"])
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
     if cfg["algorithm"] not in ("merl", "dqn"):
         raise ConfigError(
             f"algorithm={cfg['algorithm']!r} is invalid: choose 'merl' or 'dqn' (the RL-only baseline)"

@@ -460,3 +460,34 @@ def test_the_batched_random_plans_are_homing_vectors_one_by_one(heading):
     for m in range(40):
         follow = {i: (int(c), float(plans.share[m, i])) for i, c in enumerate(plans.column[m]) if c >= 0}
         assert torch.equal(batched[m], homing_vector(model, plans.targets[m], follow=follow))
+
+
+def test_an_evaluation_goes_on_from_a_history_state_as_the_whole_episode_did():
+    """From the states of step t of a deterministic rollout (the nearest-task chain, which does
+    its tasks after t), the same policy ends where the whole episode ended, in the steps that
+    were left; other policies go on from those states too."""
+    from erl_sb3.dqn.homing import observed_points
+
+    scenario = make_scenario("random_nearest")
+    model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100,
+                         policy_kwargs={"net_arch": [], "heading": True})  # fmt: skip
+    nearest = observed_points(scenario)[4:]
+    chain = homing_vector(
+        model, torch.zeros(4, 2), follow={i: (nearest[i - i % 2], 1.0 - 0.5 * (i % 2)) for i in range(4)}
+    )
+    other = homing_vector(model, torch.full((4, 2), 0.1))
+    ev = PopulationEvaluator(MOPBSSimulator(scenario), model.q_net, make_reward("l1"))
+    whole = ev.evaluate(chain[None], 2, gen(), keep_history=True)
+    t = 7
+    assert bool(
+        (whole.history[t].done_tasks.sum(1) < whole.final.done_tasks.sum(1)).all()
+    )  # tasks done after t
+    rest = ev.evaluate(chain[None], 2, gen(), start=whole.history[t])
+    assert (
+        torch.equal(rest.episode_fitness, whole.episode_fitness) and rest.batch_steps == whole.batch_steps - t
+    )
+    both = ev.evaluate(torch.stack([chain, other]), 2, gen(), start=whole.history[t], collect=True)
+    assert torch.equal(both.episode_fitness[0], whole.episode_fitness[0])
+    assert torch.equal(both.transitions.observations[:4], ev.sim.observe(whole.history[t]).repeat(2, 1))
+    with pytest.raises(ValueError, match="start holds 2 episodes, expected 3"):
+        ev.evaluate(chain[None], 3, gen(), start=whole.history[t])

@@ -5,6 +5,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -152,9 +153,19 @@ CRITIC = {
 }  # fmt: skip
 
 
+#: Go-Explore restarts: the learner's rollouts from a mid-plan state of the best policy.
+RESTARTS = {"merl": {"rl_restarts": 2}, "replay_ratio": 0.05}
+
+
 @pytest.mark.parametrize(
     ("learner", "options"),
-    [("clone", {}), ("persistent", {}), ("persistent", CRITIC), ("portfolio", CRITIC)],
+    [
+        ("clone", {}),
+        ("persistent", {}),
+        ("persistent", CRITIC),
+        ("portfolio", CRITIC),
+        ("persistent", RESTARTS),
+    ],
 )
 def test_save_load_resumes_exactly(tmp_path, learner, options):
     straight = Recorder()
@@ -432,3 +443,14 @@ def test_portfolio_settings_are_checked():
     with pytest.raises(ValueError, match="merl.portfolio_ucb=-1"):
         MERLConfig(portfolio_ucb=-1)
     assert MERLConfig(portfolio_gammas=[0.5]).portfolio_gammas == (0.5,)
+
+
+def test_restarts_roll_the_learner_on_from_a_mid_episode_state_and_store_it():
+    """Once the learner has trained, each generation adds the best policy's rollout and
+    rl_restarts learner rollouts from one of its mid-episode steps: more env steps and stored
+    transitions than the same run without them, with the episodes' returns known."""
+    plain, restarts = (small_merl(learner="persistent", merl={"rl_restarts": r}).learn(3) for r in (0, 3))
+    assert restarts.env_steps > plain.env_steps
+    assert restarts.model.replay_buffer.n_transitions > plain.model.replay_buffer.n_transitions
+    buf = restarts.model.replay_buffer
+    assert np.isfinite(buf.returns[: buf.pos]).all()

@@ -109,6 +109,8 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
             ["merl.rl_explore_epsilon=1.5"],
             "error: merl.rl_explore_epsilon=1.5 is invalid: must be a probability",
         ),
+        (["merl.variation=pga"], "archive: set ea.archive_share > 0 (it is 0.0)"),
+        (["merl.portfolio_gammas=[0.9,2]"], "error: merl.portfolio_gammas=[0.9, 2] is invalid"),
     ],
 )
 def test_other_bad_values_exit_2_before_anything_is_written(args, message, tmp_path, capsys):

@@ -89,12 +89,12 @@ def test_distillation_leaves_out_the_state_value_and_moves_the_networks_as_the_f
     assert not torch.allclose(expected, start, atol=1e-3)  # it did move
 
 
-def small_merl(variation=None, learner="persistent", **config):
+def small_merl(variation=None, learner="persistent", archive_share=0.0, **config):
     model, _ = setup()
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
     merl_config = MERLConfig(rl_slot="worst", distill_steps=5, **config)
-    return MERL(model, env, ea=EAConfig(population_size=10, elites=2), config=merl_config, learner=learner,
-                variation=variation)  # fmt: skip
+    ea = EAConfig(population_size=10, elites=2, archive_share=archive_share)
+    return MERL(model, env, ea=ea, config=merl_config, learner=learner, variation=variation)
 
 
 def test_q_filtered_crossover_imitates_the_parent_the_critic_prefers():
@@ -114,17 +114,39 @@ def test_q_filtered_crossover_imitates_the_parent_the_critic_prefers():
     assert after > before + 0.3
 
 
-@pytest.mark.parametrize(("variation", "learner"), [("qfilter", "persistent"), ("critic", "distill")])
-def test_critic_guided_runs_resume_exactly(tmp_path, variation, learner):
-    straight = small_merl(variation, learner).learn(3)
-    first = small_merl(variation, learner).learn(2)
+@pytest.mark.parametrize(
+    ("variation", "learner", "archive"),
+    [("qfilter", "persistent", 0.0), ("critic", "distill", 0.0), ("pga", "persistent", 0.5)],
+)
+def test_critic_guided_runs_resume_exactly(tmp_path, variation, learner, archive):
+    straight = small_merl(variation, learner, archive).learn(3)
+    first = small_merl(variation, learner, archive).learn(2)
     first.save(tmp_path)
     resumed = MERL.load(tmp_path, device="cpu").learn(1)
     assert isinstance(resumed.variation, type(make_variation(variation)))
     assert torch.equal(resumed.population, straight.population)
     assert torch.equal(resumed.scores.nan_to_num(-7), straight.scores.nan_to_num(-7))
     # The variation changed the run: SSNE alone gives another population.
-    assert not torch.equal(small_merl(None, learner).learn(3).population, straight.population)
+    assert not torch.equal(small_merl(None, learner, archive).learn(3).population, straight.population)
+
+
+def test_the_pga_operator_distills_archive_elites(monkeypatch):
+    """Each child it makes starts from an elite of the archive (drawn over its cells), not from
+    SSNE's child or its parents; without an archive it is refused, naming the key to set."""
+    import erl_sb3.merl.variation as variation
+
+    merl = small_merl("pga", archive_share=0.5).learn(2)
+    started = []
+    monkeypatch.setattr(variation, "towards_critic", lambda merl, vectors: started.append(vectors) or vectors)
+    children = torch.zeros(6, merl.population.shape[1])
+    out = merl.variation.vary(merl, children, children, children, torch.zeros(6), torch.zeros(6))
+    elites = merl.archive.state_dict()["solution"]
+    assert torch.equal(out, started[0]) and out.shape == children.shape
+    assert all(bool((elites == row).all(1).any()) for row in out)
+    with pytest.raises(
+        ValueError, match=r"draws its parents from the MAP-Elites archive: set ea.archive_share > 0"
+    ):
+        small_merl("pga")
 
 
 def test_only_the_share_of_children_is_varied_and_only_once_the_critic_trained():

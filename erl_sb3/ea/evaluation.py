@@ -228,19 +228,27 @@ class PopulationEvaluator:
         collect: bool = False,
         keep_history: bool = False,
         tasks: torch.Tensor | None = None,
+        start: MOPBSState | None = None,
     ) -> Evaluation:
         """Roll every policy of ``pop`` (k, D) for ``episodes`` episodes in one batch. The episodes'
-        task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`).
-        Each agent acts at random with probability ``epsilon``: one rate, or (k,) one per policy."""
+        task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`);
+        or every policy's episodes go on from ``start``, the E episodes' states at one step
+        (a history entry of an earlier evaluation, tasks included). Each agent acts at random
+        with probability ``epsilon``: one rate, or (k,) one per policy."""
         sim, k = self.sim, pop.shape[0]
         self._check_collect(collect)
         epsilon = _per_row(epsilon, k, episodes)
         layers = self.q.layers(pop.to(sim.device, torch.float32))
-        if tasks is None:
-            tasks = self.draw_tasks(episodes, generator)
-        tasks = tasks.repeat(k, 1, 1)  # the same E task draws for every policy
-        # seed=0: the positions drawn here are replaced, and no fresh seed touches torch's global RNG.
-        state = sim.reset(k * episodes, seed=0)._replace(tasks=tasks)
+        if start is not None:
+            if start.batch_size != episodes:
+                raise ValueError(f"start holds {start.batch_size} episodes, expected {episodes}")
+            state = MOPBSState(*(x.repeat(k, *[1] * (x.dim() - 1)) for x in start[:4]), start.t)
+        else:
+            if tasks is None:
+                tasks = self.draw_tasks(episodes, generator)
+            # seed=0: the positions drawn here are replaced, and no fresh seed touches torch's global RNG.
+            state = sim.reset(k * episodes, seed=0)._replace(tasks=tasks.repeat(k, 1, 1))
+        tasks = state.tasks  # the same E task draws for every policy
         if self._compiled is not None and not bool((torch.as_tensor(epsilon) > 0).any()):
             history, obs, actions_t = self._rollout_compiled(layers, state, k, episodes)
         else:

@@ -77,10 +77,11 @@ class RayEvaluator(PopulationEvaluator):
         collect: bool = False,
         keep_history: bool = False,
         tasks: torch.Tensor | None = None,
+        start: MOPBSState | None = None,
     ) -> Evaluation:
         explores = bool((torch.as_tensor(epsilon) > 0).any())
-        if explores or keep_history or len(pop) < len(self.shards):
-            return super().evaluate(pop, episodes, generator, epsilon, collect, keep_history, tasks)
+        if explores or keep_history or start is not None or len(pop) < len(self.shards):
+            return super().evaluate(pop, episodes, generator, epsilon, collect, keep_history, tasks, start)
         self._check_collect(collect)
         tasks = self.draw_tasks(episodes, generator) if tasks is None else tasks
         rows = np.array_split(pop.detach().cpu().numpy(), len(self.shards))

@@ -23,13 +23,21 @@ from erl_sb3.merl.learners import (
     make_learner,
 )
 from erl_sb3.merl.merl import MERL, initial_population
-from erl_sb3.merl.variation import VARIATIONS, CriticSteps, QFilteredCrossover, Variation, make_variation
+from erl_sb3.merl.variation import (
+    VARIATIONS,
+    ArchiveCriticSteps,
+    CriticSteps,
+    QFilteredCrossover,
+    Variation,
+    make_variation,
+)
 
 __all__ = [
     "LEARNERS",
     "MERL",
     "MERLConfig",
     "VARIATIONS",
+    "ArchiveCriticSteps",
     "CallbackList",
     "CheckpointCallback",
     "CloneLearner",

@@ -50,7 +50,7 @@ from erl_sb3.merl.checkpoint import (
 )
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
-from erl_sb3.merl.variation import Variation, VariationSpec, distill_config, make_variation
+from erl_sb3.merl.variation import Variation, VariationSpec, check_variation, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
@@ -124,6 +124,7 @@ class MERL:
         self.variation: Variation | None = make_variation(
             variation if variation is not None else self.config.variation
         )
+        check_variation(self.variation, self.ea.archive_share)
         self.distillation = distill_config(self.config)
         self.seed = seed if seed is not None else (model.seed or 0)
         self.device = model.device
@@ -231,7 +232,8 @@ class MERL:
         """Score every unevaluated member (all of them with ``ea.reevaluate``) in one batched
         simulation; with a dense reward its transitions go into the replay buffer. The learner's
         ``config.rl_explore`` epsilon-greedy rollouts ride in the same batch: data only, never scored,
-        counted in ``env_steps`` like every rollout."""
+        counted in ``env_steps`` like every rollout; then the learner's :meth:`restart_rollouts`,
+        with ``config.rl_restarts``."""
         todo = (self.scores[:, 0].isnan() | self.ea.reevaluate).nonzero().squeeze(1)
         self.episode_tasks = self.evaluator.draw_tasks(self.ea.episodes, self.generator)
         members = self.population[todo.to(self.device)]
@@ -247,6 +249,30 @@ class MERL:
         if self.archive is not None:
             cells = self.archive.measures(ev.final, len(members), self.ea.episodes)[: len(todo)]
             self.archive.add(members[: len(todo)], selection_fitness(self.scores[todo], self.ea), cells)
+        self.env_steps += ev.env_steps
+        if ev.transitions is not None:
+            self.store(ev.transitions)
+        if self.config.rl_restarts and self.reward.dense and self.model._n_updates > 0:
+            self.restart_rollouts()
+
+    def restart_rollouts(self) -> None:
+        """Go-Explore's return, then explore, for the learner's data: the best policy so far is
+        rolled on this generation's episodes, one step of it is drawn (after the first, before
+        the last), and ``config.rl_restarts`` epsilon-greedy rollouts of the learner's network go
+        on from its states there, so that the plan's next tasks fall within the critic's horizon.
+        Their transitions are stored (with the returns of the episodes' rest) and both rollouts
+        count in ``env_steps``; the critic's migrants and critic-guided variations carry what they
+        find into the population."""
+        best = self.evaluator.evaluate(self.best_vector[None].to(self.device), self.ea.episodes, self.generator,
+                                       self.ea.epsilon, keep_history=True, tasks=self.episode_tasks)  # fmt: skip
+        self.env_steps += best.env_steps
+        assert best.history is not None
+        if len(best.history) < 3:
+            return
+        t = int(torch.randint(1, len(best.history) - 1, (1,), generator=self.generator))
+        learner = self.model.parameters_to_vector().to(self.device)
+        ev = self.evaluator.evaluate(learner.expand(self.config.rl_restarts, -1), self.ea.episodes, self.generator,
+                                     self.config.rl_explore_epsilon, collect=True, start=best.history[t])  # fmt: skip
         self.env_steps += ev.env_steps
         if ev.transitions is not None:
             self.store(ev.transitions)

@@ -11,6 +11,7 @@ import torch
 if TYPE_CHECKING:
     from erl_sb3.dqn import MultiHeadDQN
     from erl_sb3.ea import EAConfig, PopulationEvaluator
+    from erl_sb3.ea.archive import EliteArchive
     from erl_sb3.merl.config import MERLConfig
     from erl_sb3.merl.distill import DistillConfig
 
@@ -32,6 +33,8 @@ class MERLRun(Protocol):
     distillation: DistillConfig
     rows: torch.Tensor
     variation: Any
+    archive: EliteArchive | None
+    generator: torch.Generator
 
     def pending_steps(self) -> int: ...
 

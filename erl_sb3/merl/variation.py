@@ -8,6 +8,11 @@ the learner has trained. Built-ins (both distill with a margin loss, :mod:`erl_s
   critic values more. It replaces that child's SSNE crossover and mutation.
 * ``critic`` -- CEM-RL's gradient steps on a share of the actors (Pourchot & Sigaud 2019), for
   discrete actions: the SSNE child is distilled towards the critic's greedy actions.
+* ``pga`` -- PGA-MAP-Elites' policy-gradient operator (Nilsson & Cully 2021), for discrete
+  actions: the child is replaced by an elite of the MAP-Elites archive (``ea.archive_share``),
+  drawn uniformly over its cells, distilled towards the critic's greedy actions. With
+  ``merl.variation_share=0.5`` half the children come from it and half from SSNE, whose second
+  parents the archive lends, as PGA-MAP-Elites splits them between its two operators.
 
 ``merl.variation=ssne`` (the default) adds nothing to SSNE; a config may name a class of its own as
 ``package.module:Class``.
@@ -102,11 +107,26 @@ class CriticSteps(Variation):
         return towards_critic(merl, children)
 
 
+class ArchiveCriticSteps(Variation):
+    """PGA-MAP-Elites' policy-gradient operator on archive elites (see the module docstring)."""
+
+    needs_archive = True
+
+    def vary(self, merl, children, first, second, first_fitness, second_fitness):
+        assert merl.archive is not None  # check_variation refuses the variation without one
+        elites, _ = merl.archive.sample(len(children), merl.generator)
+        return towards_critic(merl, elites.to(merl.device))
+
+
 #: The variations a config names by a short name, with what each does.
 VARIATIONS: dict[str, tuple[type[Variation] | None, str]] = {
     "ssne": (None, "SSNE crossover and mutation only"),
     "qfilter": (QFilteredCrossover, "PDERL's Q-filtered distillation crossover"),
     "critic": (CriticSteps, "children distilled towards the critic's greedy actions (CEM-RL)"),
+    "pga": (
+        ArchiveCriticSteps,
+        "archive elites distilled towards the critic's greedy actions (PGA-MAP-Elites)",
+    ),
 }
 
 VariationSpec = str | Variation | type[Variation] | None
@@ -121,6 +141,15 @@ def make_variation(spec: VariationSpec) -> Variation | None:
     """A variation from a name in :data:`VARIATIONS`, ``module:Class``, a class or an instance;
     None (or ``ssne``) for SSNE alone."""
     return make_plugin(spec, VARIATIONS, Variation, "merl.variation")
+
+
+def check_variation(variation: Variation | None, archive_share: float) -> None:
+    """A variation that draws from the MAP-Elites archive (``needs_archive``) needs one."""
+    if getattr(variation, "needs_archive", False) and not archive_share > 0:
+        raise ValueError(
+            f"merl.variation={type(variation).__name__} draws its parents from the MAP-Elites archive: "
+            f"set ea.archive_share > 0 (it is {archive_share!r})"
+        )
 
 
 def distill_config(config: MERLConfig) -> DistillConfig:
