@@ -33,7 +33,6 @@ default, with the train config's ``threads=auto``).
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import functools
 import math
 import resource
@@ -559,19 +558,14 @@ def _td_step_seconds(merl: Any, steps: int) -> float:
 
 
 def _portfolio_step_seconds(merl: Any, steps: int) -> float:
-    """One stacked TD step of ``rl_learner=portfolio``'s critics (train.yaml's discounts and the
-    Monte-Carlo critic), started from the run's critic."""
-    from erl_sb3.dqn.td import StackedTD, trainable_parameters
+    """One stacked TD step of ``rl_learner=portfolio``'s critics (the merl defaults: three
+    discounts and the Monte-Carlo critic), started from the run's critic."""
     from erl_sb3.merl.learners import PortfolioLearner
 
-    model = merl.model
-    gammas, monte_carlo = PortfolioLearner.critics(dataclasses.replace(merl.config, portfolio_mc=True))
-    start = model.parameters_to_vector().expand(len(gammas), -1)
-    trainable = sum(p.numel() for p in trainable_parameters(model))
-    td = StackedTD(model, start, start, trainable, gammas, monte_carlo)
-    td.train(10, model.batch_size)  # warm-up
+    portfolio, start = PortfolioLearner(), merl.model.parameters_to_vector()
+    portfolio.train(merl, start, 10)  # warm-up
     t = time.perf_counter()
-    td.train(steps, model.batch_size)
+    portfolio.train(merl, start, steps)
     return (time.perf_counter() - t) / steps
 
 

@@ -404,7 +404,7 @@ def fill_with_returns(model, n=500, seed=0):
 def test_a_stack_of_critics_trains_each_as_its_own_td_step(double_q):
     """StackedTD on K critics with their own discounts gives, critic for critic, what K separate
     DQNs of those discounts give on the same batches (each clipped by its own gradient norm)."""
-    from erl_sb3.dqn.td import StackedTD, trainable_parameters
+    from erl_sb3.dqn.td import StackedTD
 
     kw = dict(policy_kwargs=HEADS["dueling"], double_q=double_q, tau=0.1, target_update_interval=3,
               learning_rate=3e-3, max_grad_norm=0.5)  # fmt: skip
@@ -412,14 +412,11 @@ def test_a_stack_of_critics_trains_each_as_its_own_td_step(double_q):
     for model in (stacked, *alone):
         fill_random(model)
     start = stacked.parameters_to_vector()
-    trainable = sum(p.numel() for p in trainable_parameters(stacked))
-    td = StackedTD(stacked, start.expand(2, -1), start.expand(2, -1), trainable,
+    td = StackedTD(stacked, start.expand(2, -1), start.expand(2, -1),
                    th.tensor([0.9, 0.99]), th.tensor([False, False]))  # fmt: skip
     td.train(10, 32)
     online, target, state = td.result()
-    td = StackedTD(
-        stacked, online, target, trainable, th.tensor([0.9, 0.99]), th.tensor([False, False]), state
-    )
+    td = StackedTD(stacked, online, target, th.tensor([0.9, 0.99]), th.tensor([False, False]), state)
     td.train(10, 32)  # and goes on from its saved optimizer state
     online, target, _ = td.result()
     for k, model in enumerate(alone):
@@ -434,14 +431,13 @@ def test_a_stack_of_critics_trains_each_as_its_own_td_step(double_q):
 def test_a_monte_carlo_critic_regresses_on_the_stored_returns():
     """Its loss is each head's squared error against the row's return, over rows whose agent was
     alive and whose return is known; bootstrapped critics beside it are unchanged by it."""
-    from erl_sb3.dqn.td import StackedTD, trainable_parameters
+    from erl_sb3.dqn.td import StackedTD
 
     model = make_model(gamma=0.9, policy_kwargs=HEADS["dueling"])
     fill_with_returns(model)
     rng = dict(model.replay_buffer.rng.bit_generator.state)
     start = model.parameters_to_vector().expand(2, -1)
-    trainable = sum(p.numel() for p in trainable_parameters(model))
-    td = StackedTD(model, start, start, trainable, th.tensor([0.9, 1.0]), th.tensor([False, True]))
+    td = StackedTD(model, start, start, th.tensor([0.9, 1.0]), th.tensor([False, True]))
     loss = td.train(1, 64)[0]
     model.replay_buffer.rng.bit_generator.state = rng
     data = model.replay_buffer.sample(64)

@@ -64,8 +64,8 @@ class StackedTD:
     its loss, targets, clipping, Polyak rate and optimizer type and settings.
 
     :param online: (K, D) the critics' parameter vectors (the order of ``q_net.parameters()``).
-    :param target: (K, D) their target networks.
-    :param trainable: how many of the last entries train (the heads', or D with ``train_trunk``).
+    :param target: (K, D) their target networks. The entries that train are those of the
+        model's optimizer (:func:`trainable_parameters`: the heads, or all with ``train_trunk``).
     :param gammas: (K,) each critic's discount.
     :param monte_carlo: (K,) which critics learn the stored returns instead of bootstrapped targets.
     :param state: the optimizer's state over the (K, trainable) entries, as :meth:`result` gives
@@ -73,15 +73,16 @@ class StackedTD:
     """
 
     def __init__(
-        self, model: TDLearner, online: torch.Tensor, target: torch.Tensor, trainable: int,
+        self, model: TDLearner, online: torch.Tensor, target: torch.Tensor,
         gammas: torch.Tensor, monte_carlo: torch.Tensor, state: dict[str, torch.Tensor] | None = None,
     ) -> None:  # fmt: skip
         self.model, self.k = model, len(online)
+        self.trainable = trainable_parameters(model)
         self.stacked = StackedQ(model.q_net)
         # Everything in the stacked layout (the trunk first there too), so a step only views it.
         layout = self.stacked.layout
         full = self.stacked.to_layout(online.detach())
-        self.offset = full.shape[1] - trainable
+        self.offset = full.shape[1] - sum(p.numel() for p in self.trainable)
         self.tail = layout[self.offset :] - self.offset  # layout position -> entry of the trainable tail
         self.frozen = full[:, : self.offset]
         self.leaf = full[:, self.offset :].clone().requires_grad_(True)
@@ -178,19 +179,21 @@ class FlatTD(StackedTD):
     read from the modules and written back by :meth:`write_back`."""
 
     def __init__(self, model: TDLearner) -> None:
-        optimizer, params = model.policy.optimizer, list(model.q_net.parameters())
-        self.trainable = trainable_parameters(model)
-        states = [optimizer.state.get(p, {}) for p in self.trainable]
+        optimizer, params, trainable = (
+            model.policy.optimizer,
+            list(model.q_net.parameters()),
+            trainable_parameters(model),
+        )
+        states = [optimizer.state.get(p, {}) for p in trainable]
         state = {
             key: torch.cat([s[key].reshape(-1) for s in states])[None]
-            if states[0][key].shape == self.trainable[0].shape else states[0][key]
+            if states[0][key].shape == trainable[0].shape else states[0][key]
             for key in states[0]
         } if states[0] else None  # fmt: skip
         super().__init__(
             model,
             parameters_to_vector(params).detach()[None],
             parameters_to_vector(model.q_net_target.parameters()).detach()[None],
-            sum(p.numel() for p in self.trainable),
             torch.tensor([model.gamma]),
             torch.tensor([False]),
             state,

@@ -16,12 +16,11 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from erl_sb3.dqn.td import StackedTD, trainable_parameters
+from erl_sb3.dqn.td import StackedTD
 from erl_sb3.merl.variation import towards_critic
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
-    from erl_sb3.merl.config import MERLConfig
     from erl_sb3.merl.protocol import MERLRun as MERL
 
 
@@ -94,26 +93,27 @@ class PortfolioLearner(Learner):
     """
 
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
-        cfg, model = merl.config, merl.model
-        gammas, monte_carlo = self.critics(cfg)
-        if getattr(self, "online", None) is None:  # the first migration: every critic from the champion
-            start = champion.to(model.device)[None].expand(len(gammas), -1)
-            self.online, self.target, self.state = start.clone(), start.clone(), {}
-            self.counts, self.sums, self.chosen = [0] * len(gammas), [0.0] * len(gammas), 0
-        trainable = sum(p.numel() for p in trainable_parameters(model))
-        td = StackedTD(model, self.online, self.target, trainable, gammas, monte_carlo, self.state or None)
-        losses = td.train(merl.pending_steps(), model.batch_size)
-        self.online, self.target, self.state = td.result()
-        model.last_loss = float(torch.stack(losses).double().mean()) if losses else math.nan
-        self.chosen = self.choose(cfg.portfolio_ucb)
-        model.vector_to_parameters(self.online[self.chosen])
+        losses = self.train(merl, champion, merl.pending_steps())
+        merl.model.last_loss = float(torch.stack(losses).double().mean()) if losses else math.nan
+        self.chosen = self.choose(merl.config.portfolio_ucb)
+        merl.model.vector_to_parameters(self.online[self.chosen])
         return self.online[self.chosen].clone()
 
-    @staticmethod
-    def critics(cfg: MERLConfig) -> tuple[torch.Tensor, torch.Tensor]:
-        """(K,) the critics' discounts and (K,) which learn Monte-Carlo returns (the last, if any)."""
+    def train(self, merl: MERL, champion: torch.Tensor, steps: int) -> list[torch.Tensor]:
+        """``steps`` stacked TD steps of every critic (each started from ``champion`` the first
+        time); their losses, summed over the critics."""
+        cfg, model = merl.config, merl.model
         k = len(cfg.portfolio_gammas) + cfg.portfolio_mc
-        return torch.tensor([*cfg.portfolio_gammas, 1.0])[:k], torch.arange(k) >= len(cfg.portfolio_gammas)
+        if getattr(self, "online", None) is None:  # the first migration: every critic from the champion
+            start = champion.to(model.device)[None].expand(k, -1)
+            self.online, self.target, self.state = start.clone(), start.clone(), {}
+            self.counts, self.sums, self.chosen = [0] * k, [0.0] * k, 0
+        gammas = torch.tensor([*cfg.portfolio_gammas, 1.0])[:k]  # the Monte-Carlo critic's (last) is unused
+        monte_carlo = torch.arange(k) >= len(cfg.portfolio_gammas)
+        td = StackedTD(model, self.online, self.target, gammas, monte_carlo, self.state or None)
+        losses = td.train(steps, model.batch_size)
+        self.online, self.target, self.state = td.result()
+        return losses
 
     def scored(self, merl: MERL, scores: torch.Tensor) -> None:
         """The chosen critic's migrant scored ``scores`` (G first)."""

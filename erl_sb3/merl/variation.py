@@ -1,7 +1,7 @@
 """Critic-guided variation: the RL half's critic improves children, behind one small interface.
 
 A :class:`Variation` rewrites a share (``merl.variation_share``) of each generation's children once
-the learner has trained. Built-ins (both distill with a margin loss, :mod:`erl_sb3.merl.distill`):
+the learner has trained. Built-ins (each distills with a margin loss, :mod:`erl_sb3.merl.distill`):
 
 * ``qfilter`` -- PDERL's Q-filtered distillation crossover (Bodnar et al. 2020): the child starts
   as the fitter parent and imitates, per stored state and agent, the parent whose action the
