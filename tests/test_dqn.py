@@ -362,6 +362,7 @@ HEADS = {
     "dueling": dict(net_arch=[], dueling=True),
     "heading": dict(net_arch=[], heading=True, dueling=True),
     "mlp_trunk_and_heads": dict(net_arch=[16], head_arch=[8]),
+    "trunk_and_linear_heads": dict(net_arch=[16], dueling=True),
 }
 
 
@@ -448,6 +449,36 @@ def test_a_monte_carlo_critic_regresses_on_the_stored_returns():
         td_loss = model.head_losses(data)
     assert bool(data.returns.isnan().any()) and bool(known.sum(0).all())
     assert float(loss) == pytest.approx(float(mc.sum() + td_loss.sum()), rel=1e-5)
+
+
+@pytest.mark.parametrize("heads", ["plain", "dueling", "heading", "trunk_and_linear_heads"])
+@pytest.mark.parametrize("loss", ["mse", "huber"])
+def test_the_written_out_step_of_linear_heads_is_autograds(heads, loss):
+    """On linear heads the TD step's gradient is written out instead of recorded: it gives what
+    autograd's step gives, with a bootstrapped and a Monte-Carlo critic, double-DQN targets from a
+    target network that differs from the online one, clipping and soft updates."""
+    from erl_sb3.dqn.td import StackedTD
+
+    model = make_model(policy_kwargs=HEADS[heads], loss=loss, double_q=True, tau=0.1, target_update_interval=2,
+                       learning_rate=3e-3, max_grad_norm=0.5)  # fmt: skip
+    fill_with_returns(model)
+    start = model.parameters_to_vector()
+    target = start + 0.1 * th.randn(start.shape, generator=th.Generator().manual_seed(0))
+    args = (start.expand(2, -1), target.expand(2, -1), th.tensor([0.9, 1.0]), th.tensor([False, True]))
+    rng = dict(model.replay_buffer.rng.bit_generator.state)
+    written = StackedTD(model, *args)
+    losses = written.train(20, 32)
+    model.replay_buffer.rng.bit_generator.state, model._n_updates = rng, 0
+    recorded = StackedTD(model, *args, autograd=True)
+    expected = recorded.train(20, 32)
+    assert written.linear and not recorded.linear
+    th.testing.assert_close(th.stack(losses), th.stack(expected), rtol=1e-5, atol=1e-6)
+    (online, target, state), (online_ref, target_ref, state_ref) = written.result(), recorded.result()
+    th.testing.assert_close(online, online_ref, rtol=1e-5, atol=1e-6)
+    th.testing.assert_close(target, target_ref, rtol=1e-5, atol=1e-6)
+    assert state.keys() == state_ref.keys()
+    for key in state:
+        th.testing.assert_close(state[key], state_ref[key], rtol=1e-5, atol=1e-7)
 
 
 def test_the_buffer_keeps_returns_and_loads_a_checkpoint_made_without_them():

@@ -62,10 +62,20 @@ def test_distillation_fits_a_network_to_anothers_greedy_actions():
     assert float((near - student).abs().max()) <= 0.011 * float(student.pow(2).mean().sqrt())
 
 
-@pytest.mark.parametrize("heads", [{"dueling": True}, {"heading": True, "dueling": True}, {"heading": True}])
+@pytest.mark.parametrize(
+    "heads",
+    [
+        {},
+        {"dueling": True},
+        {"heading": True, "dueling": True},
+        {"heading": True},
+        {"net_arch": [8], "dueling": True},
+    ],
+)
 def test_distillation_leaves_out_the_state_value_and_moves_the_networks_as_the_full_values_would(heads):
     """The margin loss sees only differences between a state's action values, so distilling on
-    values without the dueling state value gives the networks the full values would give."""
+    values without the dueling state value gives the networks the full values would give; on
+    linear heads with the loss's gradient written out, with a trunk through autograd."""
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
     model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": [], **heads}, seed=3)
     evaluator = PopulationEvaluator(MOPBSSimulator(env.scenario), model.q_net)

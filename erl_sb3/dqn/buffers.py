@@ -240,7 +240,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             rows(self.alive).astype(np.float32),
             rows(self.returns),
         )
-        return MultiAgentReplayBufferSamples(*(self.to_torch(d) for d in data))
+        return MultiAgentReplayBufferSamples(*(self.to_torch(d, copy=False) for d in data))  # fresh arrays
 
 
 def _unknown_returns(rewards: np.ndarray) -> np.ndarray:

@@ -18,6 +18,8 @@ from erl_sb3.dqn.policies import MultiHeadDQNPolicy, MultiHeadQNetwork
 from erl_sb3.dqn.td import copy_into, train_steps
 
 LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
+#: Each loss's derivative in q at q - target = d (``smooth_l1_loss``'s beta is 1).
+LOSS_GRADIENTS = {"mse": lambda d: 2.0 * d, "huber": lambda d: d.clamp(-1.0, 1.0)}
 
 
 class _AdmitMultiDiscrete(OffPolicyAlgorithm):
@@ -153,9 +155,24 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         """(..., N) each head's TD loss of values ``q`` (..., B, N, A) against ``target``
         (..., B, N), averaged over the rows where its agent was alive at s (and ``mask`` holds)."""
         q_taken = th.gather(q, -1, data.actions.long().expand(q.shape[:-1]).unsqueeze(-1)).squeeze(-1)
+        return self.taken_losses(q_taken, target, self.td_weights(data, mask))
+
+    @staticmethod
+    def td_weights(data: MultiAgentReplayBufferSamples, mask: th.Tensor | None = None) -> th.Tensor:
+        """(..., B, N) each row's weight in its head's loss: 1 / (the head's count of rows) where
+        agent i was alive at s (and ``mask`` holds), else 0; a head without such rows weighs 0."""
         weight = data.alive if mask is None else data.alive * mask
-        per_row = LOSSES[self.loss](q_taken, target, reduction="none") * weight
-        return per_row.sum(-2) / weight.sum(-2).clamp_min(1.0)
+        return weight / weight.sum(-2, keepdim=True).clamp_min(1.0)
+
+    def taken_losses(self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor) -> th.Tensor:
+        """(..., N) :meth:`td_losses` from the values of the actions taken, ``q_taken`` (..., B, N),
+        and the rows' :meth:`td_weights`."""
+        return (LOSSES[self.loss](q_taken, target, reduction="none") * weights).sum(-2)
+
+    def taken_loss_gradient(self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor) -> th.Tensor:
+        """(..., B, N) the gradient of :meth:`taken_losses`, summed over the heads, in ``q_taken``:
+        written out, for a TD step without autograd (:class:`~erl_sb3.dqn.td.StackedTD`)."""
+        return LOSS_GRADIENTS[self.loss](q_taken - target) * weights
 
     def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
         """(B, N) the TD targets of ``data`` from the modules (:meth:`td_target_values`)."""

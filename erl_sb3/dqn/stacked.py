@@ -48,6 +48,16 @@ class StackedQ:
         self.layout = torch.cat(
             [t.reshape(-1) for part in self.spec for layer in part if isinstance(layer, tuple) for t in layer]
         ).long()
+        #: Fused heads only: (out, A) the fixed linear map of the layers after the heads' product
+        #: (Heading, Dueling, or none: the identity), found by running them on the identity; and
+        #: the same up to a constant (:meth:`q_values`' ``up_to_a_constant``).
+        self.head_map = self.head_map_up_to_a_constant = None
+        if self.fused_heads:
+            out, post = self.spec[1][0][0].shape[2] // len(q_net.heads), self.spec[1][1:]
+            eye = torch.eye(out, device=next(q_net.parameters()).device)
+            with torch.no_grad():
+                self.head_map = self._apply(post, eye)
+                self.head_map_up_to_a_constant = self._apply(post, eye, up_to_a_constant=True)
 
     def unflatten(self, pop: torch.Tensor) -> dict[str, torch.Tensor]:
         """Stacked parameters ``{name: (k, *shape)}`` from the (k, D) population."""

@@ -5,7 +5,13 @@ Per step the target networks on s' (with the online ones beside them, for double
 as one population without gradients, and the online networks on s as one with them, both through
 :class:`~erl_sb3.dqn.stacked.StackedQ`; the optimizer steps one tensor; each critic's gradient is
 clipped to its own norm; the Polyak update is two in-place ops on the flat targets; no value is
-read back to the host. Each critic has its own discount, or learns Monte-Carlo targets: the
+read back to the host. Where only linear heads train (the train defaults' networks: heads on
+the observation or on a frozen trunk, optionally Heading or Dueling), the step is written out
+without autograd: the heads' outputs make the action values through a fixed linear map, so the
+loss's gradient in the weights is one product (:meth:`StackedTD._linear_step`); other networks
+take the autograd step. Adam steps through its fused kernel, called directly (Optimizer.step's
+bookkeeping costs more than the kernel on tensors this small).
+Each critic has its own discount, or learns Monte-Carlo targets: the
 stored return of the rest of its episode (:attr:`MultiAgentReplayBufferSamples.returns`), rows
 without one left out. The batches of all steps are drawn up front
 (:meth:`~erl_sb3.dqn.buffers.MultiAgentReplayBuffer.sample_steps`, the rows ``sample`` would draw).
@@ -23,6 +29,7 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import torch
+from torch.nn import functional as F
 from torch.nn.utils import parameters_to_vector
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
@@ -54,6 +61,16 @@ class TDLearner(Protocol):
         self, q: torch.Tensor, target: torch.Tensor, data: Any, mask: torch.Tensor | None = None
     ) -> torch.Tensor: ...
 
+    def td_weights(self, data: Any, mask: torch.Tensor | None = None) -> torch.Tensor: ...
+
+    def taken_losses(
+        self, q_taken: torch.Tensor, target: torch.Tensor, weights: torch.Tensor
+    ) -> torch.Tensor: ...
+
+    def taken_loss_gradient(
+        self, q_taken: torch.Tensor, target: torch.Tensor, weights: torch.Tensor
+    ) -> torch.Tensor: ...
+
 
 #: Steps whose batches are drawn and converted at once (bounds the memory: 256 batches of 256).
 CHUNK = 256
@@ -70,11 +87,14 @@ class StackedTD:
     :param monte_carlo: (K,) which critics learn the stored returns instead of bootstrapped targets.
     :param state: the optimizer's state over the (K, trainable) entries, as :meth:`result` gives
         it (None: a fresh optimizer).
+    :param autograd: take the autograd step even where the written-out one applies (the
+        reference the written-out step is tested against).
     """
 
     def __init__(
         self, model: TDLearner, online: torch.Tensor, target: torch.Tensor,
         gammas: torch.Tensor, monte_carlo: torch.Tensor, state: dict[str, torch.Tensor] | None = None,
+        autograd: bool = False,
     ) -> None:  # fmt: skip
         self.model, self.k = model, len(online)
         self.trainable = trainable_parameters(model)
@@ -91,6 +111,22 @@ class StackedTD:
         self.gammas = gammas.to(device, torch.float32).view(-1, 1, 1)
         self.monte_carlo = monte_carlo.to(device).view(-1, 1, 1)
         self.any_mc = bool(monte_carlo.any())
+        # Where only fused linear heads train, the step is written out (_linear_step), no autograd.
+        heads = self.stacked.spec[1][0] if self.stacked.head_map is not None else None
+        self.linear = (
+            not autograd and heads is not None and self.leaf.shape[1] == sum(t.numel() for t in heads)
+        )
+        if self.linear:
+            (_, n_in, width), k = heads[0].shape, self.k
+            leaf = self.leaf.detach()  # views of the leaf and the targets follow their in-place updates
+            self.heads = (
+                leaf[:, : n_in * width].view(k, n_in, width),
+                leaf[:, n_in * width :].view(k, 1, width),
+            )
+            self.trunk = self.stacked.from_layout(self.theta().detach())[0]  # frozen: a copy will do
+            self.target_trunk, (target_heads, *_) = self.stacked.from_layout(self.target)
+            self.target_heads = target_heads[0]
+            self.rows = self.stacked.head_map.T.contiguous().to(device)  # row a: action a's value from z
         optimizer = model.policy.optimizer
         hyper = {k: v for k, v in optimizer.param_groups[0].items() if k != "params"}
         if (
@@ -100,9 +136,16 @@ class StackedTD:
         ):
             hyper["fused"] = True  # unless chosen: one kernel, the same arithmetic as the per-parameter loop
         self.optimizer = type(optimizer)([self.leaf], **hyper)
-        if state:
+        # Adam's fused kernel, called directly: on a tensor this small Optimizer.step's bookkeeping
+        # costs several times the kernel (about 0.1 ms a step in the training loop).
+        self.fused_adam = (
+            type(optimizer) is torch.optim.Adam
+            and bool(hyper.get("fused"))
+            and not (hyper.get("capturable") or hyper.get("differentiable"))
+        )
+        if state:  # (the fused kernel wants its step count on the parameters' device, as Adam puts it)
             self.optimizer.state[self.leaf] = {
-                key: value[:, self.tail] if _per_entry(value, self.leaf) else value.clone()
+                key: value[:, self.tail] if _per_entry(value, self.leaf) else value.to(device).clone()
                 for key, value in state.items()
             }
 
@@ -111,36 +154,102 @@ class StackedTD:
         return torch.cat([self.frozen, self.leaf], 1) if self.offset else self.leaf
 
     def step(self, data: MultiAgentReplayBufferSamples) -> torch.Tensor:
-        """One TD update of every critic on the batch ``data``; returns the loss summed over the
-        critics (a tensor: nothing is synced)."""
-        model, theta, stacked, k = self.model, self.theta(), self.stacked, self.k
+        """One TD update of every critic on the batch ``data`` through autograd; returns the loss
+        summed over the critics (a tensor: nothing is synced)."""
+        model, stacked, theta = self.model, self.stacked, self.theta()
         with torch.no_grad():  # the target networks on s' and, for double-DQN, the online ones too
             nets = torch.cat([theta.detach(), self.target]) if model.double_q else self.target
             q_next = stacked.q_values(
                 stacked.from_layout(nets), data.next_observations.expand(len(nets), -1, -1)
             )
-            target = model.td_target_values(
-                data, q_next[-k:], q_next[:k] if model.double_q else None, self.gammas
-            )
-            mask = None
-            if self.any_mc:  # Monte-Carlo critics: the stored return; rows without one left out
-                known = data.returns.isfinite()
-                target = torch.where(self.monte_carlo, data.returns.nan_to_num(), target)
-                mask = torch.where(self.monte_carlo, known, True)
-        q = stacked.q_values(stacked.from_layout(theta), data.observations.expand(k, -1, -1))
+            target = self._targets(data, q_next[-self.k :], q_next[: self.k] if model.double_q else None)
+            mask = self._known(data)
+        q = stacked.q_values(stacked.from_layout(theta), data.observations.expand(self.k, -1, -1))
         loss = model.td_losses(q, target, data, mask).sum()
         self.leaf.grad = None  # what zero_grad() does, without its overhead
         loss.backward()
+        self._update()
+        return loss.detach()
+
+    def _linear_step(
+        self, data: MultiAgentReplayBufferSamples, rows: torch.Tensor, weights: torch.Tensor
+    ) -> torch.Tensor:
+        """:meth:`step` written out for fused linear heads, the only entries that train: their
+        outputs z = latent W + b make the action values through the fixed
+        :attr:`StackedQ.head_map`, so the taken action's value is z . ``rows`` (that action's
+        row of the map) and the loss's gradient in z is its gradient in that value times ``rows``.
+        ``weights``: the rows' :meth:`~MultiHeadDQN.td_weights`. The same update as :meth:`step`
+        to float rounding, in about a third of the ops."""
+        model, k, head_map = self.model, self.k, self.stacked.head_map
+        with torch.no_grad():
+            next_obs, shape = data.next_observations.expand(k, -1, -1), (k, *rows.shape)
+            (w, b), (w_target, b_target) = self.heads, self.target_heads
+            z_next = torch.baddbmm(b_target, StackedQ._apply(self.target_trunk, next_obs), w_target)
+            online_next = None
+            if model.double_q:
+                online_next = (
+                    torch.baddbmm(b, StackedQ._apply(self.trunk, next_obs), w).view(shape) @ head_map
+                )
+            target = self._targets(data, z_next.view(shape) @ head_map, online_next)
+            latent = StackedQ._apply(self.trunk, data.observations.expand(k, -1, -1))
+            q_taken = (torch.baddbmm(b, latent, w).view(shape) * rows).sum(-1)
+            loss = model.taken_losses(q_taken, target, weights).sum()
+            dz = (model.taken_loss_gradient(q_taken, target, weights).unsqueeze(-1) * rows).flatten(2)
+            self.leaf.grad = torch.cat([(latent.mT @ dz).flatten(1), dz.sum(1)], 1)
+        self._update()
+        return loss
+
+    def _targets(
+        self, data: MultiAgentReplayBufferSamples, next_target: torch.Tensor, next_online: torch.Tensor | None
+    ) -> torch.Tensor:
+        """(K, B, N) each critic's targets from its target network's values on s' (and, for
+        double-DQN, its online network's), or the stored returns for Monte-Carlo critics."""
+        target = self.model.td_target_values(data, next_target, next_online, self.gammas)
+        return torch.where(self.monte_carlo, data.returns.nan_to_num(), target) if self.any_mc else target
+
+    def _known(self, data: MultiAgentReplayBufferSamples) -> torch.Tensor | None:
+        """(..., K, B, N) where the targets hold: Monte-Carlo critics leave out the rows without a
+        stored return (None: everywhere)."""
+        if not self.any_mc:
+            return None
+        return torch.where(self.monte_carlo, data.returns.isfinite().unsqueeze(-3), True)
+
+    def _update(self) -> None:
+        """The step after the gradient: each critic's clipped to its own norm, the optimizer's
+        step, and the Polyak update of the targets."""
+        model = self.model
         with torch.no_grad():  # clip_grad_norm_'s rule, one norm per critic
             grad = self.leaf.grad
             norm = torch.linalg.vector_norm(grad, dim=1, keepdim=True)
             grad.mul_((model.max_grad_norm / (norm + 1e-6)).clamp(max=1.0))
-        self.optimizer.step()
+        if self.fused_adam:
+            self._adam_step()
+        else:
+            self.optimizer.step()
         model._n_updates += 1
         if model._n_updates % model.target_update_interval == 0:
             with torch.no_grad():  # as SB3's polyak_update: target * (1 - tau) + tau * online
                 self.target.mul_(1 - model.tau).add_(self.theta().detach(), alpha=model.tau)
-        return loss.detach()
+
+    def _adam_step(self) -> None:
+        """``torch.optim.Adam(fused=True).step()`` on the leaf: its state made as Adam makes it,
+        the step count advanced, then the kernel Adam itself calls."""
+        group, leaf = self.optimizer.param_groups[0], self.leaf
+        state = self.optimizer.state[leaf]
+        if not state:
+            state["step"] = torch.zeros((), dtype=torch.float32, device=leaf.device)
+            state["exp_avg"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+            state["exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+            if group["amsgrad"]:
+                state["max_exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+        state["step"].add_(1)
+        beta1, beta2 = group["betas"]
+        torch._fused_adam_(
+            [leaf.detach()], [leaf.grad], [state["exp_avg"]], [state["exp_avg_sq"]],
+            [state["max_exp_avg_sq"]] if group["amsgrad"] else [], [state["step"]],
+            lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"],
+            eps=group["eps"], amsgrad=group["amsgrad"], maximize=group["maximize"],
+        )  # fmt: skip
 
     def result(self) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         """(online (K, D), target (K, D), optimizer state): the trained critics in parameter order,
@@ -167,9 +276,16 @@ class StackedTD:
         for start in range(0, gradient_steps, CHUNK):
             steps = min(CHUNK, gradient_steps - start)
             batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
-            losses += [
-                self.step(MultiAgentReplayBufferSamples(*(x[i] for x in batches))) for i in range(steps)
-            ]
+            data = [MultiAgentReplayBufferSamples(*(x[i] for x in batches)) for i in range(steps)]
+            if not self.linear:
+                losses += [self.step(d) for d in data]
+                continue
+            # What only the batches decide, for all of the chunk's steps at once.
+            rows = F.embedding(batches.actions, self.rows)
+            mask = self._known(batches)
+            weights = model.td_weights(batches._replace(alive=batches.alive.unsqueeze(1)), mask)
+            weights = weights if mask is not None else weights.squeeze(1)
+            losses += [self._linear_step(d, rows[i], weights[i]) for i, d in enumerate(data)]
         return losses
 
 
