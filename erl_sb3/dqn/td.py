@@ -276,7 +276,9 @@ class StackedTD:
         for start in range(0, gradient_steps, CHUNK):
             steps = min(CHUNK, gradient_steps - start)
             batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
-            data = [MultiAgentReplayBufferSamples(*(x[i] for x in batches)) for i in range(steps)]
+            data = [
+                MultiAgentReplayBufferSamples(*d) for d in zip(*(x.unbind() for x in batches), strict=True)
+            ]
             if not self.linear:
                 losses += [self.step(d) for d in data]
                 continue
