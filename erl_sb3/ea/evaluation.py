@@ -190,9 +190,14 @@ class PopulationEvaluator:
         ]
         o, rewards = torch.stack(obs), torch.stack(rewards_t)
         returns = (rewards * alive_t[:-1]).flip(0).cumsum(0).flip(0)
+        where = live.flatten().nonzero().squeeze(1)  # the live (step, row) pairs, step-major, found once
+
+        def rows(x: torch.Tensor) -> torch.Tensor:
+            return x.flatten(0, 1).index_select(0, where)
+
         transitions = Transitions(
-            o[:-1][live], torch.stack(actions_t)[live], o[1:][live], rewards[live],
-            ~alive_t[1:][live], alive_t[:-1][live], returns[live],
+            rows(o[:-1]), rows(torch.stack(actions_t)), rows(o[1:]), rows(rewards),
+            ~rows(alive_t[1:]), rows(alive_t[:-1]), rows(returns),
         )  # fmt: skip
         self.reward.check(transitions.rewards, tuple(transitions.alive.shape), "in a population rollout")
         return transitions
