@@ -49,7 +49,7 @@ from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import make_learner
-from erl_sb3.merl.variation import check_variation, make_variation
+from erl_sb3.merl.variation import check_archive_use, make_variation
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.runs import (
@@ -295,11 +295,11 @@ def validate(cfg: dict[str, Any]) -> None:
     EAConfig(**_checked("ea", cfg["ea"], EAConfig))
     if cfg["ea"]["evaluator"] == "ray" and importlib.util.find_spec("ray") is None:
         raise ConfigError("ea.evaluator=ray needs Ray: pip install 'erl-sb3[ray]'")
-    MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
+    merl = MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
     check_dqn(cfg["dqn"])
     make_learner(cfg["merl"]["rl_learner"])
     try:
-        check_variation(make_variation(cfg["merl"]["variation"]), cfg["ea"]["archive_share"])
+        check_archive_use(make_variation(cfg["merl"]["variation"]), merl, cfg["ea"]["archive_share"])
     except ValueError as e:
         raise ConfigError(str(e)) from None
     if cfg["algorithm"] not in ("merl", "dqn"):

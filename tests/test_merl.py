@@ -445,6 +445,38 @@ def test_portfolio_settings_are_checked():
     assert MERLConfig(portfolio_gammas=[0.5]).portfolio_gammas == (0.5,)
 
 
+def test_restarts_from_the_archive_start_from_an_elites_episodes(monkeypatch):
+    """merl.rl_restart_from=archive: the rollout the restarts go on from is that of the elite the
+    archive draws over its cells (with the run's generator), not the best policy's; without an
+    archive it is refused by name."""
+    options = {"ea": {"archive_share": 0.5}, "merl": {"rl_restarts": 2, "rl_restart_from": "archive"}}
+    merl, drawn, rolled = small_merl(learner="persistent", **options), [], []
+    sample, evaluate = merl.archive.sample, merl.evaluator.evaluate
+
+    def draw(n, generator):
+        out = sample(n, generator)
+        drawn.append(out[0])
+        return out
+
+    def spy(pop, *args, keep_history=False, **kwargs):
+        if keep_history:
+            rolled.append(pop.clone())
+        return evaluate(pop, *args, keep_history=keep_history, **kwargs)
+
+    monkeypatch.setattr(merl.archive, "sample", draw)
+    monkeypatch.setattr(merl.evaluator, "evaluate", spy)
+    merl.learn(3)
+    drawn = [d for d in drawn if len(d) == 1]  # the EA's second parents come in draws of several
+    assert len(rolled) == len(drawn) > 0
+    assert all(torch.equal(r, d) for r, d in zip(rolled, drawn, strict=True))
+    with pytest.raises(
+        ValueError, match="merl.rl_restart_from=archive draws its restarts from the MAP-Elites archive"
+    ):
+        small_merl(merl={"rl_restart_from": "archive"})
+    with pytest.raises(ValueError, match="merl.rl_restart_from='last' is invalid"):
+        MERLConfig(rl_restart_from="last")
+
+
 def test_restarts_roll_the_learner_on_from_a_mid_episode_state_and_store_it():
     """Once the learner has trained, each generation adds the best policy's rollout and
     rl_restarts learner rollouts from one of its mid-episode steps: more env steps and stored

@@ -110,6 +110,11 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
             "error: merl.rl_explore_epsilon=1.5 is invalid: must be a probability",
         ),
         (["merl.variation=pga"], "archive: set ea.archive_share > 0 (it is 0.0)"),
+        (
+            ["merl.rl_restart_from=archive"],
+            "draws its restarts from the MAP-Elites archive: set ea.archive_share > 0",
+        ),
+        (["merl.rl_restart_from=worst"], "error: merl.rl_restart_from='worst' is invalid: must be 'best'"),
         (["merl.portfolio_gammas=[0.9,2]"], "error: merl.portfolio_gammas=[0.9, 2] is invalid"),
     ],
 )

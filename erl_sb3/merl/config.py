@@ -17,7 +17,10 @@ class MERLConfig:
     rl_learner: str = "clone"  # a name in erl_sb3.merl.LEARNERS or module:Class
     rl_explore: int = 0  # the learner's own epsilon-greedy rollouts per generation (data only)
     rl_explore_epsilon: float = 0.2
-    rl_restarts: int = 0  # Go-Explore: the learner's epsilon-greedy rollouts a generation from a mid-plan state of the best policy
+    rl_restarts: int = (
+        0  # Go-Explore: the learner's epsilon-greedy rollouts a generation from a mid-plan state
+    )
+    rl_restart_from: str = "best"  # whose rollout the restarts start from: best (the best policy) or archive (an elite of a uniformly drawn cell)
     variation: str = "ssne"  # a name in erl_sb3.merl.VARIATIONS or module:Class
     variation_share: float = 0.5  # of the children, rewritten by the critic-guided variation
     distill_steps: int = 50  # margin-loss distillation (critic-guided variation, rl_learner=distill)
@@ -55,6 +58,11 @@ class MERLConfig:
             )
         if self.rl_explore < 0:
             bad("rl_explore", "must be >= 0 (the learner's exploration rollouts per generation)")
+        if self.rl_restart_from not in ("best", "archive"):
+            bad(
+                "rl_restart_from",
+                "must be 'best' (the best policy's rollout) or 'archive' (an elite drawn over the archive's cells)",
+            )
         if self.rl_restarts < 0:
             bad("rl_restarts", "must be >= 0 (the learner's rollouts from mid-plan states per generation)")
         # MERL resolves the two plugin names (and train.validate checks them before a run writes anything).

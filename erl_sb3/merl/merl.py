@@ -50,7 +50,7 @@ from erl_sb3.merl.checkpoint import (
 )
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
-from erl_sb3.merl.variation import Variation, VariationSpec, check_variation, distill_config, make_variation
+from erl_sb3.merl.variation import Variation, VariationSpec, check_archive_use, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
@@ -124,7 +124,7 @@ class MERL:
         self.variation: Variation | None = make_variation(
             variation if variation is not None else self.config.variation
         )
-        check_variation(self.variation, self.ea.archive_share)
+        check_archive_use(self.variation, self.config, self.ea.archive_share)
         self.distillation = distill_config(self.config)
         self.seed = seed if seed is not None else (model.seed or 0)
         self.device = model.device
@@ -256,14 +256,20 @@ class MERL:
             self.restart_rollouts()
 
     def restart_rollouts(self) -> None:
-        """Go-Explore's return, then explore, for the learner's data: the best policy so far is
-        rolled on this generation's episodes, one step of it is drawn (after the first, before
-        the last), and ``config.rl_restarts`` epsilon-greedy rollouts of the learner's network go
-        on from its states there, so that the plan's next tasks fall within the critic's horizon.
-        Their transitions are stored (with the returns of the episodes' rest) and both rollouts
-        count in ``env_steps``; the critic's migrants and critic-guided variations carry what they
-        find into the population."""
-        best = self.evaluator.evaluate(self.best_vector[None].to(self.device), self.ea.episodes, self.generator,
+        """Go-Explore's return, then explore, for the learner's data: a policy is rolled on this
+        generation's episodes, one step of it is drawn (after the first, before the last), and
+        ``config.rl_restarts`` epsilon-greedy rollouts of the learner's network go on from its
+        states there, so that the plan's next tasks fall within the critic's horizon. The policy
+        is the best so far, or with ``config.rl_restart_from="archive"`` the elite of a cell drawn
+        uniformly over the MAP-Elites archive's occupied cells (Go-Explore's cell selection, its
+        return made by that cell's own policy: the batch's episodes share one time step, so a
+        restart starts from one rollout's states). Their transitions are stored (with the returns
+        of the episodes' rest) and both rollouts count in ``env_steps``; the critic's migrants and
+        critic-guided variations carry what they find into the population."""
+        policy = self.best_vector[None]
+        if self.config.rl_restart_from == "archive" and self.archive is not None and len(self.archive):
+            policy, _ = self.archive.sample(1, self.generator)
+        best = self.evaluator.evaluate(policy.to(self.device), self.ea.episodes, self.generator,
                                        self.ea.epsilon, keep_history=True, tasks=self.episode_tasks)  # fmt: skip
         self.env_steps += best.env_steps
         assert best.history is not None

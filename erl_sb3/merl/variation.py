@@ -113,7 +113,7 @@ class ArchiveCriticSteps(Variation):
     needs_archive = True
 
     def vary(self, merl, children, first, second, first_fitness, second_fitness):
-        assert merl.archive is not None  # check_variation refuses the variation without one
+        assert merl.archive is not None  # check_archive_use refuses the variation without one
         elites, _ = merl.archive.sample(len(children), merl.generator)
         return towards_critic(merl, elites.to(merl.device))
 
@@ -143,12 +143,17 @@ def make_variation(spec: VariationSpec) -> Variation | None:
     return make_plugin(spec, VARIATIONS, Variation, "merl.variation")
 
 
-def check_variation(variation: Variation | None, archive_share: float) -> None:
-    """A variation that draws from the MAP-Elites archive (``needs_archive``) needs one."""
-    if getattr(variation, "needs_archive", False) and not archive_share > 0:
+def check_archive_use(variation: Variation | None, config: MERLConfig, archive_share: float) -> None:
+    """What draws from the MAP-Elites archive needs one: a variation with ``needs_archive``, and
+    restarts from its elites (``merl.rl_restart_from=archive``)."""
+    users = []
+    if getattr(variation, "needs_archive", False):
+        users.append(f"merl.variation={type(variation).__name__} draws its parents")
+    if config.rl_restart_from == "archive":
+        users.append("merl.rl_restart_from=archive draws its restarts")
+    if users and not archive_share > 0:
         raise ValueError(
-            f"merl.variation={type(variation).__name__} draws its parents from the MAP-Elites archive: "
-            f"set ea.archive_share > 0 (it is {archive_share!r})"
+            f"{' and '.join(users)} from the MAP-Elites archive: set ea.archive_share > 0 (it is {archive_share!r})"
         )
 
 
