@@ -7,6 +7,9 @@
 # learner=plan at EA-only's 1000 x 10, was tested first (docs/results.md, 2026-12-18: 7.53 against
 # 6.88); this test of learner=plan_random was declared in docs/results.md before any of its cells
 # ran. `portfolio` (exploratory): the same start with CERL's critic portfolio on the events reward.
+# `restarts_archive` (exploratory, declared in docs/results.md before its cells ran): the same start
+# with a MAP-Elites archive lending second parents, a persistent critic, Go-Explore restarts from
+# archive elites' episodes and children distilled towards the critic.
 name: plan_generalize
 seeds: 10
 generations: 1000000      # wall time is the budget: max_seconds stops every cell
@@ -20,6 +23,7 @@ methods:
   ea_only: {reward: none, ea.init: default, ea.population_size: 1000, ea.elites: 50, ea.episodes: 10}   # PyTorch's init: the first population of the train defaults when this was declared
   best: {learner: plan_random, reward: none}
   portfolio: {learner: plan_random, reward: events, merl.rl_learner: portfolio, merl.rl_slot: worst, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}
+  restarts_archive: {learner: plan_random, reward: events, ea.archive_share: 0.5, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_restarts: 5, merl.rl_restart_from: archive, merl.variation: critic, merl.variation_share: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}   # exploratory: stepping stones and restarts together
 primary:                  # the pre-registered test against the baseline
   metric: heldout         # mean G of the best policy on the held-out scenarios
   test: mannwhitney
