@@ -26,6 +26,7 @@ trains them through :class:`StackedTD` at about the cost of one.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, Protocol
 
 import torch
@@ -133,6 +134,7 @@ class StackedTD:
             isinstance(optimizer, torch.optim.Adam | torch.optim.AdamW)
             and hyper.get("fused") is None
             and not hyper.get("foreach")
+            and fused_adam_available(device)
         ):
             hyper["fused"] = True  # unless chosen: one kernel, the same arithmetic as the per-parameter loop
         self.optimizer = type(optimizer)([self.leaf], **hyper)
@@ -332,6 +334,16 @@ class FlatTD(StackedTD):
                 for key, value in state.items()
             }
             offset += p.numel()
+
+
+@functools.cache
+def fused_adam_available(device: torch.device) -> bool:
+    """Whether this torch has Adam's fused kernel on ``device`` (on CPU: torch 2.4 and later)."""
+    try:
+        torch.optim.Adam([torch.zeros(1, device=device, requires_grad=True)], fused=True)
+    except (RuntimeError, ValueError):
+        return False
+    return True
 
 
 def trainable_parameters(model: TDLearner) -> list[torch.Tensor]:

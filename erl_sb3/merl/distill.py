@@ -18,6 +18,7 @@ import dataclasses
 import torch
 
 from erl_sb3.dqn.stacked import StackedQ
+from erl_sb3.dqn.td import fused_adam_available
 from erl_sb3.ea.evaluation import PopulationEvaluator
 
 
@@ -98,7 +99,7 @@ def _linear_distill(
     layout = q.layout.to(start.device)
     start_l = start[:, layout]
     z = torch.zeros_like(start_l, requires_grad=True)
-    optimizer = torch.optim.Adam([z], lr=cfg.lr, fused=True)  # one kernel on the (k, D) tensor
+    optimizer = torch.optim.Adam([z], lr=cfg.lr, fused=fused_adam_available(z.device))  # one kernel on (k, D)
     states_t = obs.T  # (in, B)
     target_t = target.transpose(1, 2).unsqueeze(2)  # (k, N, 1, B)
     not_target = torch.zeros(k, n, n_actions, len(obs), device=obs.device)  # -inf on the target actions
