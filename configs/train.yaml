@@ -46,7 +46,7 @@ merl:                       # how the learner joins the EA, and the critic-guide
   rl_explore: 0             # the learner's own epsilon-greedy rollouts per generation, batched with the population's (data only, counted in env steps)
   rl_explore_epsilon: 0.2   # their per-agent random-action probability
   rl_restarts: 0            # Go-Explore: the learner's rollouts a generation (epsilon rl_explore_epsilon) that go on from a random mid-episode step of the best policy's episodes (data only, counted in env steps)
-  rl_restart_from: best     # whose episodes the restarts go on from: best (the best policy so far) or archive (the elite of a cell drawn uniformly over the MAP-Elites archive; needs ea.archive_share > 0)
+  rl_restart_from: best     # where the restarts go on from: best (the best policy's episodes), archive (those of the elite of a cell drawn uniformly over the MAP-Elites archive; needs ea.archive_share > 0) or states (states drawn uniformly over the cells of an archive of the earliest state seen in each, each episode at its own time)
   variation: ssne           # ssne; qfilter (PDERL's Q-filtered distillation crossover) or critic (children distilled towards the critic's greedy actions) or pga (PGA-MAP-Elites: archive elites distilled towards them; needs ea.archive_share > 0) on variation_share of the children; or module:Class (a Variation)
   variation_share: 0.5
   distill_steps: 50         # margin-loss distillation (variation, rl_learner=distill): Adam steps,

@@ -491,3 +491,19 @@ def test_an_evaluation_goes_on_from_a_history_state_as_the_whole_episode_did():
     assert torch.equal(both.transitions.observations[:4], ev.sim.observe(whole.history[t]).repeat(2, 1))
     with pytest.raises(ValueError, match="start holds 2 episodes, expected 3"):
         ev.evaluate(chain[None], 3, gen(), start=whole.history[t])
+    # Episodes at their own times ((E,) t): each goes on as it would alone and stops at its horizon.
+    times = [3, whole.batch_steps - 1]
+    mixed = MOPBSState(*(torch.stack([getattr(whole.history[s], f)[e] for e, s in enumerate(times)])
+                         for f in ("pos", "alive", "done_tasks", "tasks")), torch.tensor(times))  # fmt: skip
+    pop = torch.stack([chain, other])
+    out = ev.evaluate(pop, 2, gen(), start=mixed, collect=True)
+    alone = [ev.evaluate(pop, 1, gen(), start=MOPBSState(*(x[e : e + 1] for x in mixed[:4]), s), collect=True)
+             for e, s in enumerate(times)]  # fmt: skip
+    for e, a in enumerate(alone):
+        assert torch.equal(out.episode_fitness[:, e], a.episode_fitness[:, 0])
+        assert torch.equal(out.final.pos[e::2], a.final.pos)
+    assert out.env_steps == sum(a.env_steps for a in alone)
+    assert len(out.transitions.actions) == sum(len(a.transitions.actions) for a in alone)
+    torch.testing.assert_close(  # the returns of the episodes' rest, the held steps left out
+        out.transitions.returns.sum(0), sum(a.transitions.returns.sum(0) for a in alone)
+    )

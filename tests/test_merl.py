@@ -153,8 +153,10 @@ CRITIC = {
 }  # fmt: skip
 
 
-#: Go-Explore restarts: the learner's rollouts from a mid-plan state of the best policy.
+#: Go-Explore restarts: the learner's rollouts from a mid-plan state of the best policy, or from
+#: an archive of states.
 RESTARTS = {"merl": {"rl_restarts": 2}, "replay_ratio": 0.05}
+STATE_RESTARTS = {"merl": {"rl_restarts": 2, "rl_restart_from": "states"}, "replay_ratio": 0.05}
 
 
 @pytest.mark.parametrize(
@@ -165,6 +167,7 @@ RESTARTS = {"merl": {"rl_restarts": 2}, "replay_ratio": 0.05}
         ("persistent", CRITIC),
         ("portfolio", CRITIC),
         ("persistent", RESTARTS),
+        ("persistent", STATE_RESTARTS),
     ],
 )
 def test_save_load_resumes_exactly(tmp_path, learner, options):
@@ -475,6 +478,37 @@ def test_restarts_from_the_archive_start_from_an_elites_episodes(monkeypatch):
         small_merl(merl={"rl_restart_from": "archive"})
     with pytest.raises(ValueError, match="merl.rl_restart_from='last' is invalid"):
         MERLConfig(rl_restart_from="last")
+
+
+def test_restarts_from_an_archive_of_states_start_from_its_states_at_their_own_times(monkeypatch):
+    """merl.rl_restart_from=states: the restarts start from states drawn over the cells of the
+    archive of states (each episode at its own time), which the best policy's rollout and the
+    restarts' own fill with the earliest state of each cell."""
+    merl, draws, starts = small_merl(learner="persistent", **STATE_RESTARTS), [], []
+    archive, draw, evaluate = merl.state_archive, merl.state_archive.draw, merl.evaluator.evaluate
+
+    def recorded_draw(n, generator):
+        draws.append(archive.state_dict()["solution"])  # what the archive held when it was drawn from
+        return draw(n, generator)
+
+    def spy(pop, *args, start=None, **kwargs):
+        if start is not None:
+            starts.append(start)
+        return evaluate(pop, *args, start=start, **kwargs)
+
+    monkeypatch.setattr(archive, "draw", recorded_draw)
+    monkeypatch.setattr(merl.evaluator, "evaluate", spy)
+    merl.learn(4)
+    assert len(starts) == len(draws) > 0 and len(archive) > 1
+    for start, held in zip(starts, draws, strict=True):
+        assert isinstance(start.t, torch.Tensor) and start.t.shape == (merl.ea.episodes,)
+        assert bool((start.t < merl.sim.horizon - 1).all()) and bool(start.alive.any(1).all())
+        flat = torch.cat([start.pos.flatten(1), start.alive.float(), start.done_tasks.float(),
+                          start.tasks.flatten(1), start.t[:, None].float()], 1)  # fmt: skip
+        assert all(bool((held == row).all(1).any()) for row in flat)  # archived states
+    # Each cell keeps the earliest state seen there: its objective is minus the time.
+    state = archive.state_dict()
+    torch.testing.assert_close(state["objective"], -state["solution"][:, -1].double())
 
 
 def test_restarts_roll_the_learner_on_from_a_mid_episode_state_and_store_it():

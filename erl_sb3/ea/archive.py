@@ -25,14 +25,16 @@ class EliteArchive:
     """The best member (by selection fitness) per (done-task bitmask, agents alive) cell of a
     scenario with ``n_tasks`` tasks and ``n_agents`` agents, over vectors of ``solution_dim``."""
 
+    option = "ea.archive_share > 0"  #: the setting that makes one, for messages
+
     def __init__(self, solution_dim: int, n_tasks: int, n_agents: int) -> None:
         try:
             from ribs.archives import GridArchive
         except ImportError as e:
-            raise ImportError("ea.archive_share > 0 needs pyribs: pip install 'erl-sb3[qd]'") from e
+            raise ImportError(f"{self.option} needs pyribs: pip install 'erl-sb3[qd]'") from e
         if n_tasks > MAX_TASKS:
             raise ValueError(
-                f"ea.archive_share > 0 needs at most {MAX_TASKS} tasks (a cell per done-task subset), got {n_tasks}"
+                f"{self.option} needs at most {MAX_TASKS} tasks (a cell per done-task subset), got {n_tasks}"
             )
         self.grid = GridArchive(
             solution_dim=solution_dim, dims=[2**n_tasks, n_agents + 1], ranges=[(0, 2**n_tasks), (0, n_agents + 1)],
@@ -47,10 +49,7 @@ class EliteArchive:
         """(k, 2) each policy's cell, from the final state of its first episode (rows are
         policy-major): the done tasks as a bitmask and the agents alive, at bin centres."""
         first = slice(None, k * episodes, episodes)
-        done = final.done_tasks[first].cpu().long()
-        bits = (done << torch.arange(done.shape[1])).sum(1)
-        alive = final.alive[first].cpu().sum(1)
-        return torch.stack([bits, alive], 1).double().numpy() + 0.5
+        return cells(final.done_tasks[first], final.alive[first])
 
     def add(self, vectors: torch.Tensor, fitness: torch.Tensor, measures: np.ndarray) -> None:
         """Offer ``vectors`` (k, D) with their selection ``fitness`` (k,) at their cells."""
@@ -76,3 +75,46 @@ class EliteArchive:
         self.grid.clear()
         if len(state["objective"]):
             self.grid.add(state["solution"].numpy(), state["objective"].numpy(), state["measures"].numpy())
+
+
+def cells(done_tasks: torch.Tensor, alive: torch.Tensor) -> np.ndarray:
+    """(R, 2) the cells of R episode states, (R, K) done tasks and (R, N) alive flags: the done
+    tasks as a bitmask and the agents alive, at bin centres."""
+    done = done_tasks.cpu().long()
+    bits = (done << torch.arange(done.shape[1])).sum(1)
+    return torch.stack([bits, alive.cpu().sum(1)], 1).double().numpy() + 0.5
+
+
+class StateArchive(EliteArchive):
+    """Go-Explore's archive of states, on the same cells: for each (done tasks, agents alive), the
+    earliest episode state seen there with steps left and a robot alive, kept as a flat vector
+    (positions, alive flags, done tasks, task positions, time)."""
+
+    option = "merl.rl_restart_from=states"
+
+    def __init__(self, n_tasks: int, n_agents: int) -> None:
+        self.n_tasks, self.n_agents = n_tasks, n_agents
+        super().__init__(3 * n_agents + 3 * n_tasks + 1, n_tasks, n_agents)
+
+    def add_states(self, history: list[MOPBSState], horizon: int) -> None:
+        """Offer every episode state of a rollout's ``history`` (earlier is better)."""
+        pos, alive, done, tasks = (torch.stack([getattr(h, f) for h in history]).flatten(0, 1)
+                                   for f in ("pos", "alive", "done_tasks", "tasks"))  # fmt: skip
+        b = history[0].batch_size
+        t = torch.stack([torch.as_tensor(h.t, device=pos.device).expand(b) for h in history]).flatten()
+        keep = alive.any(-1) & (t < horizon - 1)
+        if not bool(keep.any()):
+            return
+        vectors = torch.cat(
+            [pos.flatten(1), alive.float(), done.float(), tasks.flatten(1), t[:, None].float()], 1
+        )
+        self.add(vectors[keep], -t[keep].double(), cells(done[keep], alive[keep]))
+
+    def draw(self, n: int, generator: torch.Generator) -> MOPBSState:
+        """``n`` archived states drawn uniformly over the occupied cells, as one batch of episodes
+        at their own times ((n,) t)."""
+        vectors, _ = self.sample(n, generator)
+        n_agents, n_tasks = self.n_agents, self.n_tasks
+        pos, alive, done, tasks, t = vectors.split([2 * n_agents, n_agents, n_tasks, 2 * n_tasks, 1], 1)
+        return MOPBSState(pos.reshape(n, n_agents, 2), alive.bool(), done.bool(), tasks.reshape(n, n_tasks, 2),
+                          t.squeeze(1).long())  # fmt: skip

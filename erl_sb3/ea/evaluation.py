@@ -112,13 +112,18 @@ class PopulationEvaluator:
         sim = self.sim
         history, obs, actions_t = [state], [sim.observe(state)], []
         explores = bool((torch.as_tensor(epsilon) > 0).any())
-        while not sim.truncated(state) and bool(state.alive.any()):
+        per_row = isinstance(state.t, torch.Tensor)  # episodes at their own times: each stops at its horizon
+        while not bool(torch.as_tensor(sim.truncated(state)).all()) and bool(state.alive.any()):
             actions = self._act(layers, obs[-1], k, episodes)  # max() is faster than argmax() here
             if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
                 random = torch.randint(N_ACTIONS, actions.shape, generator=generator)
                 actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
-            state = sim.step(state, actions)
+            state = (
+                _held(sim.step(state, actions), state, ~sim.truncated(state))
+                if per_row
+                else sim.step(state, actions)
+            )
             history.append(state)
             if collect:
                 obs.append(sim.observe(state))
@@ -189,7 +194,7 @@ class PopulationEvaluator:
             self.reward(self.sim, s, a, n) for s, a, n in zip(history, actions_t, history[1:], strict=False)
         ]
         o, rewards = torch.stack(obs), torch.stack(rewards_t)
-        returns = (rewards * alive_t[:-1]).flip(0).cumsum(0).flip(0)
+        returns = (rewards * alive_t[:-1] * live.unsqueeze(-1)).flip(0).cumsum(0).flip(0)
         where = live.flatten().nonzero().squeeze(1)  # the live (step, row) pairs, step-major, found once
 
         def rows(x: torch.Tensor) -> torch.Tensor:
@@ -216,12 +221,15 @@ class PopulationEvaluator:
         if collect and self.reward is None:
             raise ValueError("collect=True needs the evaluator's reward, to label the transitions")
 
-    @staticmethod
-    def live_steps(history: list[MOPBSState]) -> tuple[torch.Tensor, torch.Tensor]:
+    def live_steps(self, history: list[MOPBSState]) -> tuple[torch.Tensor, torch.Tensor]:
         """(T + 1, B, N) the alive flags of a rollout, and (T, B) its steps that count: a transition
-        counts while at least one agent of its episode lives (the collected ones, in this order)."""
+        counts while at least one agent of its episode lives (the collected ones, in this order),
+        and, for episodes at their own times, before its horizon (after it, a row is held)."""
         alive_t = torch.stack([h.alive for h in history])
-        return alive_t, alive_t[:-1].any(-1)
+        live = alive_t[:-1].any(-1)
+        if isinstance(history[0].t, torch.Tensor):
+            live &= torch.stack([h.t for h in history[:-1]]) < self.sim.horizon
+        return alive_t, live
 
     @torch.no_grad()
     def evaluate(
@@ -247,14 +255,19 @@ class PopulationEvaluator:
         if start is not None:
             if start.batch_size != episodes:
                 raise ValueError(f"start holds {start.batch_size} episodes, expected {episodes}")
-            state = MOPBSState(*(x.repeat(k, *[1] * (x.dim() - 1)) for x in start[:4]), start.t)
+            t = start.t.repeat(k) if isinstance(start.t, torch.Tensor) else start.t
+            state = MOPBSState(*(x.repeat(k, *[1] * (x.dim() - 1)) for x in start[:4]), t)
         else:
             if tasks is None:
                 tasks = self.draw_tasks(episodes, generator)
             # seed=0: the positions drawn here are replaced, and no fresh seed touches torch's global RNG.
             state = sim.reset(k * episodes, seed=0)._replace(tasks=tasks.repeat(k, 1, 1))
         tasks = state.tasks  # the same E task draws for every policy
-        if self._compiled is not None and not bool((torch.as_tensor(epsilon) > 0).any()):
+        if (
+            self._compiled is not None
+            and not bool((torch.as_tensor(epsilon) > 0).any())
+            and not isinstance(state.t, torch.Tensor)
+        ):
             history, obs, actions_t = self._rollout_compiled(layers, state, k, episodes)
         else:
             history, obs, actions_t = self._rollout(layers, state, k, episodes, epsilon, generator, collect)
@@ -279,6 +292,17 @@ class PopulationEvaluator:
             state,
             history if keep_history else None,
         )
+
+
+def _held(new: MOPBSState, old: MOPBSState, active: torch.Tensor) -> MOPBSState:
+    """``new`` for the (B,) ``active`` episodes, ``old`` for the others (past their horizon)."""
+    return MOPBSState(
+        torch.where(active[:, None, None], new.pos, old.pos),
+        torch.where(active[:, None], new.alive, old.alive),
+        torch.where(active[:, None], new.done_tasks, old.done_tasks),
+        old.tasks,
+        torch.where(active, new.t, old.t),
+    )
 
 
 def _per_row(epsilon: float | torch.Tensor, k: int, episodes: int) -> float | torch.Tensor:

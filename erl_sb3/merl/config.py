@@ -20,7 +20,7 @@ class MERLConfig:
     rl_restarts: int = (
         0  # Go-Explore: the learner's epsilon-greedy rollouts a generation from a mid-plan state
     )
-    rl_restart_from: str = "best"  # whose rollout the restarts start from: best (the best policy) or archive (an elite of a uniformly drawn cell)
+    rl_restart_from: str = "best"  # where the restarts start: best (the best policy's rollout), archive (an archive elite's) or states (Go-Explore's archive of states)
     variation: str = "ssne"  # a name in erl_sb3.merl.VARIATIONS or module:Class
     variation_share: float = 0.5  # of the children, rewritten by the critic-guided variation
     distill_steps: int = 50  # margin-loss distillation (critic-guided variation, rl_learner=distill)
@@ -58,10 +58,11 @@ class MERLConfig:
             )
         if self.rl_explore < 0:
             bad("rl_explore", "must be >= 0 (the learner's exploration rollouts per generation)")
-        if self.rl_restart_from not in ("best", "archive"):
+        if self.rl_restart_from not in ("best", "archive", "states"):
             bad(
                 "rl_restart_from",
-                "must be 'best' (the best policy's rollout) or 'archive' (an elite drawn over the archive's cells)",
+                "must be 'best' (the best policy's rollout), 'archive' (an elite drawn over the archive's "
+                "cells) or 'states' (states drawn over the cells of an archive of states)",
             )
         if self.rl_restarts < 0:
             bad("rl_restarts", "must be >= 0 (the learner's rollouts from mid-plan states per generation)")

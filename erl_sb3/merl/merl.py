@@ -33,7 +33,7 @@ from erl_sb3.ea import (
     row_ids,
     selection_fitness,
 )
-from erl_sb3.ea.archive import EliteArchive
+from erl_sb3.ea.archive import EliteArchive, StateArchive
 from erl_sb3.ea.sharded import make_evaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
@@ -53,7 +53,7 @@ from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
 from erl_sb3.merl.variation import Variation, VariationSpec, check_archive_use, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
-from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.sim import MOPBSSimulator, MOPBSState, Scenario, make_scenario
 from erl_sb3.utils.threads import set_threads
 
 
@@ -135,6 +135,11 @@ class MERL:
         self.archive = (
             EliteArchive(len(self.rows), self.scenario.n_tasks, self.scenario.n_agents)
             if self.ea.archive_share > 0
+            else None
+        )
+        self.state_archive = (
+            StateArchive(self.scenario.n_tasks, self.scenario.n_agents)
+            if self.config.rl_restart_from == "states"
             else None
         )
         self.generator = torch.Generator().manual_seed(self.seed)
@@ -262,10 +267,12 @@ class MERL:
         states there, so that the plan's next tasks fall within the critic's horizon. The policy
         is the best so far, or with ``config.rl_restart_from="archive"`` the elite of a cell drawn
         uniformly over the MAP-Elites archive's occupied cells (Go-Explore's cell selection, its
-        return made by that cell's own policy: the batch's episodes share one time step, so a
-        restart starts from one rollout's states). Their transitions are stored (with the returns
-        of the episodes' rest) and both rollouts count in ``env_steps``; the critic's migrants and
-        critic-guided variations carry what they find into the population."""
+        return made by that cell's own policy). With ``"states"`` the restarts start instead from
+        states drawn uniformly over the cells of an archive of states (:class:`StateArchive`: the
+        earliest state seen in each cell), which both rollouts add to, each episode at its own
+        time. Their transitions are stored (with the returns of the episodes' rest) and both
+        rollouts count in ``env_steps``; the critic's migrants and critic-guided variations carry
+        what they find into the population."""
         policy = self.best_vector[None]
         if self.config.rl_restart_from == "archive" and self.archive is not None and len(self.archive):
             policy, _ = self.archive.sample(1, self.generator)
@@ -273,13 +280,24 @@ class MERL:
                                        self.ea.epsilon, keep_history=True, tasks=self.episode_tasks)  # fmt: skip
         self.env_steps += best.env_steps
         assert best.history is not None
-        if len(best.history) < 3:
-            return
-        t = int(torch.randint(1, len(best.history) - 1, (1,), generator=self.generator))
+        if self.state_archive is not None:
+            self.state_archive.add_states(best.history, self.sim.horizon)
+            if not len(self.state_archive):
+                return
+            start = MOPBSState(
+                *(x.to(self.device) for x in self.state_archive.draw(self.ea.episodes, self.generator))
+            )
+        else:
+            if len(best.history) < 3:
+                return
+            start = best.history[int(torch.randint(1, len(best.history) - 1, (1,), generator=self.generator))]
         learner = self.model.parameters_to_vector().to(self.device)
         ev = self.evaluator.evaluate(learner.expand(self.config.rl_restarts, -1), self.ea.episodes, self.generator,
-                                     self.config.rl_explore_epsilon, collect=True, start=best.history[t])  # fmt: skip
+                                     self.config.rl_explore_epsilon, collect=True, start=start,
+                                     keep_history=self.state_archive is not None)  # fmt: skip
         self.env_steps += ev.env_steps
+        if self.state_archive is not None and ev.history is not None:
+            self.state_archive.add_states(ev.history, self.sim.horizon)
         if ev.transitions is not None:
             self.store(ev.transitions)
 
@@ -388,6 +406,7 @@ class MERL:
             "replay_buffer": self.model.replay_buffer.state_dict() if replay_buffer else None,
             "migrant_index": self.migrant_index,
             "archive": self.archive.state_dict() if self.archive is not None else None,
+            "state_archive": self.state_archive.state_dict() if self.state_archive is not None else None,
             "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
                          "merl": dataclasses.asdict(self.config),
                          "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
@@ -451,6 +470,8 @@ class MERL:
         self.new_transitions = ckpt.get("new_transitions", 0)
         if self.archive is not None and ckpt.get("archive") is not None:
             self.archive.load_state_dict(ckpt["archive"])
+        if self.state_archive is not None and ckpt.get("state_archive") is not None:
+            self.state_archive.load_state_dict(ckpt["state_archive"])
         self.generator.set_state(ckpt["generator"])
         torch.set_rng_state(ckpt["torch_rng"])
         set_numpy_rng_state(ckpt["numpy_rng"])  # SB3 draws from NumPy's global generator
