@@ -245,9 +245,10 @@ class PopulationEvaluator:
     ) -> Evaluation:
         """Roll every policy of ``pop`` (k, D) for ``episodes`` episodes in one batch. The episodes'
         task positions (E, K, 2) are ``tasks``, or drawn from ``generator`` (:meth:`draw_tasks`);
-        or every policy's episodes go on from ``start``, the E episodes' states at one step
-        (a history entry of an earlier evaluation, tasks included). Each agent acts at random
-        with probability ``epsilon``: one rate, or (k,) one per policy."""
+        or every policy's episodes go on from ``start``, the E episodes' states, tasks included:
+        a history entry of an earlier evaluation (one time ``t`` for all), or episodes at their own
+        times ((E,) ``t``, each held once it reaches the horizon). Each agent acts at random with
+        probability ``epsilon``: one rate, or (k,) one per policy."""
         sim, k = self.sim, pop.shape[0]
         self._check_collect(collect)
         epsilon = _per_row(epsilon, k, episodes)

@@ -17,9 +17,7 @@ class MERLConfig:
     rl_learner: str = "clone"  # a name in erl_sb3.merl.LEARNERS or module:Class
     rl_explore: int = 0  # the learner's own epsilon-greedy rollouts per generation (data only)
     rl_explore_epsilon: float = 0.2
-    rl_restarts: int = (
-        0  # Go-Explore: the learner's epsilon-greedy rollouts a generation from a mid-plan state
-    )
+    rl_restarts: int = 0  # Go-Explore: the learner's rollouts a generation from mid-plan states
     rl_restart_from: str = "best"  # where the restarts start: best (the best policy's rollout), archive (an archive elite's) or states (Go-Explore's archive of states)
     variation: str = "ssne"  # a name in erl_sb3.merl.VARIATIONS or module:Class
     variation_share: float = 0.5  # of the children, rewritten by the critic-guided variation
