@@ -357,10 +357,16 @@ def test_a_failing_compile_warns_and_evaluates_plain(monkeypatch):
     assert torch.equal(got.episode_fitness, want.episode_fitness) and compiled._compiled is None
 
 
-@pytest.mark.parametrize("collect", [False, True])
-def test_sharded_evaluation_on_a_two_node_ray_cluster_equals_the_local_one(ray_cluster, collect):
-    """Two actors, one per node: the same scores and, in the same order, the same transitions."""
+@pytest.mark.parametrize(("collect", "chunk"), [(False, None), (True, None), (True, 5)])
+def test_sharded_evaluation_on_a_two_node_ray_cluster_equals_the_local_one(
+    ray_cluster, collect, chunk, monkeypatch
+):
+    """Two actors, one per node: the same scores and, in the same order, the same transitions; in
+    one chunk per actor, and in eight chunks of about 5 episodes handed out as the actors free up."""
     from erl_sb3.ea import RayEvaluator
+
+    if chunk:
+        monkeypatch.setattr("erl_sb3.ea.sharded.CHUNK_EPISODES", chunk)
 
     env, reward = MOPBSEnv(scenario="random", reward="l2"), make_reward("l2")
     model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": []}, seed=4)

@@ -1,6 +1,8 @@
 """Population evaluation sharded over Ray actors (``ea.evaluator=ray``), the way EvoTorch's
 ``num_actors`` shards a problem: each actor keeps its own simulator and network shape, and per
-evaluation only parameter vectors go out and scores (and collected transitions) come back.
+evaluation only parameter vectors go out and scores (and collected transitions) come back. The
+population goes out in chunks of about :data:`CHUNK_EPISODES` episodes, handed to the actors as they
+free up (``ray.util.ActorPool``), so that an actor slowed by a shared core takes fewer.
 
 The episodes' tasks are drawn here from the run's generator and sent with the shards, and greedy
 rollouts of a row do not depend on the other rows, so the scores equal the local evaluator's,
@@ -22,6 +24,10 @@ from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
 from erl_sb3.sim.scenario import make_scenario
 from erl_sb3.utils.ray_cluster import connect
+
+#: Episodes in one chunk of a sharded evaluation: 5000 balanced two actors on 10^5 members (2.0x
+#: local against 1.6x for one half each; ``python -m erl_sb3.bench ray``).
+CHUNK_EPISODES = 5000
 
 
 class Shard:
@@ -84,13 +90,12 @@ class RayEvaluator(PopulationEvaluator):
             return super().evaluate(pop, episodes, generator, epsilon, collect, keep_history, tasks, start)
         self._check_collect(collect)
         tasks = self.draw_tasks(episodes, generator) if tasks is None else tasks
-        rows = np.array_split(pop.detach().cpu().numpy(), len(self.shards))
-        parts = self._ray.get(
-            [
-                s.evaluate.remote(r, episodes, tasks.cpu(), collect)
-                for s, r in zip(self.shards, rows, strict=True)
-            ]
-        )
+        actors = len(self.shards)
+        chunks = actors * -(-len(pop) * episodes // (actors * CHUNK_EPISODES))  # a multiple of actors
+        rows = np.array_split(pop.detach().cpu().numpy(), min(chunks, len(pop)))
+        sent = self._ray.put(tasks.cpu())
+        pool = self._ray.util.ActorPool(self.shards)
+        parts = list(pool.map(lambda shard, r: shard.evaluate.remote(r, episodes, sent, collect), rows))
         return _joined(parts, [len(r) * episodes for r in rows])
 
 
