@@ -116,6 +116,10 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
         ),
         (["merl.rl_restart_from=worst"], "error: merl.rl_restart_from='worst' is invalid: must be 'best'"),
         (["merl.portfolio_gammas=[0.9,2]"], "error: merl.portfolio_gammas=[0.9, 2] is invalid"),
+        (
+            ["merl.distill_compile=maybe"],
+            "error: merl.distill_compile='maybe' has the wrong type: expected bool",
+        ),
     ],
 )
 def test_other_bad_values_exit_2_before_anything_is_written(args, message, tmp_path, capsys):

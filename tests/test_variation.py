@@ -1,6 +1,8 @@
 """Critic-guided variation: the margin loss, distillation, PDERL's Q-filtered crossover, CEM-RL-style
 critic steps, the distilling learner, and the offspring-improvement diagnostic."""
 
+import warnings
+
 import pytest
 import torch
 
@@ -72,10 +74,14 @@ def test_distillation_fits_a_network_to_anothers_greedy_actions():
         {"net_arch": [8], "dueling": True},
     ],
 )
-def test_distillation_leaves_out_the_state_value_and_moves_the_networks_as_the_full_values_would(heads):
+@pytest.mark.parametrize("compile", [True, False])
+def test_distillation_leaves_out_the_state_value_and_moves_the_networks_as_the_full_values_would(
+    heads, compile
+):
     """The margin loss sees only differences between a state's action values, so distilling on
     values without the dueling state value gives the networks the full values would give; on
-    linear heads with the loss's gradient written out, with a trunk through autograd."""
+    linear heads with the loss's gradient written out (through torch.compile or not), with a trunk
+    through autograd."""
     env = MOPBSEnv(scenario=make_scenario("paper_flags", horizon=30), reward="events")
     model = MultiHeadDQN("MlpPolicy", env, policy_kwargs={"net_arch": [], **heads}, seed=3)
     evaluator = PopulationEvaluator(MOPBSSimulator(env.scenario), model.q_net)
@@ -83,7 +89,7 @@ def test_distillation_leaves_out_the_state_value_and_moves_the_networks_as_the_f
     obs = torch.randn(128, evaluator.q.net.features_dim)
     target = greedy_actions(evaluator, teacher, obs).expand(3, -1, -1)
     alive = torch.rand(128, 4) < 0.8
-    cfg = DistillConfig(steps=20, lr=0.05, margin=0.05, batch=128)
+    cfg = DistillConfig(steps=20, lr=0.05, margin=0.05, batch=128, compile=compile)
     scale = start.pow(2).mean(1, keepdim=True).sqrt()
     z = torch.zeros_like(start, requires_grad=True)  # the loop on the full values, for reference
     optimizer = torch.optim.Adam([z], lr=cfg.lr)
@@ -196,3 +202,23 @@ def test_a_bad_variation_names_the_choices():
     with pytest.raises(TypeError, match="not a Variation subclass"):
         make_variation("erl_sb3.merl:MERL")
     assert make_variation("ssne") is None and isinstance(make_variation("critic"), CriticSteps)
+
+
+def test_a_failing_compile_warns_once_and_runs_the_plain_function():
+    from erl_sb3.utils.compiling import CompiledOrPlain
+
+    calls = []
+    both = CompiledOrPlain(lambda x: calls.append(x) or x + 1, "adding without it")
+
+    def broken(*args):
+        raise RuntimeError("no C++ compiler")
+
+    both._compiled = broken
+    with pytest.warns(
+        UserWarning, match="torch.compile failed .RuntimeError: no C\\+\\+ compiler.; adding without it"
+    ):
+        assert both(1) == 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert both(2) == 3  # plain from then on, without a second warning
+    assert calls == [1, 2]

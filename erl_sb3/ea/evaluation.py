@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from typing import NamedTuple
 
 import torch
@@ -12,6 +11,7 @@ from torch import nn
 from erl_sb3.dqn.stacked import Layers, StackedQ
 from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances
+from erl_sb3.utils.compiling import warn_compile_failed
 
 
 class Transitions(NamedTuple):
@@ -164,10 +164,8 @@ class PopulationEvaluator:
                 block = self._compiled(
                     layers, state.pos, state.alive, state.done_tasks, state.tasks, t, k, episodes, steps
                 )
-            except Exception as e:  # inductor needs a working C++ compiler (or Triton on a GPU)
-                warnings.warn(
-                    f"torch.compile failed ({type(e).__name__}: {e}); evaluating without it", stacklevel=3
-                )
+            except Exception as e:
+                warn_compile_failed(e, "evaluating without it")
                 self._compiled = None
                 rest, rest_obs, rest_actions = self._rollout(layers, state, k, episodes, 0.0, None)
                 return history + rest[1:], obs + rest_obs, actions_t + rest_actions

@@ -25,6 +25,7 @@ class MERLConfig:
     distill_lr: float = 0.01
     distill_margin: float = 0.05
     distill_batch: int = 256
+    distill_compile: bool = True  # linear heads' distillation step through torch.compile
     portfolio_gammas: tuple[float, ...] = (
         0.9,
         0.99,
@@ -71,6 +72,8 @@ class MERLConfig:
         for key in ("distill_steps", "distill_batch"):
             if getattr(self, key) < 1:
                 bad(key, "must be >= 1")
+        if not isinstance(self.distill_compile, bool):
+            bad("distill_compile", "must be true or false")
         for key in ("distill_lr", "distill_margin"):
             if not getattr(self, key) > 0:
                 bad(key, "must be > 0")

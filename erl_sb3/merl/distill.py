@@ -14,12 +14,14 @@ Every network of a batch is fitted at once through the evaluator's stacked forwa
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import torch
 
 from erl_sb3.dqn.stacked import StackedQ
 from erl_sb3.dqn.td import fused_adam_available
 from erl_sb3.ea.evaluation import PopulationEvaluator
+from erl_sb3.utils.compiling import CompiledOrPlain
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,6 +33,7 @@ class DistillConfig:
     lr: float  # step size, as a share of each network's RMS weight
     margin: float  # the target action's required lead, as a share of the state's Q spread
     batch: int  # stored states the targets are set on
+    compile: bool = True  # linear heads' written-out step through torch.compile
 
 
 def margin_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, margin: float) -> torch.Tensor:
@@ -84,52 +87,71 @@ def _linear_distill(
     q: StackedQ, start: torch.Tensor, scale: torch.Tensor, obs: torch.Tensor, target: torch.Tensor,
     mask: torch.Tensor, cfg: DistillConfig,
 ) -> torch.Tensor:  # fmt: skip
-    """:func:`distill` for linear heads on the observation, its loss and gradient written out.
-
-    Each network's action values (up to a constant) are linear in the observation, Q = x W_q +
-    b_q with W_q = W P for the heads' weights W and their fixed map P; they are computed as
-    (k, N, A, B), so that the reductions over the A actions run along contiguous states. The
-    loss's gradient in Q is (1 / spread) on the best other action (shared among ties, as autograd
-    shares a maximum's) less that on the target, where the target does not lead by the margin.
-    Adam is elementwise, so it runs on the stacked layout [W (in, N * out), b (N * out)]. The
-    same steps as autograd's to float rounding, in a fraction of the time."""
-    k, (n_obs, n) = len(start), (obs.shape[1], len(q.net.heads))
-    p_map = q.head_map_up_to_a_constant  # (out, A)
-    out, n_actions = p_map.shape
+    """:func:`distill` for linear heads on the observation, its loss's gradient written out
+    (:func:`_linear_gradient`, through ``torch.compile`` where ``cfg.compile``). Adam is elementwise,
+    so it runs on the stacked layout [W (in, N * out), b (N * out)]. The same steps as autograd's to
+    float rounding, in a fraction of the time."""
+    k, n, n_actions = len(start), len(q.net.heads), q.head_map_up_to_a_constant.shape[1]
     layout = q.layout.to(start.device)
     start_l = start[:, layout]
     z = torch.zeros_like(start_l, requires_grad=True)
     optimizer = torch.optim.Adam([z], lr=cfg.lr, fused=fused_adam_available(z.device))  # one kernel on (k, D)
-    states_t = obs.T  # (in, B)
     target_t = target.transpose(1, 2).unsqueeze(2)  # (k, N, 1, B)
     not_target = torch.zeros(k, n, n_actions, len(obs), device=obs.device)  # -inf on the target actions
     not_target.scatter_(2, target_t, float("-inf"))
     weight = mask.expand(k, *mask.shape[-2:]).float().transpose(1, 2)  # (k, N, B)
     weight = weight / weight.sum((1, 2), keepdim=True).clamp_min(1.0)
-    split = n_obs * n * out
+    gradient = _compiled_gradient() if cfg.compile else _linear_gradient
     for _ in range(cfg.steps):
-        theta = start_l + scale * z.detach()
-        w, b = theta[:, :split].view(k, n_obs, n, out), theta[:, split:].view(k, n, 1, out)
-        w_q = (w.transpose(1, 2) @ p_map).transpose(2, 3)  # (k, N, A, in)
-        b_q = (b @ p_map).transpose(2, 3)  # (k, N, A, 1)
-        values = torch.baddbmm(
-            b_q.reshape(k, n * n_actions, 1), w_q.reshape(k, n * n_actions, n_obs), states_t.expand(k, -1, -1)
-        ).view(k, n, n_actions, -1)
-        spread = (values.amax(2) - values.amin(2)).clamp_min(1e-8)
-        taken = values.gather(2, target_t).squeeze(2)
-        others = values + not_target
-        best_other = others.amax(2)
-        shortfall = cfg.margin + (best_other - taken) / spread  # the loss of each entry, where > 0
-        coef = (weight * (shortfall > 0) / spread).unsqueeze(2)
-        # 1 on the best other actions, 0 elsewhere (float arithmetic: faster than a comparison).
-        is_best = (others - best_other.unsqueeze(2)).sign_().add_(1.0)
-        d_values = is_best.mul_(coef / is_best.sum(2, keepdim=True))
-        d_values.scatter_(2, target_t, -coef)  # (never a best other: those are -inf there)
-        d_w_q = d_values.view(k, n * n_actions, -1) @ obs  # (k, N * A, in)
-        d_w = (p_map @ d_w_q.view(k, n, n_actions, n_obs)).permute(0, 3, 1, 2)  # (k, in, N, out)
-        d_b = d_values.sum(3) @ p_map.T  # (k, N, out)
-        z.grad = torch.cat([d_w.reshape(k, -1), d_b.reshape(k, -1)], 1).mul_(scale)
+        z.grad = gradient(
+            start_l + scale * z.detach(), scale, obs, target_t, not_target, weight, q.head_map_up_to_a_constant,
+            cfg.margin,
+        )  # fmt: skip
         optimizer.step()
     out_vectors = torch.empty_like(start)
     out_vectors[:, layout] = (start_l + scale * z).detach()
     return out_vectors
+
+
+def _linear_gradient(
+    theta: torch.Tensor, scale: torch.Tensor, obs: torch.Tensor, target_t: torch.Tensor,
+    not_target: torch.Tensor, weight: torch.Tensor, p_map: torch.Tensor, margin: float,
+) -> torch.Tensor:  # fmt: skip
+    """(k, D) the margin loss's gradient in z (theta = start + scale z) for the stacked linear heads
+    ``theta`` [W (in, N * out), b (N * out)] and their fixed map ``p_map`` (out, A).
+
+    Each network's action values (up to a constant) are linear in the observation, Q = x W_q +
+    b_q with W_q = W P; they are computed as (k, N, A, B), so that the reductions over the A actions
+    run along contiguous states. The loss's gradient in Q is (1 / spread) on the best other action
+    (shared among ties, as autograd shares a maximum's) less that on the target, where the target
+    does not lead by the margin. A pure function of its inputs, so that inductor can fuse its
+    passes over the (k, N, A, B) values into a few loops."""
+    (k, n, n_actions, _), n_obs, out = not_target.shape, obs.shape[1], p_map.shape[0]
+    split = n_obs * n * out
+    w, b = theta[:, :split].view(k, n_obs, n, out), theta[:, split:].view(k, n, 1, out)
+    w_q = (w.transpose(1, 2) @ p_map).transpose(2, 3)  # (k, N, A, in)
+    b_q = (b @ p_map).transpose(2, 3)  # (k, N, A, 1)
+    values = torch.baddbmm(
+        b_q.reshape(k, n * n_actions, 1), w_q.reshape(k, n * n_actions, n_obs), obs.T.expand(k, -1, -1)
+    ).view(k, n, n_actions, -1)
+    spread = (values.amax(2) - values.amin(2)).clamp_min(1e-8)
+    taken = values.gather(2, target_t).squeeze(2)
+    others = values.add_(not_target)
+    best_other = others.amax(2)
+    shortfall = margin + (best_other - taken) / spread  # the loss of each entry, where > 0
+    coef = (weight * (shortfall > 0) / spread).unsqueeze(2)
+    # 1 on the best other actions, 0 elsewhere (float arithmetic: faster than a comparison).
+    is_best = others.sub_(best_other.unsqueeze(2)).sign_().add_(1.0)
+    d_values = is_best.mul_(coef / is_best.sum(2, keepdim=True))
+    d_values.scatter_(2, target_t, -coef)  # (never a best other: those are -inf there)
+    d_w_q = d_values.view(k, n * n_actions, -1) @ obs  # (k, N * A, in)
+    d_w = (p_map @ d_w_q.view(k, n, n_actions, n_obs)).permute(0, 3, 1, 2)  # (k, in, N, out)
+    d_b = d_values.sum(3) @ p_map.T  # (k, N, out)
+    return torch.cat([d_w.reshape(k, -1), d_b.reshape(k, -1)], 1).mul_(scale)
+
+
+@functools.cache
+def _compiled_gradient() -> CompiledOrPlain:
+    """:func:`_linear_gradient` through ``torch.compile``, made once per process (it compiles on
+    first use, a few seconds, and again for new shapes)."""
+    return CompiledOrPlain(_linear_gradient, "distilling without it")

@@ -164,6 +164,7 @@ def distill_config(config: MERLConfig) -> DistillConfig:
         lr=config.distill_lr,
         margin=config.distill_margin,
         batch=config.distill_batch,
+        compile=config.distill_compile,
     )
 
 
