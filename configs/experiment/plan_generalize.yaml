@@ -9,7 +9,10 @@
 # ran. `portfolio` (exploratory): the same start with CERL's critic portfolio on the events reward.
 # `restarts_archive` (exploratory, declared in docs/results.md before its cells ran): the same start
 # with a MAP-Elites archive lending second parents, a persistent critic, Go-Explore restarts from
-# archive elites' episodes and children distilled towards the critic.
+# archive elites' episodes and children distilled towards the critic. `restarts_states` and `pga`
+# (exploratory, declared in docs/results.md before their cells ran): the same with the restarts
+# drawn from Go-Explore's archive of states; and PGA-MAP-Elites' critic operator on half the
+# children, without restarts.
 name: plan_generalize
 seeds: 10
 generations: 1000000      # wall time is the budget: max_seconds stops every cell
@@ -24,6 +27,8 @@ methods:
   best: {learner: plan_random, reward: none}
   portfolio: {learner: plan_random, reward: events, merl.rl_learner: portfolio, merl.rl_slot: worst, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}
   restarts_archive: {learner: plan_random, reward: events, ea.archive_share: 0.5, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_restarts: 5, merl.rl_restart_from: archive, merl.variation: critic, merl.variation_share: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}   # exploratory: stepping stones and restarts together
+  restarts_states: {learner: plan_random, reward: events, ea.archive_share: 0.5, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_restarts: 5, merl.rl_restart_from: states, merl.variation: critic, merl.variation_share: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}   # exploratory: restarts from the archive of states
+  pga: {learner: plan_random, reward: events, ea.archive_share: 0.5, merl.rl_learner: persistent, merl.rl_slot: worst, merl.variation: pga, merl.variation_share: 0.5, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.gradient_steps: 200}   # exploratory: PGA-MAP-Elites' critic operator
 primary:                  # the pre-registered test against the baseline
   metric: heldout         # mean G of the best policy on the held-out scenarios
   test: mannwhitney
