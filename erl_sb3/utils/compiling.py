@@ -6,6 +6,8 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
+import torch
+
 
 def warn_compile_failed(error: Exception, instead: str) -> None:
     """The one warning for a failed ``torch.compile`` (inductor needs a working C++ compiler on CPU,
@@ -22,8 +24,6 @@ class CompiledOrPlain:
     numbers as the uninterrupted one)."""
 
     def __init__(self, fn: Callable[..., Any], instead: str) -> None:
-        import torch
-
         self.fn, self.instead = fn, instead
         self._compiled: Callable[..., Any] | None = torch.compile(fn, dynamic=False)
 
