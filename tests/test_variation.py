@@ -53,13 +53,18 @@ def test_distillation_fits_a_network_to_anothers_greedy_actions():
         obs,
         target,
         alive,
-        DistillConfig(steps=150, lr=0.05, margin=0.05, batch=256),
+        DistillConfig(steps=150, lr=0.05, margin=0.05, batch=256, compile=False),
     )
     after = (greedy_actions(evaluator, fitted, obs) == target).float().mean()
     assert before < 0.3 and after > 0.9
     # A trust region: few, small steps stay close to the start.
     near = distill(
-        evaluator, student[None], obs, target, alive, DistillConfig(steps=1, lr=0.01, margin=0.05, batch=256)
+        evaluator,
+        student[None],
+        obs,
+        target,
+        alive,
+        DistillConfig(steps=1, lr=0.01, margin=0.05, batch=256, compile=False),
     )
     assert float((near - student).abs().max()) <= 0.011 * float(student.pow(2).mean().sqrt())
 
@@ -122,7 +127,7 @@ def test_q_filtered_crossover_imitates_the_parent_the_critic_prefers():
     qf = QFilteredCrossover()
     obs = torch.as_tensor(merl.model.replay_buffer.observations[:256, 0])
     b_actions = greedy_actions(merl.evaluator, b, obs)
-    merl.distillation = DistillConfig(steps=150, lr=0.05, margin=0.05, batch=256)
+    merl.distillation = DistillConfig(steps=150, lr=0.05, margin=0.05, batch=256, compile=False)
     fa, fb = torch.ones(1), torch.zeros(1)  # a is fitter: the child starts as a
     child = qf.vary(merl, a.clone(), a, b, fa, fb)
     before = (greedy_actions(merl.evaluator, a, obs) == b_actions).float().mean()
