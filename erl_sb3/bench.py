@@ -8,8 +8,9 @@ default, with the train config's ``threads=auto``).
   buffer included) and to load it with MERL.load.
 * learner: one TD step of learner=critic (ms) and one of the portfolio's four stacked critics
   (merl.rl_learner=portfolio, ms), the Q-filtered crossover on 95 children (s), and a
-  critic generation against an EA-only one, at the default population and on scale at population
-  100, as ratios measured in one run.
+  critic generation against an EA-only one, each arm as its experiment runs it, at the default
+  population and on scale at population 100 (the full critic and the one cut to the EA's speed),
+  as ratios measured in one run.
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
   100 steps by default), with and without collecting transitions, for the default network (linear
   heads) and the paper's [64, 64] trunk.
@@ -497,10 +498,25 @@ def bench_checkpoint(
             "save_s": [round(min(save), 3), round(max(save), 3)], "load_s": [round(min(load), 3), round(max(load), 3)]}  # fmt: skip
 
 
-#: The ``scale_critic`` experiment's hybrid arm (configs/experiment/scale_critic.yaml), as overrides.
-SCALE_CRITIC = ["scenario=scale", "ea.population_size=100", "ea.elites=5", "reward=events", "merl.rl_learner=persistent",
-                "merl.rl_slot=worst", "merl.rl_explore=5", "dqn.replay_ratio=0.1", "dqn.dueling=true", "dqn.double_q=true",
-                "dqn.tau=0.005", "dqn.target_update_interval=1", "merl.variation=qfilter"]  # fmt: skip
+def experiment_arm(experiment: str, method: str) -> list[str]:
+    """The train overrides of ``method``'s cells in ``experiment`` (seed 0), as
+    :func:`erl_sb3.experiment.make_cells` makes them, so that a bench times an arm exactly as its
+    experiment runs it."""
+    from erl_sb3.experiment import load_experiment, make_cells
+
+    cells = make_cells(load_experiment([f"experiment={experiment}", "seeds=[0]"]))
+    return list(next(c for c in cells if c.method == method).overrides)
+
+
+#: bench_learner's runs: (experiment, method) each, the ratios' pairs at the default population and
+#: on scale at population 100, and the scale arm with its learner cut to the EA's speed.
+LEARNER_RUNS = {
+    "default_ea": ("default_critic", "ea_only"),
+    "default_critic": ("default_critic", "merl_critic_qfilter"),  # learner=critic reward=events
+    "scale_ea": ("scale_critic", "ea_only"),
+    "scale_critic": ("scale_critic", "merl_critic_qfilter"),
+    "scale_fast": ("scale_critic_wall", "merl_critic_fast"),
+}
 
 
 def bench_learner(
@@ -515,26 +531,25 @@ def bench_learner(
     default configuration (milliseconds, batch ``dqn.batch_size``, the mean of ``td_steps``) and one
     of the critic portfolio's stacked step (``merl.rl_learner=portfolio``'s four critics); the
     Q-filtered crossover on ``children`` children (seconds, ``merl.distill_steps`` steps each); and
-    seconds per generation of the hybrid against EA-only (``reward=none``), at the default
-    population (``learner=critic reward=events``) and on ``scale`` at population 100 (the
-    ``scale_critic`` arm), as ratios. Each run first takes ``generations`` generations, so that the
-    critic has trained and the buffer holds data, then times ``generations`` more."""
+    seconds per generation of the hybrid against EA-only, each arm as its experiment runs it
+    (:data:`LEARNER_RUNS`): at the default population (``experiment=default_critic``) and on
+    ``scale`` at population 100 (``experiment=scale_critic``, and ``scale_critic_wall``'s
+    ``merl_critic_fast``), as ratios. Each run first takes ``generations`` generations, so that the
+    critic has trained and the buffer holds data, then writes the buffer's unfilled rows once, then
+    times ``generations`` more: the steady cost of a generation. The first write to a page of
+    memory costs more than the copy (on some VMs many times more); a run pays it once per page,
+    while its buffer first fills, and ``buffer_first_touch_s`` reports that cost apart."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
-    runs = {
-        "default_ea": ["reward=none"],
-        "default_critic": ["learner=critic", "reward=events"],
-        "scale_ea": [*SCALE_CRITIC[:3], "reward=none"],
-        "scale_critic": SCALE_CRITIC,
-    }
     out: dict[str, Any] = {}
-    seconds = {}
-    for name, args in runs.items():
-        cfg = compose([*args, f"device={device}", *overrides])
+    seconds, touch = {}, {}
+    for name, (experiment, method) in LEARNER_RUNS.items():
+        cfg = compose([*experiment_arm(experiment, method), f"device={device}", *overrides])
         cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
         with _threads(cfg["threads"]):
             merl = build(cfg).learn(generations)
+            touch[name] = _touch_buffer(merl.model.replay_buffer)
             t = time.perf_counter()
             merl.learn(generations)
             seconds[name] = (time.perf_counter() - t) / generations
@@ -542,11 +557,25 @@ def bench_learner(
                 out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
                 out["portfolio_td_step_ms"] = round(1e3 * _portfolio_step_seconds(merl, td_steps), 3)
                 out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
-    for where in ("default", "scale"):
-        ea, critic = seconds[f"{where}_ea"], seconds[f"{where}_critic"]
-        out[f"{where}_generation_s"] = {"ea_only": round(ea, 3), "critic": round(critic, 3)}
-        out[f"{where}_ratio"] = round(critic / ea, 1)
+    for where, critics in (("default", ("critic",)), ("scale", ("critic", "fast"))):
+        ea = seconds[f"{where}_ea"]
+        out[f"{where}_generation_s"] = {"ea_only": round(ea, 3)} | {
+            c: round(seconds[f"{where}_{c}"], 3) for c in critics
+        }
+        for c in critics:
+            out[f"{where}_{c}_ratio"] = round(seconds[f"{where}_{c}"] / ea, 1)
+    out["buffer_first_touch_s"] = {name: round(s, 3) for name, s in touch.items() if "_ea" not in name}
     return out
+
+
+def _touch_buffer(buffer: Any) -> float:
+    """Seconds to write zeros (what they hold) into the replay buffer's unfilled rows, the first
+    write to their memory pages."""
+    t = time.perf_counter()
+    if not buffer.full:
+        for key in buffer._ROWS:
+            getattr(buffer, key)[buffer.pos :] = 0
+    return time.perf_counter() - t
 
 
 def _td_step_seconds(merl: Any, steps: int) -> float:

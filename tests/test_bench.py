@@ -84,4 +84,16 @@ def test_learner_bench_times_the_td_step_qfilter_and_generations():
     ]
     result = bench_learner(1, td_steps=3, children=2, overrides=small)
     assert result["td_step_ms"] > 0 and result["portfolio_td_step_ms"] > 0 and result["qfilter_s"] > 0
-    assert result["default_ratio"] > 0 and result["scale_ratio"] > 0
+    for ratio in ("default_critic_ratio", "scale_critic_ratio", "scale_fast_ratio"):
+        assert result[ratio] > 0
+    assert set(result["buffer_first_touch_s"]) == {"default_critic", "scale_critic", "scale_fast"}
+
+
+def test_experiment_arm_is_the_cells_own_settings():
+    from erl_sb3.bench import experiment_arm
+    from erl_sb3.config import compose
+
+    cfg = compose(experiment_arm("scale_critic_wall", "merl_critic_fast"))
+    # The experiment's train keys and the method's own, as its cells run.
+    assert cfg["scenario"]["n_agents"] == 8 and cfg["ea"]["init"] == "default" and not cfg["dqn"]["heading"]
+    assert cfg["dqn"]["replay_ratio"] == 0.01 and cfg["merl"]["distill_steps"] == 10
