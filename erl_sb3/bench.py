@@ -207,7 +207,8 @@ def bench_generation(
     config's ``auto``; the process's own count is put back afterwards), after one warm-up
     generation, and where they go: the population's evaluation, replay-buffer writes, DQN updates,
     the migrant's evaluation, selection and variation, and a checkpoint amortized over
-    ``checkpoint_every`` generations."""
+    ``checkpoint_every`` generations. Steady generations, as :func:`bench_learner` times them:
+    the buffer's unfilled pages are touched first, their once-per-run cost reported apart."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -224,6 +225,7 @@ def _generation_parts(merl: Any, cfg: dict[str, Any], generations: int) -> dict[
     import erl_sb3.merl.merl as merl_module
 
     merl.generation()  # warm-up
+    first_touch = _touch_buffer(merl.model.replay_buffer, merl.reward.dense)
     watch = _Stopwatch()
     buffer, model = merl.model.replay_buffer, merl.model
     buffer.extend_batch = watch.wrap("buffer writes", buffer.extend_batch)
@@ -262,6 +264,7 @@ def _generation_parts(merl: Any, cfg: dict[str, Any], generations: int) -> dict[
         "threads": torch.get_num_threads(),
         "parts_seconds": {k: round(v, 4) for k, v in parts.items()},
         "parts_share": {k: f"{100 * v / total:.1f}%" for k, v in parts.items()},
+        "buffer_first_touch_s": round(first_touch, 3),
     }
 
 
@@ -535,10 +538,9 @@ def bench_learner(
     (:data:`LEARNER_RUNS`): at the default population (``experiment=default_critic``) and on
     ``scale`` at population 100 (``experiment=scale_critic``, and ``scale_critic_wall``'s
     ``merl_critic_fast``), as ratios. Each run first takes ``generations`` generations, so that the
-    critic has trained and the buffer holds data, then writes the buffer's unfilled rows once, then
-    times ``generations`` more: the steady cost of a generation. The first write to a page of
-    memory costs more than the copy (on some VMs many times more); a run pays it once per page,
-    while its buffer first fills, and ``buffer_first_touch_s`` reports that cost apart."""
+    critic has trained and the buffer holds data, then writes the buffer's unfilled rows once
+    (their first touch, reported apart as ``buffer_first_touch_s``), then times ``generations``
+    more: the steady cost of a generation."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -549,7 +551,7 @@ def bench_learner(
         cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
         with _threads(cfg["threads"]):
             merl = build(cfg).learn(generations)
-            touch[name] = _touch_buffer(merl.model.replay_buffer)
+            touch[name] = _touch_buffer(merl.model.replay_buffer, merl.reward.dense)
             t = time.perf_counter()
             merl.learn(generations)
             seconds[name] = (time.perf_counter() - t) / generations
@@ -568,11 +570,14 @@ def bench_learner(
     return out
 
 
-def _touch_buffer(buffer: Any) -> float:
-    """Seconds to write zeros (what they hold) into the replay buffer's unfilled rows, the first
-    write to their memory pages."""
+def _touch_buffer(buffer: Any, collects: bool = True) -> float:
+    """Seconds to write zeros (what they hold) into the replay buffer's unfilled rows, where the
+    run ``collects`` transitions. The first write to a page of memory costs more than the copy (on
+    some VMs many times more); a run pays it once per page, while its buffer first fills, so the
+    benches take it out of the generations they time and report it apart
+    (``buffer_first_touch_s``)."""
     t = time.perf_counter()
-    if not buffer.full:
+    if collects and not buffer.full:
         for key in buffer._ROWS:
             getattr(buffer, key)[buffer.pos :] = 0
     return time.perf_counter() - t

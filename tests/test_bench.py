@@ -1,5 +1,6 @@
 """The benchmark's own checks, at toy sizes (timings are not asserted)."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -97,3 +98,24 @@ def test_experiment_arm_is_the_cells_own_settings():
     # The experiment's train keys and the method's own, as its cells run.
     assert cfg["scenario"]["n_agents"] == 8 and cfg["ea"]["init"] == "default" and not cfg["dqn"]["heading"]
     assert cfg["dqn"]["replay_ratio"] == 0.01 and cfg["merl"]["distill_steps"] == 10
+
+
+def test_touching_the_buffer_leaves_its_rows_as_they_were():
+    from gymnasium import spaces
+
+    from erl_sb3.bench import _touch_buffer
+    from erl_sb3.dqn.buffers import MultiAgentReplayBuffer
+
+    buffer = MultiAgentReplayBuffer(10, spaces.Box(-1, 1, (3,)), spaces.MultiDiscrete([8, 8]), device="cpu")
+    obs = np.arange(12, dtype=np.float32).reshape(4, 3)
+    buffer.extend_batch(
+        obs, np.ones((4, 2)), obs + 1, np.ones((4, 2)), np.zeros((4, 2), bool), np.ones((4, 2), bool)
+    )
+    before = {
+        key: rows.clone() for key, rows in buffer.state_dict()["rows"].items()
+    }  # the views would follow
+    assert _touch_buffer(buffer) >= 0
+    after = buffer.state_dict()
+    assert after["pos"] == 4 and not after["full"]
+    for key, rows in before.items():  # returns not given are nan
+        torch.testing.assert_close(after["rows"][key], rows, rtol=0, atol=0, equal_nan=True, msg=key)
