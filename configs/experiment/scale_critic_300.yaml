@@ -4,7 +4,8 @@
 # whether the cheap learner pulls ahead when both run five times longer. References at 300 s on
 # the same settings (experiment=plan_scale): EA-only 9.5, learner=plan 16.0; scripted: random
 # walk 7.98, nearest-task chain 14.0, relay chain 16.0, hold position 8. The primary test below
-# was declared in docs/results.md before any of these cells ran.
+# was declared in docs/results.md before any of these cells ran. Result: it failed (11.1 against
+# 11.7, p 0.86).
 name: scale_critic_300
 seeds: 10
 generations: 1000000      # wall time is the budget: max_seconds stops every cell

@@ -2,12 +2,13 @@
 # arms and the population are experiment=scale_critic's (100 members, 5 elites, PyTorch's layer
 # init, plain heads: the setting where the EA alone does not keep its robots connected), with one
 # new arm, `merl_critic_fast`: the same hybrid with its learner work cut to about a tenth, sized by
-# cost before any cell ran (bench_generation: about 0.23 s a generation against EA-only's 0.06 s,
-# where merl_critic_qfilter costs about 0.84 s): a replay ratio of 0.01 (about 105 TD steps a
+# cost before any cell ran (a generation at 2.5-2.8x EA-only's, where merl_critic_qfilter's costs
+# 7.5-12x: python -m erl_sb3.bench learner, scale_fast_ratio): a replay ratio of 0.01 (about 105 TD steps a
 # generation instead of 1050), and qfilter on a tenth of the children (9) with 10 distillation
 # steps each (instead of half of them with 50). Scripted references on `scale`: random walk 7.98,
 # nearest-task chain 14.0, relay chain 16.0, hold position 8. The primary test below was declared
-# in docs/results.md before any of these cells ran.
+# in docs/results.md before any of these cells ran. Result: it passed (10.4 against 8.1, p 0.0023);
+# the full arm tied the fast one (10.5), both below the hold control (13.2).
 name: scale_critic_wall
 seeds: 10
 generations: 1000000      # wall time is the budget: max_seconds stops every cell
