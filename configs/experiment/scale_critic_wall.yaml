@@ -2,8 +2,9 @@
 # arms and the population are experiment=scale_critic's (100 members, 5 elites, PyTorch's layer
 # init, plain heads: the setting where the EA alone does not keep its robots connected), with one
 # new arm, `merl_critic_fast`: the same hybrid with its learner work cut to about a tenth, sized by
-# cost before any cell ran (a generation at 2.5-2.8x EA-only's, where merl_critic_qfilter's costs
-# 7.5-12x: python -m erl_sb3.bench learner, scale_fast_ratio): a replay ratio of 0.01 (about 105 TD steps a
+# cost before any cell ran (measured then, by mistake, on heading heads; as the arms run, a generation
+# costs 2.5-2.8x EA-only's, and merl_critic_qfilter's 7.5-12x: python -m erl_sb3.bench learner,
+# scale_fast_ratio and scale_critic_ratio): a replay ratio of 0.01 (about 105 TD steps a
 # generation instead of 1050), and qfilter on a tenth of the children (9) with 10 distillation
 # steps each (instead of half of them with 50). Scripted references on `scale`: random walk 7.98,
 # nearest-task chain 14.0, relay chain 16.0, hold position 8. The primary test below was declared
