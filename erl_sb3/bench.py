@@ -225,7 +225,7 @@ def _generation_parts(merl: Any, cfg: dict[str, Any], generations: int) -> dict[
     import erl_sb3.merl.merl as merl_module
 
     merl.generation()  # warm-up
-    first_touch = _touch_buffer(merl.model.replay_buffer, merl.reward.dense)
+    first_touch = _touch_buffer(merl.model.replay_buffer) if merl.reward.dense else 0.0
     watch = _Stopwatch()
     buffer, model = merl.model.replay_buffer, merl.model
     buffer.extend_batch = watch.wrap("buffer writes", buffer.extend_batch)
@@ -511,14 +511,19 @@ def experiment_arm(experiment: str, method: str) -> list[str]:
     return list(next(c for c in cells if c.method == method).overrides)
 
 
-#: bench_learner's runs: (experiment, method) each, the ratios' pairs at the default population and
-#: on scale at population 100, and the scale arm with its learner cut to the EA's speed.
+#: bench_learner's runs, (experiment, method) each: EA-only and the hybrids whose generations are
+#: timed against it, at the default population and on scale at population 100 (there also the
+#: hybrid with its learner cut to the EA's speed).
 LEARNER_RUNS = {
-    "default_ea": ("default_critic", "ea_only"),
-    "default_critic": ("default_critic", "merl_critic_qfilter"),  # learner=critic reward=events
-    "scale_ea": ("scale_critic", "ea_only"),
-    "scale_critic": ("scale_critic", "merl_critic_qfilter"),
-    "scale_fast": ("scale_critic_wall", "merl_critic_fast"),
+    "default": {
+        "ea_only": ("default_critic", "ea_only"),
+        "critic": ("default_critic", "merl_critic_qfilter"),  # learner=critic reward=events
+    },
+    "scale": {
+        "ea_only": ("scale_critic", "ea_only"),
+        "critic": ("scale_critic", "merl_critic_qfilter"),
+        "fast": ("scale_critic_wall", "merl_critic_fast"),
+    },
 }
 
 
@@ -545,39 +550,38 @@ def bench_learner(
     from erl_sb3.train import build
 
     out: dict[str, Any] = {}
-    seconds, touch = {}, {}
-    for name, (experiment, method) in LEARNER_RUNS.items():
-        cfg = compose([*experiment_arm(experiment, method), f"device={device}", *overrides])
-        cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
-        with _threads(cfg["threads"]):
-            merl = build(cfg).learn(generations)
-            touch[name] = _touch_buffer(merl.model.replay_buffer, merl.reward.dense)
-            t = time.perf_counter()
-            merl.learn(generations)
-            seconds[name] = (time.perf_counter() - t) / generations
-            if name == "default_critic":
-                out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
-                out["portfolio_td_step_ms"] = round(1e3 * _portfolio_step_seconds(merl, td_steps), 3)
-                out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
-    for where, critics in (("default", ("critic",)), ("scale", ("critic", "fast"))):
-        ea = seconds[f"{where}_ea"]
-        out[f"{where}_generation_s"] = {"ea_only": round(ea, 3)} | {
-            c: round(seconds[f"{where}_{c}"], 3) for c in critics
-        }
-        for c in critics:
-            out[f"{where}_{c}_ratio"] = round(seconds[f"{where}_{c}"] / ea, 1)
-    out["buffer_first_touch_s"] = {name: round(s, 3) for name, s in touch.items() if "_ea" not in name}
+    touch = {}
+    for where, arms in LEARNER_RUNS.items():
+        seconds = {}
+        for arm, (experiment, method) in arms.items():
+            cfg = compose([*experiment_arm(experiment, method), f"device={device}", *overrides])
+            cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
+            with _threads(cfg["threads"]):
+                merl = build(cfg).learn(generations)
+                if merl.reward.dense:  # a run that collects transitions
+                    touch[f"{where}_{arm}"] = round(_touch_buffer(merl.model.replay_buffer), 3)
+                t = time.perf_counter()
+                merl.learn(generations)
+                seconds[arm] = (time.perf_counter() - t) / generations
+                if (where, arm) == ("default", "critic"):
+                    out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+                    out["portfolio_td_step_ms"] = round(1e3 * _portfolio_step_seconds(merl, td_steps), 3)
+                    out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
+        out[f"{where}_generation_s"] = {arm: round(s, 3) for arm, s in seconds.items()}
+        for arm, s in seconds.items():
+            if arm != "ea_only":
+                out[f"{where}_{arm}_ratio"] = round(s / seconds["ea_only"], 1)
+    out["buffer_first_touch_s"] = touch
     return out
 
 
-def _touch_buffer(buffer: Any, collects: bool = True) -> float:
-    """Seconds to write zeros (what they hold) into the replay buffer's unfilled rows, where the
-    run ``collects`` transitions. The first write to a page of memory costs more than the copy (on
-    some VMs many times more); a run pays it once per page, while its buffer first fills, so the
-    benches take it out of the generations they time and report it apart
-    (``buffer_first_touch_s``)."""
+def _touch_buffer(buffer: Any) -> float:
+    """Seconds to write zeros (what they hold) into the replay buffer's unfilled rows. The first
+    write to a page of memory costs more than the copy (on some VMs many times more); a run pays
+    it once per page, while its buffer first fills, so the benches take it out of the generations
+    they time and report it apart (``buffer_first_touch_s``)."""
     t = time.perf_counter()
-    if collects and not buffer.full:
+    if not buffer.full:
         for key in buffer._ROWS:
             getattr(buffer, key)[buffer.pos :] = 0
     return time.perf_counter() - t
