@@ -545,7 +545,9 @@ def bench_learner(
     ``merl_critic_fast``), as ratios. Each run first takes ``generations`` generations, so that the
     critic has trained and the buffer holds data, then writes the buffer's unfilled rows once
     (their first touch, reported apart as ``buffer_first_touch_s``), then times ``generations``
-    more: the steady cost of a generation."""
+    more: the steady cost of a generation. The TD steps are compiled (``dqn.compile=true``), as a
+    run's are once it has taken ``COMPILE_AFTER`` of them; the eager step's time is reported
+    beside (``td_step_eager_ms``)."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -554,7 +556,9 @@ def bench_learner(
     for where, arms in LEARNER_RUNS.items():
         seconds = {}
         for arm, (experiment, method) in arms.items():
-            cfg = compose([*experiment_arm(experiment, method), f"device={device}", *overrides])
+            cfg = compose(
+                [*experiment_arm(experiment, method), "dqn.compile=true", f"device={device}", *overrides]
+            )
             cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
             with _threads(cfg["threads"]):
                 merl = build(cfg).learn(generations)
@@ -565,6 +569,9 @@ def bench_learner(
                 seconds[arm] = (time.perf_counter() - t) / generations
                 if (where, arm) == ("default", "critic"):
                     out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+                    compile, merl.model.compile = merl.model.compile, False
+                    out["td_step_eager_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+                    merl.model.compile = compile
                     out["portfolio_td_step_ms"] = round(1e3 * _portfolio_step_seconds(merl, td_steps), 3)
                     out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
         out[f"{where}_generation_s"] = {arm: round(s, 3) for arm, s in seconds.items()}

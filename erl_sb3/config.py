@@ -161,9 +161,9 @@ def _parent(cfg: dict[str, Any], dotted: str, add: bool) -> tuple[dict[str, Any]
     return node, parts[-1]
 
 
-#: Keys that take values of several types (``threads``: auto, an integer or null), checked by
-#: their own validators instead of against the default's type.
-SEVERAL_TYPES = {"threads"}
+#: Keys that take values of several types (``threads``: auto, an integer or null; ``dqn.compile``:
+#: auto, true or false), checked by their own validators instead of against the default's type.
+SEVERAL_TYPES = {"threads", "dqn.compile"}
 
 
 def check_type(dotted: str, default: Any, value: Any) -> None:

@@ -21,6 +21,7 @@ from erl_sb3.utils.io import atomic_open
 DQN_KEYS = [
     "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q", "replay_ratio", "dueling",
+    "compile",
 ]  # fmt: skip
 #: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
 #: ``threads`` could change reductions, so it is not one: a run resumes exactly.)
@@ -60,6 +61,7 @@ DQN_RULES: dict[str, tuple[Any, str]] = {
     "double_q": (lambda v: isinstance(v, bool), "true or false"),
     "replay_ratio": (lambda v: v is None or _number(0.0, low_open=True)(v), "null or a number > 0"),
     "dueling": (lambda v: isinstance(v, bool), "true or false"),
+    "compile": (lambda v: isinstance(v, bool) or v == "auto", "auto, true or false"),
 }
 
 
@@ -101,7 +103,7 @@ def make_model(
         learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
         gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
         target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"], loss=d["loss"],
-        train_trunk=d["train_trunk"], double_q=d["double_q"], replay_ratio=d["replay_ratio"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
+        train_trunk=d["train_trunk"], double_q=d["double_q"], replay_ratio=d["replay_ratio"], compile=d["compile"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
         policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"],
                        "dueling": d["dueling"]},
         seed=cfg["seed"], device=device,

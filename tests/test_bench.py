@@ -82,9 +82,11 @@ def test_learner_bench_times_the_td_step_qfilter_and_generations():
         "dqn.buffer_size=5000",
         "dqn.batch_size=16",
         "scenario.horizon=20",
+        "dqn.compile=false",  # (compiling each arm's shape would take most of the test's time)
     ]
     result = bench_learner(1, td_steps=3, children=2, overrides=small)
-    assert result["td_step_ms"] > 0 and result["portfolio_td_step_ms"] > 0 and result["qfilter_s"] > 0
+    assert result["td_step_ms"] > 0 and result["td_step_eager_ms"] > 0
+    assert result["portfolio_td_step_ms"] > 0 and result["qfilter_s"] > 0
     for ratio in ("default_critic_ratio", "scale_critic_ratio", "scale_fast_ratio"):
         assert result[ratio] > 0
     assert set(result["buffer_first_touch_s"]) == {"default_critic", "scale_critic", "scale_fast"}

@@ -481,6 +481,54 @@ def test_the_written_out_step_of_linear_heads_is_autograds(heads, loss):
         th.testing.assert_close(state[key], state_ref[key], rtol=1e-5, atol=1e-7)
 
 
+@pytest.mark.parametrize("heads", ["dueling", "heading", "trunk_and_linear_heads"])
+def test_the_compiled_blocks_take_the_eager_steps(heads):
+    """compile=True runs whole blocks of the written-out step through torch.compile, Adam written
+    out, and the rest eagerly: 21 steps (two blocks and five eager steps) give the eager steps'
+    losses, parameters, targets and Adam state to float rounding, with a bootstrapped and a
+    Monte-Carlo critic, double-DQN targets, weight decay and Polyak updates every third step."""
+    from erl_sb3.dqn.td import BLOCK, StackedTD
+
+    kw = dict(policy_kwargs={**HEADS[heads], "optimizer_kwargs": {"weight_decay": 0.01}}, double_q=True,
+              tau=0.1, target_update_interval=3, learning_rate=3e-3, max_grad_norm=0.5)  # fmt: skip
+    model = make_model(**kw)
+    fill_with_returns(model)
+    start = model.parameters_to_vector()
+    target = start + 0.1 * th.randn(start.shape, generator=th.Generator().manual_seed(0))
+    args = (start.expand(2, -1), target.expand(2, -1), th.tensor([0.9, 1.0]), th.tensor([False, True]))
+    rng = dict(model.replay_buffer.rng.bit_generator.state)
+    steps = 2 * BLOCK + 5
+    compiled = StackedTD(model, *args, compile=True)
+    losses = compiled.train(steps, 32)
+    assert compiled.block is not None and compiled.block._compiled is not None  # it did compile
+    model.replay_buffer.rng.bit_generator.state, model._n_updates = rng, 0
+    eager = StackedTD(model, *args, compile=False)
+    expected = eager.train(steps, 32)
+    assert eager.block is None and model._n_updates == steps
+    th.testing.assert_close(th.stack(losses), th.stack(expected), rtol=1e-5, atol=1e-6)
+    (online, target, state), (online_ref, target_ref, state_ref) = compiled.result(), eager.result()
+    th.testing.assert_close(online, online_ref, rtol=1e-5, atol=1e-6)
+    th.testing.assert_close(target, target_ref, rtol=1e-5, atol=1e-6)
+    assert state.keys() == state_ref.keys()
+    for key in state:
+        th.testing.assert_close(state[key], state_ref[key], rtol=1e-5, atol=1e-7)
+
+
+def test_compile_auto_compiles_once_the_model_has_taken_enough_steps():
+    from erl_sb3.dqn.td import COMPILE_AFTER, FlatTD
+
+    model = make_model(policy_kwargs=HEADS["dueling"], compile="auto")
+    assert FlatTD(model).block is None  # a fresh model: not worth compiling yet
+    model._n_updates = COMPILE_AFTER
+    assert FlatTD(model).block is not None
+    model.compile = False
+    assert FlatTD(model).block is None
+    mlp = make_model(policy_kwargs=HEADS["mlp_trunk_and_heads"], compile=True)
+    assert FlatTD(mlp).block is None  # the autograd step: nothing to compile
+    with pytest.raises(ValueError, match="compile='yes' is invalid: expected True, False or 'auto'"):
+        make_model(compile="yes")
+
+
 def test_the_buffer_keeps_returns_and_loads_a_checkpoint_made_without_them():
     model = make_model()
     fill_with_returns(model, n=40)

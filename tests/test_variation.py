@@ -227,3 +227,19 @@ def test_a_failing_compile_warns_once_and_runs_the_plain_function():
         warnings.simplefilter("error")
         assert both(2) == 3  # plain from then on, without a second warning
     assert calls == [1, 2]
+
+
+def test_a_compiled_function_compiles_every_shape_past_dynamos_recompile_limit():
+    """The same shape runs the same kernels in any process: past dynamo's recompile limit (8
+    shapes of one function by default) a new shape still compiles instead of running eagerly."""
+    import torch._dynamo
+    from torch._dynamo.utils import counters
+
+    from erl_sb3.utils.compiling import CompiledOrPlain
+
+    compiled = CompiledOrPlain(lambda x: (2 * x).sin(), "without it")
+    before, shapes = counters["stats"]["unique_graphs"], 5
+    with torch._dynamo.config.patch(recompile_limit=2):  # the limit, lowered to keep the test short
+        for n in range(1, shapes + 1):
+            torch.testing.assert_close(compiled(torch.ones(n)), torch.full((n,), 2.0).sin())
+    assert counters["stats"]["unique_graphs"] - before == shapes

@@ -51,6 +51,12 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
     * ``replay_ratio``: where data arrives from outside (MERL injects the EA's rollouts), the
       gradient steps per new transition; :meth:`steps_for` turns a count of new transitions into
       gradient steps. None keeps the fixed ``gradient_steps``.
+    * ``compile=True``: where only linear heads train, under Adam, :meth:`train` runs its steps in
+      compiled blocks (:func:`~erl_sb3.dqn.td._linear_block`): about 2x faster on CPU, after
+      about 7 s of compiling per process (1 s with inductor's cache warm); the same updates to
+      float rounding. ``"auto"`` (the train config's ``dqn.compile``) compiles once the model
+      has taken :data:`~erl_sb3.dqn.td.COMPILE_AFTER` steps, where it pays. Off by default, as
+      ``torch.compile`` is in PyTorch.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MultiHeadDQNPolicy}
@@ -68,6 +74,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         loss: str = "mse",
         double_q: bool = False,
         replay_ratio: float | None = None,
+        compile: bool | str = False,
         gamma: float = 0.99,
         target_update_interval: int = 1000,
         replay_buffer_class: type[MultiAgentReplayBuffer] | None = None,
@@ -83,6 +90,9 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         ):
             raise ValueError(f"replay_ratio={replay_ratio!r} is invalid: expected None or a number > 0")
         self.replay_ratio = replay_ratio
+        if not (isinstance(compile, bool) or compile == "auto"):
+            raise ValueError(f"compile={compile!r} is invalid: expected True, False or 'auto'")
+        self.compile = compile
         policy_kwargs = dict(policy_kwargs or {})
         in_kwargs = policy_kwargs.get("train_trunk")
         if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:

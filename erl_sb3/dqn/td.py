@@ -35,6 +35,7 @@ from torch.nn.utils import parameters_to_vector
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
 from erl_sb3.dqn.stacked import StackedQ
+from erl_sb3.utils.compiling import CompiledOrPlain
 
 
 class TDLearner(Protocol):
@@ -50,6 +51,7 @@ class TDLearner(Protocol):
     max_grad_norm: float
     tau: float
     target_update_interval: int
+    compile: bool | str
     _n_updates: int
     _vec_normalize_env: Any
 
@@ -75,6 +77,15 @@ class TDLearner(Protocol):
 
 #: Steps whose batches are drawn and converted at once (bounds the memory: 256 batches of 256).
 CHUNK = 256
+#: TD steps in one compiled block (:func:`_linear_block`, unrolled: compiling takes longer as it
+#: grows, about 1.6 s a step from a cold cache). At the default network, 1 thread, a step took
+#: 0.23-0.27 ms in blocks of 1, 0.16-0.20 ms in blocks of 4, 0.15 ms in blocks of 8 (compiling
+#: 7 s and 13 s), against 0.31-0.34 ms eager.
+BLOCK = 4
+#: ``compile="auto"`` compiles once the model has taken this many TD steps: at about 0.15 ms saved
+#: a step, a run pays for 1-7 s of compiling after some 10^4 steps, and short runs (tests, quick
+#: trials) never compile.
+COMPILE_AFTER = 10_000
 
 
 class StackedTD:
@@ -90,12 +101,16 @@ class StackedTD:
         it (None: a fresh optimizer).
     :param autograd: take the autograd step even where the written-out one applies (the
         reference the written-out step is tested against).
+    :param compile: run the written-out step with Adam in blocks of :data:`BLOCK` steps through
+        ``torch.compile`` (:func:`_linear_block`), where it applies (Adam without amsgrad or
+        maximize); the steps past a call's last whole block take the eager step. ``"auto"``: once
+        the model has taken :data:`COMPILE_AFTER` steps. None: the model's ``compile``.
     """
 
     def __init__(
         self, model: TDLearner, online: torch.Tensor, target: torch.Tensor,
         gammas: torch.Tensor, monte_carlo: torch.Tensor, state: dict[str, torch.Tensor] | None = None,
-        autograd: bool = False,
+        autograd: bool = False, compile: bool | str | None = None,
     ) -> None:  # fmt: skip
         self.model, self.k = model, len(online)
         self.trainable = trainable_parameters(model)
@@ -118,15 +133,9 @@ class StackedTD:
             not autograd and heads is not None and self.leaf.shape[1] == sum(t.numel() for t in heads)
         )
         if self.linear:
-            (_, n_in, width), k = heads[0].shape, self.k
-            leaf = self.leaf.detach()  # views of the leaf and the targets follow their in-place updates
-            self.heads = (
-                leaf[:, : n_in * width].view(k, n_in, width),
-                leaf[:, n_in * width :].view(k, 1, width),
-            )
+            # Views of the leaf and the targets, which follow their in-place updates.
+            self.heads, self.target_layers = self._views(self.leaf.detach(), self.target)
             self.trunk = self.stacked.from_layout(self.theta().detach())[0]  # frozen: a copy will do
-            self.target_trunk, (target_heads, *_) = self.stacked.from_layout(self.target)
-            self.target_heads = target_heads[0]
             self.rows = self.stacked.head_map.T.contiguous().to(device)  # row a: action a's value from z
         optimizer = model.policy.optimizer
         hyper = {k: v for k, v in optimizer.param_groups[0].items() if k != "params"}
@@ -145,6 +154,10 @@ class StackedTD:
             and bool(hyper.get("fused"))
             and not (hyper.get("capturable") or hyper.get("differentiable"))
         )
+        compile = model.compile if compile is None else compile
+        compile = model._n_updates >= COMPILE_AFTER if compile == "auto" else compile
+        compiles = compile and self.linear and self.fused_adam and not (hyper["amsgrad"] or hyper["maximize"])
+        self.block = _compiled_block() if compiles else None
         if state:  # (the fused kernel wants its step count on the parameters' device, as Adam puts it)
             self.optimizer.state[self.leaf] = {
                 key: value[:, self.tail] if _per_entry(value, self.leaf) else value.to(device).clone()
@@ -173,33 +186,88 @@ class StackedTD:
         self._update()
         return loss.detach()
 
+    def _views(
+        self, heads: torch.Tensor, target: torch.Tensor
+    ) -> tuple[tuple[torch.Tensor, torch.Tensor], tuple[list, tuple[torch.Tensor, torch.Tensor]]]:
+        """Linear heads: the (W (K, in, out), b (K, 1, out)) views of the trainable entries
+        ``heads``, and the target networks' trunk layers and heads, views of ``target``."""
+        (_, n_in, width), k = self.stacked.spec[1][0][0].shape, self.k
+        target_trunk, (target_heads, *_) = self.stacked.from_layout(target)
+        w_b = heads[:, : n_in * width].view(k, n_in, width), heads[:, n_in * width :].view(k, 1, width)
+        return w_b, (target_trunk, target_heads[0])
+
+    def _linear_gradient(
+        self, heads: tuple[torch.Tensor, torch.Tensor], target_layers: tuple[list, tuple[torch.Tensor, torch.Tensor]],
+        data: MultiAgentReplayBufferSamples, rows: torch.Tensor, weights: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:  # fmt: skip
+        """(loss, gradient in the trainable entries) of :meth:`step`, written out for fused linear
+        heads, the only entries that train (``heads`` and ``target_layers`` as :meth:`_views`
+        gives them): their outputs z = latent W + b make the action values through the fixed
+        :attr:`StackedQ.head_map`, so the taken action's value is z . ``rows`` (that action's row
+        of the map) and the loss's gradient in z is its gradient in that value times ``rows``.
+        ``weights``: the rows' :meth:`~MultiHeadDQN.td_weights`. A pure function of its inputs, so
+        that :func:`_linear_block` can compile it."""
+        model, k, head_map = self.model, self.k, self.stacked.head_map
+        next_obs, shape = data.next_observations.expand(k, -1, -1), (k, *rows.shape)
+        (w, b), (target_trunk, (w_target, b_target)) = heads, target_layers
+        z_next = torch.baddbmm(b_target, StackedQ._apply(target_trunk, next_obs), w_target)
+        online_next = None
+        if model.double_q:
+            online_next = torch.baddbmm(b, StackedQ._apply(self.trunk, next_obs), w).view(shape) @ head_map
+        target = self._targets(data, z_next.view(shape) @ head_map, online_next)
+        latent = StackedQ._apply(self.trunk, data.observations.expand(k, -1, -1))
+        q_taken = (torch.baddbmm(b, latent, w).view(shape) * rows).sum(-1)
+        loss = model.taken_losses(q_taken, target, weights).sum()
+        dz = (model.taken_loss_gradient(q_taken, target, weights).unsqueeze(-1) * rows).flatten(2)
+        return loss, torch.cat([(latent.mT @ dz).flatten(1), dz.sum(1)], 1)
+
     def _linear_step(
         self, data: MultiAgentReplayBufferSamples, rows: torch.Tensor, weights: torch.Tensor
     ) -> torch.Tensor:
-        """:meth:`step` written out for fused linear heads, the only entries that train: their
-        outputs z = latent W + b make the action values through the fixed
-        :attr:`StackedQ.head_map`, so the taken action's value is z . ``rows`` (that action's
-        row of the map) and the loss's gradient in z is its gradient in that value times ``rows``.
-        ``weights``: the rows' :meth:`~MultiHeadDQN.td_weights`. The same update as :meth:`step`
-        to float rounding, in about a third of the ops."""
-        model, k, head_map = self.model, self.k, self.stacked.head_map
+        """:meth:`step` written out for fused linear heads (:meth:`_linear_gradient`): the same
+        update to float rounding, in about a third of the ops."""
         with torch.no_grad():
-            next_obs, shape = data.next_observations.expand(k, -1, -1), (k, *rows.shape)
-            (w, b), (w_target, b_target) = self.heads, self.target_heads
-            z_next = torch.baddbmm(b_target, StackedQ._apply(self.target_trunk, next_obs), w_target)
-            online_next = None
-            if model.double_q:
-                online_next = (
-                    torch.baddbmm(b, StackedQ._apply(self.trunk, next_obs), w).view(shape) @ head_map
-                )
-            target = self._targets(data, z_next.view(shape) @ head_map, online_next)
-            latent = StackedQ._apply(self.trunk, data.observations.expand(k, -1, -1))
-            q_taken = (torch.baddbmm(b, latent, w).view(shape) * rows).sum(-1)
-            loss = model.taken_losses(q_taken, target, weights).sum()
-            dz = (model.taken_loss_gradient(q_taken, target, weights).unsqueeze(-1) * rows).flatten(2)
-            self.leaf.grad = torch.cat([(latent.mT @ dz).flatten(1), dz.sum(1)], 1)
+            loss, self.leaf.grad = self._linear_gradient(self.heads, self.target_layers, data, rows, weights)
         self._update()
         return loss
+
+    def _linear_steps(
+        self, data: MultiAgentReplayBufferSamples, rows: torch.Tensor, weights: torch.Tensor
+    ) -> list[torch.Tensor]:
+        """:meth:`_linear_step` on each of the batches ``data`` (steps, ...), whole blocks of
+        :data:`BLOCK` steps through the compiled :func:`_linear_block` where :attr:`block`; their
+        losses."""
+        steps, losses = len(rows), []
+        whole = steps - steps % BLOCK if self.block is not None else 0
+        if whole:
+            group, model = self.optimizer.param_groups[0], self.model
+            state = self.optimizer.state[self.leaf]
+            if not state:
+                self._init_adam_state()
+            hyper = torch.tensor([group["lr"], *group["betas"], group["eps"], group["weight_decay"],
+                                  model.max_grad_norm], device=self.leaf.device)  # fmt: skip
+            polyak = [  # the rate of each step's Polyak update (0: no update at that step)
+                model.tau if (model._n_updates + i + 1) % model.target_update_interval == 0 else 0.0
+                for i in range(whole)
+            ]
+            taus = torch.tensor(polyak, device=self.leaf.device).view(-1, BLOCK)
+            leaf = self.leaf.detach()
+            tensors = (leaf, self.target, state["exp_avg"], state["exp_avg_sq"], state["step"])
+            for i, start in enumerate(range(0, whole, BLOCK)):
+                part = slice(start, start + BLOCK)
+                *out, block_losses = self.block(
+                    self, *tensors, hyper, taus[i], MultiAgentReplayBufferSamples(*(x[part] for x in data)),
+                    rows[part], weights[part],
+                )  # fmt: skip
+                for x, new in zip(tensors, out, strict=True):
+                    x.copy_(new)
+                losses += block_losses.unbind()
+            model._n_updates += whole
+        for i in range(whole, steps):
+            losses.append(
+                self._linear_step(MultiAgentReplayBufferSamples(*(x[i] for x in data)), rows[i], weights[i])
+            )
+        return losses
 
     def _targets(
         self, data: MultiAgentReplayBufferSamples, next_target: torch.Tensor, next_online: torch.Tensor | None
@@ -220,10 +288,8 @@ class StackedTD:
         """The step after the gradient: each critic's clipped to its own norm, the optimizer's
         step, and the Polyak update of the targets."""
         model = self.model
-        with torch.no_grad():  # clip_grad_norm_'s rule, one norm per critic
-            grad = self.leaf.grad
-            norm = torch.linalg.vector_norm(grad, dim=1, keepdim=True)
-            grad.mul_((model.max_grad_norm / (norm + 1e-6)).clamp(max=1.0))
+        with torch.no_grad():
+            self.leaf.grad.mul_(clip_factor(self.leaf.grad, model.max_grad_norm))
         if self.fused_adam:
             self._adam_step()
         else:
@@ -239,11 +305,7 @@ class StackedTD:
         group, leaf = self.optimizer.param_groups[0], self.leaf
         state = self.optimizer.state[leaf]
         if not state:
-            state["step"] = torch.zeros((), dtype=torch.float32, device=leaf.device)
-            state["exp_avg"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
-            state["exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
-            if group["amsgrad"]:
-                state["max_exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+            self._init_adam_state()
         state["step"].add_(1)
         beta1, beta2 = group["betas"]
         torch._fused_adam_(
@@ -252,6 +314,15 @@ class StackedTD:
             lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"],
             eps=group["eps"], amsgrad=group["amsgrad"], maximize=group["maximize"],
         )  # fmt: skip
+
+    def _init_adam_state(self) -> None:
+        """Adam's state for the leaf, made as Adam makes it on its first step."""
+        leaf, state = self.leaf, self.optimizer.state[self.leaf]
+        state["step"] = torch.zeros((), dtype=torch.float32, device=leaf.device)
+        state["exp_avg"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+        state["exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+        if self.optimizer.param_groups[0]["amsgrad"]:
+            state["max_exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
 
     def result(self) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         """(online (K, D), target (K, D), optimizer state): the trained critics in parameter order,
@@ -278,18 +349,15 @@ class StackedTD:
         for start in range(0, gradient_steps, CHUNK):
             steps = min(CHUNK, gradient_steps - start)
             batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
-            data = [
-                MultiAgentReplayBufferSamples(*d) for d in zip(*(x.unbind() for x in batches), strict=True)
-            ]
             if not self.linear:
-                losses += [self.step(d) for d in data]
+                losses += [self.step(MultiAgentReplayBufferSamples(*d)) for d in zip(*batches, strict=True)]
                 continue
             # What only the batches decide, for all of the chunk's steps at once.
             rows = F.embedding(batches.actions, self.rows)
             mask = self._known(batches)
             weights = model.td_weights(batches._replace(alive=batches.alive.unsqueeze(1)), mask)
             weights = weights if mask is not None else weights.squeeze(1)
-            losses += [self._linear_step(d, rows[i], weights[i]) for i, d in enumerate(data)]
+            losses += self._linear_steps(batches, rows, weights)
         return losses
 
 
@@ -334,6 +402,48 @@ class FlatTD(StackedTD):
                 for key, value in state.items()
             }
             offset += p.numel()
+
+
+def _linear_block(
+    td: StackedTD, heads: torch.Tensor, target: torch.Tensor, exp_avg: torch.Tensor,
+    exp_avg_sq: torch.Tensor, step: torch.Tensor, hyper: torch.Tensor, taus: torch.Tensor,
+    data: MultiAgentReplayBufferSamples, rows: torch.Tensor, weights: torch.Tensor,
+) -> tuple[torch.Tensor, ...]:  # fmt: skip
+    """``len(taus)`` steps of :meth:`StackedTD._linear_step` as one pure function, for
+    ``torch.compile`` to fuse into a few loops: the gradient (:meth:`StackedTD._linear_gradient`)
+    clipped as there, Adam written out (``torch.optim.Adam``'s arithmetic; the fused kernel cannot
+    be traced), the Polyak update at rate ``taus[i]`` (0: none at that step). ``hyper``: lr,
+    beta1, beta2, eps, weight decay and the gradient-norm bound, a tensor, so that a scheduled
+    learning rate does not compile again. The trainable entries, targets and Adam state after
+    the steps, and each step's loss."""
+    lr, beta1, beta2, eps, weight_decay, max_norm = hyper.unbind()
+    losses = []
+    for i in range(len(taus)):
+        batch = MultiAgentReplayBufferSamples(*(x[i] for x in data))
+        loss, grad = td._linear_gradient(*td._views(heads, target), batch, rows[i], weights[i])
+        grad = grad * clip_factor(grad, max_norm) + weight_decay * heads
+        step = step + 1
+        exp_avg = exp_avg.lerp(grad, 1 - beta1)
+        exp_avg_sq = exp_avg_sq * beta2 + grad * grad * (1 - beta2)
+        denom = exp_avg_sq.sqrt() / (1 - beta2**step).sqrt() + eps
+        heads = heads - lr / (1 - beta1**step) * exp_avg / denom
+        online = torch.cat([td.frozen, heads], 1) if td.offset else heads
+        target = target * (1 - taus[i]) + online * taus[i]  # SB3's polyak_update
+        losses.append(loss)
+    return heads, target, exp_avg, exp_avg_sq, step, torch.stack(losses)
+
+
+@functools.cache
+def _compiled_block() -> CompiledOrPlain:
+    """:func:`_linear_block` through ``torch.compile``, made once per process (it compiles on first
+    use, about 7 s, and again for each new shape or setting; inductor's cache on disk makes it
+    about 1 s in a later process)."""
+    return CompiledOrPlain(_linear_block, "taking TD steps without it")
+
+
+def clip_factor(grad: torch.Tensor, max_norm: float | torch.Tensor) -> torch.Tensor:
+    """(K, 1) what ``clip_grad_norm_`` scales each critic's gradient (K, D) by: its own norm's."""
+    return (max_norm / (torch.linalg.vector_norm(grad, dim=1, keepdim=True) + 1e-6)).clamp(max=1.0)
 
 
 @functools.cache

@@ -7,6 +7,10 @@ from collections.abc import Callable
 from typing import Any
 
 import torch
+import torch._dynamo
+
+#: Dynamo's recompile limits while a :class:`CompiledOrPlain` runs: none.
+UNLIMITED = 2**31 - 1
 
 
 def warn_compile_failed(error: Exception, instead: str) -> None:
@@ -21,7 +25,10 @@ class CompiledOrPlain:
 
     Shapes are static (``dynamic=False``): each new shape compiles its own kernels, so the same
     shape always runs the same code, whatever the process saw before (a resumed run gives the same
-    numbers as the uninterrupted one)."""
+    numbers as the uninterrupted one). For that, dynamo's recompile limit is lifted for these
+    calls: past it (8 shapes or settings of one function) dynamo would run new ones eagerly, and
+    a process that had compiled many (a test suite, a study in one process) would round
+    differently from a fresh one."""
 
     def __init__(self, fn: Callable[..., Any], instead: str) -> None:
         self.fn, self.instead = fn, instead
@@ -30,7 +37,10 @@ class CompiledOrPlain:
     def __call__(self, *args: Any) -> Any:
         if self._compiled is not None:
             try:
-                return self._compiled(*args)
+                with torch._dynamo.config.patch(
+                    recompile_limit=UNLIMITED, accumulated_recompile_limit=UNLIMITED
+                ):
+                    return self._compiled(*args)
             except Exception as e:
                 warn_compile_failed(e, self.instead)
                 self._compiled = None
