@@ -142,17 +142,18 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
 
     def td_target_values(
         self, data: MultiAgentReplayBufferSamples, next_target: th.Tensor, next_online: th.Tensor | None,
-        gamma: float | th.Tensor | None = None,
+        gamma: float | th.Tensor | None = None, action_dim: int = -1,
     ) -> th.Tensor:  # fmt: skip
         """(..., B, N) r_i + gamma (1 - done_i) max_a Q_target,i(s', a) from the target network's
         values on s' (..., B, N, A); with ``double_q`` the target values the online network's greedy
         action on s' (``next_online``) instead of its own. ``gamma`` defaults to ``self.gamma``; a
-        stack of critics gives one per critic, (K, 1, 1)."""
+        stack of critics gives one per critic, (K, 1, 1). ``action_dim=-2``: the values are
+        (..., N, A, B) and the data's fields (N, B), the layout of the written-out step."""
         if self.double_q:
-            greedy = next_online.max(-1, keepdim=True).indices  # the first maximum, as argmax
-            next_q = next_target.gather(-1, greedy).squeeze(-1)
+            greedy = next_online.max(action_dim, keepdim=True).indices  # the first maximum, as argmax
+            next_q = next_target.gather(action_dim, greedy).squeeze(action_dim)
         else:
-            next_q = next_target.amax(-1)
+            next_q = next_target.amax(action_dim)
         return data.rewards + (1.0 - data.dones) * (self.gamma if gamma is None else gamma) * next_q
 
     def td_losses(
@@ -168,16 +169,21 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         return self.taken_losses(q_taken, target, self.td_weights(data, mask))
 
     @staticmethod
-    def td_weights(data: MultiAgentReplayBufferSamples, mask: th.Tensor | None = None) -> th.Tensor:
+    def td_weights(
+        data: MultiAgentReplayBufferSamples, mask: th.Tensor | None = None, batch_dim: int = -2
+    ) -> th.Tensor:
         """(..., B, N) each row's weight in its head's loss: 1 / (the head's count of rows) where
-        agent i was alive at s (and ``mask`` holds), else 0; a head without such rows weighs 0."""
+        agent i was alive at s (and ``mask`` holds), else 0; a head without such rows weighs 0.
+        ``batch_dim=-1``: the fields are (..., N, B)."""
         weight = data.alive if mask is None else data.alive * mask
-        return weight / weight.sum(-2, keepdim=True).clamp_min(1.0)
+        return weight / weight.sum(batch_dim, keepdim=True).clamp_min(1.0)
 
-    def taken_losses(self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor) -> th.Tensor:
+    def taken_losses(
+        self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor, batch_dim: int = -2
+    ) -> th.Tensor:
         """(..., N) :meth:`td_losses` from the values of the actions taken, ``q_taken`` (..., B, N),
-        and the rows' :meth:`td_weights`."""
-        return (LOSSES[self.loss](q_taken, target, reduction="none") * weights).sum(-2)
+        and the rows' :meth:`td_weights` (``batch_dim=-1``: all three (..., N, B))."""
+        return (LOSSES[self.loss](q_taken, target, reduction="none") * weights).sum(batch_dim)
 
     def taken_loss_gradient(self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor) -> th.Tensor:
         """(..., B, N) the gradient of :meth:`taken_losses`, summed over the heads, in ``q_taken``:

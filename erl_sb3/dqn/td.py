@@ -57,17 +57,19 @@ class TDLearner(Protocol):
 
     def td_target_values(
         self, data: Any, next_target: torch.Tensor, next_online: torch.Tensor | None,
-        gamma: float | torch.Tensor | None = None,
+        gamma: float | torch.Tensor | None = None, action_dim: int = -1,
     ) -> torch.Tensor: ...  # fmt: skip
 
     def td_losses(
         self, q: torch.Tensor, target: torch.Tensor, data: Any, mask: torch.Tensor | None = None
     ) -> torch.Tensor: ...
 
-    def td_weights(self, data: Any, mask: torch.Tensor | None = None) -> torch.Tensor: ...
+    def td_weights(
+        self, data: Any, mask: torch.Tensor | None = None, batch_dim: int = -2
+    ) -> torch.Tensor: ...
 
     def taken_losses(
-        self, q_taken: torch.Tensor, target: torch.Tensor, weights: torch.Tensor
+        self, q_taken: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, batch_dim: int = -2
     ) -> torch.Tensor: ...
 
     def taken_loss_gradient(
@@ -205,21 +207,30 @@ class StackedTD:
         gives them): their outputs z = latent W + b make the action values through the fixed
         :attr:`StackedQ.head_map`, so the taken action's value is z . ``rows`` (that action's row
         of the map) and the loss's gradient in z is its gradient in that value times ``rows``.
-        ``weights``: the rows' :meth:`~MultiHeadDQN.td_weights`. A pure function of its inputs, so
-        that :func:`_linear_block` can compile it."""
-        model, k, head_map = self.model, self.k, self.stacked.head_map
-        next_obs, shape = data.next_observations.expand(k, -1, -1), (k, *rows.shape)
-        (w, b), (target_trunk, (w_target, b_target)) = heads, target_layers
-        z_next = torch.baddbmm(b_target, StackedQ._apply(target_trunk, next_obs), w_target)
+        Everything is laid out with the batch last, as :meth:`_transposed` gives the data: values
+        (K, N, A, B), ``rows`` (N, out, B), ``weights`` (the rows' :meth:`~MultiHeadDQN.td_weights`)
+        and the data's per-agent fields (N, B), so that the reductions over actions and outputs run
+        along contiguous rows (compiled, about twice as fast as batch-major). A pure function of
+        its inputs, so that :func:`_linear_block` can compile it."""
+        model, k, head_map_t = self.model, self.k, self.rows  # (A, out)
+        (n, out, batch), (w, b), (target_trunk, (w_target, b_target)) = rows.shape, heads, target_layers
+
+        def outputs(trunk: list, w: torch.Tensor, b: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
+            latent = StackedQ._apply(trunk, obs.expand(k, -1, -1))  # (K, B, in)
+            return latent, torch.baddbmm(b.mT, w.mT, latent.mT).view(k, n, out, batch)
+
         online_next = None
         if model.double_q:
-            online_next = torch.baddbmm(b, StackedQ._apply(self.trunk, next_obs), w).view(shape) @ head_map
-        target = self._targets(data, z_next.view(shape) @ head_map, online_next)
-        latent = StackedQ._apply(self.trunk, data.observations.expand(k, -1, -1))
-        q_taken = (torch.baddbmm(b, latent, w).view(shape) * rows).sum(-1)
-        loss = model.taken_losses(q_taken, target, weights).sum()
-        dz = (model.taken_loss_gradient(q_taken, target, weights).unsqueeze(-1) * rows).flatten(2)
-        return loss, torch.cat([(latent.mT @ dz).flatten(1), dz.sum(1)], 1)
+            online_next = head_map_t @ outputs(self.trunk, w, b, data.next_observations)[1]
+        next_target = head_map_t @ outputs(target_trunk, w_target, b_target, data.next_observations)[1]
+        target = self._targets(data, next_target, online_next, action_dim=-2)
+        latent, z = outputs(self.trunk, w, b, data.observations)
+        q_taken = (z * rows).sum(-2)  # (K, N, B)
+        loss = model.taken_losses(q_taken, target, weights, batch_dim=-1).sum()
+        dz = (model.taken_loss_gradient(q_taken, target, weights).unsqueeze(-2) * rows).view(
+            k, n * out, batch
+        )
+        return loss, torch.cat([(dz @ latent).mT.flatten(1), dz.sum(-1)], 1)
 
     def _linear_step(
         self, data: MultiAgentReplayBufferSamples, rows: torch.Tensor, weights: torch.Tensor
@@ -270,11 +281,13 @@ class StackedTD:
         return losses
 
     def _targets(
-        self, data: MultiAgentReplayBufferSamples, next_target: torch.Tensor, next_online: torch.Tensor | None
-    ) -> torch.Tensor:
+        self, data: MultiAgentReplayBufferSamples, next_target: torch.Tensor, next_online: torch.Tensor | None,
+        action_dim: int = -1,
+    ) -> torch.Tensor:  # fmt: skip
         """(K, B, N) each critic's targets from its target network's values on s' (and, for
-        double-DQN, its online network's), or the stored returns for Monte-Carlo critics."""
-        target = self.model.td_target_values(data, next_target, next_online, self.gammas)
+        double-DQN, its online network's), or the stored returns for Monte-Carlo critics
+        (``action_dim=-2``: (K, N, B), from values (K, N, A, B))."""
+        target = self.model.td_target_values(data, next_target, next_online, self.gammas, action_dim)
         return torch.where(self.monte_carlo, data.returns.nan_to_num(), target) if self.any_mc else target
 
     def _known(self, data: MultiAgentReplayBufferSamples) -> torch.Tensor | None:
@@ -353,9 +366,12 @@ class StackedTD:
                 losses += [self.step(MultiAgentReplayBufferSamples(*d)) for d in zip(*batches, strict=True)]
                 continue
             # What only the batches decide, for all of the chunk's steps at once.
-            rows = F.embedding(batches.actions, self.rows)
+            batches = _transposed(batches)
+            rows = (
+                F.embedding(batches.actions, self.rows).permute(0, 2, 3, 1).contiguous()
+            )  # (steps, N, out, B)
             mask = self._known(batches)
-            weights = model.td_weights(batches._replace(alive=batches.alive.unsqueeze(1)), mask)
+            weights = model.td_weights(batches._replace(alive=batches.alive.unsqueeze(1)), mask, batch_dim=-1)
             weights = weights if mask is not None else weights.squeeze(1)
             losses += self._linear_steps(batches, rows, weights)
         return losses
@@ -474,6 +490,15 @@ def train_steps(model: TDLearner, gradient_steps: int, batch_size: int) -> list[
     losses = td.train(gradient_steps, batch_size)
     td.write_back()
     return losses
+
+
+def _transposed(batches: MultiAgentReplayBufferSamples) -> MultiAgentReplayBufferSamples:
+    """Batches (steps, B, ...) with their per-agent fields (steps, B, N) laid out (steps, N, B),
+    the written-out step's layout (:meth:`StackedTD._linear_gradient`); the observations and
+    actions as they were."""
+    return batches._replace(**{
+        name: getattr(batches, name).transpose(1, 2).contiguous() for name in ("dones", "rewards", "alive", "returns")
+    })  # fmt: skip
 
 
 def _per_entry(value: Any, like: torch.Tensor) -> bool:
