@@ -9,6 +9,7 @@
 # and the arm's generation 0.48 s with them compiled (7.9x EA-only's). Scripted
 # references on `scale`: random walk 7.98, nearest-task chain 14.0, relay chain 16.0, hold
 # position 8. The primary test below was declared in docs/results.md before any cell ran.
+# Result: it failed (10.1 against 10.1, p 0.5): 78 generations against 66, the same best G.
 name: scale_critic_compile
 seeds: 10
 generations: 1000000      # wall time is the budget: max_seconds stops every cell

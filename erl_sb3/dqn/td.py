@@ -10,7 +10,9 @@ the observation or on a frozen trunk, optionally Heading or Dueling), the step i
 without autograd: the heads' outputs make the action values through a fixed linear map, so the
 loss's gradient in the weights is one product (:meth:`StackedTD._linear_step`); other networks
 take the autograd step. Adam steps through its fused kernel, called directly (Optimizer.step's
-bookkeeping costs more than the kernel on tensors this small).
+bookkeeping costs more than the kernel on tensors this small). With ``compile``, whole blocks of
+:data:`BLOCK` written-out steps run as one ``torch.compile`` graph with Adam written out
+(:func:`_linear_block`): about 1.8x faster on CPU, the same updates to float rounding.
 Each critic has its own discount, or learns Monte-Carlo targets: the
 stored return of the rest of its episode (:attr:`MultiAgentReplayBufferSamples.returns`), rows
 without one left out. The batches of all steps are drawn up front
@@ -20,7 +22,7 @@ without one left out. The batches of all steps are drawn up front
 parameters, the optimizer's state and the target network are read from them and written back at
 the end, so saving, loading and the EA see the usual per-parameter tensors. Elementwise this is
 the per-parameter step; only sums (the batched products, the gradient norm) may round differently.
-A portfolio (:class:`~erl_sb3.merl.portfolio.PortfolioLearner`) keeps K critics as tensors and
+A portfolio (:class:`~erl_sb3.merl.learners.PortfolioLearner`) keeps K critics as tensors and
 trains them through :class:`StackedTD` at about the cost of one.
 """
 
@@ -80,13 +82,13 @@ class TDLearner(Protocol):
 #: Steps whose batches are drawn and converted at once (bounds the memory: 256 batches of 256).
 CHUNK = 256
 #: TD steps in one compiled block (:func:`_linear_block`, unrolled: compiling takes longer as it
-#: grows, about 1.6 s a step from a cold cache). At the default network, 1 thread, a step took
-#: 0.23-0.27 ms in blocks of 1, 0.16-0.20 ms in blocks of 4, 0.15 ms in blocks of 8 (compiling
-#: 7 s and 13 s), against 0.31-0.34 ms eager.
+#: grows). At the default network, 1 thread, blocks of 1, 2, 4 and 8 steps took 0.28-0.32,
+#: 0.20-0.21, 0.18-0.20 and 0.17 ms a step, after 1.6-2.5, 2.7-3.9, 6.7 and 12 s of compiling
+#: from a cold cache (docs/guide/performance.md); eager, 0.30-0.37 ms.
 BLOCK = 4
-#: ``compile="auto"`` compiles once the model has taken this many TD steps: at about 0.15 ms saved
-#: a step, a run pays for 1-7 s of compiling after some 10^4 steps, and short runs (tests, quick
-#: trials) never compile.
+#: ``compile="auto"`` compiles once the model has taken this many TD steps: a compiled step saves
+#: about 0.15 ms, so compiling (about 7 s from a cold cache, 1 s with inductor's cache warm) pays
+#: after 10^4 to 5·10^4 steps, and short runs (tests, quick trials) never compile.
 COMPILE_AFTER = 10_000
 
 
