@@ -451,6 +451,17 @@ def test_a_monte_carlo_critic_regresses_on_the_stored_returns():
     assert float(loss) == pytest.approx(float(mc.sum() + td_loss.sum()), rel=1e-5)
 
 
+def assert_same_training(td, losses, reference, expected):
+    """Two StackedTD runs agree to float rounding: losses, parameters, targets, optimizer state."""
+    th.testing.assert_close(th.stack(losses), th.stack(expected), rtol=1e-5, atol=1e-6)
+    (online, target, state), (online_ref, target_ref, state_ref) = td.result(), reference.result()
+    th.testing.assert_close(online, online_ref, rtol=1e-5, atol=1e-6)
+    th.testing.assert_close(target, target_ref, rtol=1e-5, atol=1e-6)
+    assert state.keys() == state_ref.keys()
+    for key in state:
+        th.testing.assert_close(state[key], state_ref[key], rtol=1e-5, atol=1e-7)
+
+
 @pytest.mark.parametrize("heads", ["plain", "dueling", "heading", "trunk_and_linear_heads"])
 @pytest.mark.parametrize("loss", ["mse", "huber"])
 def test_the_written_out_step_of_linear_heads_is_autograds(heads, loss):
@@ -472,13 +483,7 @@ def test_the_written_out_step_of_linear_heads_is_autograds(heads, loss):
     recorded = StackedTD(model, *args, autograd=True)
     expected = recorded.train(20, 32)
     assert written.linear and not recorded.linear
-    th.testing.assert_close(th.stack(losses), th.stack(expected), rtol=1e-5, atol=1e-6)
-    (online, target, state), (online_ref, target_ref, state_ref) = written.result(), recorded.result()
-    th.testing.assert_close(online, online_ref, rtol=1e-5, atol=1e-6)
-    th.testing.assert_close(target, target_ref, rtol=1e-5, atol=1e-6)
-    assert state.keys() == state_ref.keys()
-    for key in state:
-        th.testing.assert_close(state[key], state_ref[key], rtol=1e-5, atol=1e-7)
+    assert_same_training(written, losses, recorded, expected)
 
 
 @pytest.mark.parametrize("heads", ["dueling", "heading", "trunk_and_linear_heads"])
@@ -505,13 +510,7 @@ def test_the_compiled_blocks_take_the_eager_steps(heads):
     eager = StackedTD(model, *args, compile=False)
     expected = eager.train(steps, 32)
     assert eager.block is None and model._n_updates == steps
-    th.testing.assert_close(th.stack(losses), th.stack(expected), rtol=1e-5, atol=1e-6)
-    (online, target, state), (online_ref, target_ref, state_ref) = compiled.result(), eager.result()
-    th.testing.assert_close(online, online_ref, rtol=1e-5, atol=1e-6)
-    th.testing.assert_close(target, target_ref, rtol=1e-5, atol=1e-6)
-    assert state.keys() == state_ref.keys()
-    for key in state:
-        th.testing.assert_close(state[key], state_ref[key], rtol=1e-5, atol=1e-7)
+    assert_same_training(compiled, losses, eager, expected)
 
 
 def test_compile_auto_compiles_once_the_model_has_taken_enough_steps():

@@ -79,6 +79,25 @@ def test_resume_gives_the_uninterrupted_metrics(tmp_path, learner):
     assert metrics(half) == straight
 
 
+def test_a_run_whose_td_steps_start_compiling_resumes_exactly(tmp_path, monkeypatch):
+    """dqn.compile=auto (the default) switches to compiled blocks once the learner has taken
+    COMPILE_AFTER steps: a run stopped before the switch and resumed past it ends as the
+    uninterrupted run."""
+    from erl_sb3.dqn import td
+
+    monkeypatch.setattr(td, "COMPILE_AFTER", 15)  # 10 steps a generation: compiled from the third
+    compiled = []
+    steps = td.StackedTD._linear_steps
+    monkeypatch.setattr(
+        td.StackedTD, "_linear_steps", lambda self, *a: compiled.append(bool(self.block)) or steps(self, *a)
+    )
+    straight = metrics(run(tmp_path, "straight", "generations=4", "merl.rl_learner=persistent"))
+    assert compiled == [False, False, True, True]
+    half = run(tmp_path, "half", "generations=2", "merl.rl_learner=persistent")
+    assert main([f"resume={half}", "generations=4"]) == 0
+    assert metrics(half) == straight and compiled[4:] == [False, False, True, True]
+
+
 def test_persistent_learner_is_loaded_with_a_champion_only_once(tmp_path, monkeypatch):
     loads = []
     original = MultiHeadDQN.vector_to_parameters
@@ -441,3 +460,14 @@ def test_a_run_from_before_a_new_ea_key_resumes_with_that_option_off(tmp_path):
     train(parse_cli([f"resume={run_dir}", "generations=3"]))
     assert yaml.safe_load((run_dir / "config.yaml").read_text())["ea"]["init"] == "default"
     assert metrics(run_dir) == straight
+
+
+def test_a_run_from_before_the_compiled_td_step_resumes_eager():
+    """dqn.compile's train default is auto; a saved config without the key ran eagerly, and
+    resumes so."""
+    from erl_sb3.train import _with_new_keys
+
+    saved = compose([])
+    del saved["dqn"]["compile"]
+    assert compose([])["dqn"]["compile"] == "auto" and _with_new_keys(saved)["dqn"]["compile"] is False
+    assert _with_new_keys(compose(["dqn.compile=true"]))["dqn"]["compile"] is True  # a saved value stays

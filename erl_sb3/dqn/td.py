@@ -217,8 +217,11 @@ class StackedTD:
         model, k, head_map_t = self.model, self.k, self.rows  # (A, out)
         (n, out, batch), (w, b), (target_trunk, (w_target, b_target)) = rows.shape, heads, target_layers
 
-        def outputs(trunk: list, w: torch.Tensor, b: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-            latent = StackedQ._apply(trunk, obs.expand(k, -1, -1))  # (K, B, in)
+        def outputs(
+            trunk: list, w: torch.Tensor, b: torch.Tensor, obs: torch.Tensor
+        ) -> tuple[torch.Tensor, torch.Tensor]:
+            """The latent (K, B, in) of ``obs`` and the heads' outputs on it, (K, N, out, B)."""
+            latent = StackedQ._apply(trunk, obs.expand(k, -1, -1))
             return latent, torch.baddbmm(b.mT, w.mT, latent.mT).view(k, n, out, batch)
 
         online_next = None
@@ -369,9 +372,8 @@ class StackedTD:
                 continue
             # What only the batches decide, for all of the chunk's steps at once.
             batches = _transposed(batches)
-            rows = (
-                F.embedding(batches.actions, self.rows).permute(0, 2, 3, 1).contiguous()
-            )  # (steps, N, out, B)
+            rows = F.embedding(batches.actions, self.rows)  # (steps, B, N, out): the taken actions' rows
+            rows = rows.permute(0, 2, 3, 1).contiguous()  # (steps, N, out, B)
             mask = self._known(batches)
             weights = model.td_weights(batches._replace(alive=batches.alive.unsqueeze(1)), mask, batch_dim=-1)
             weights = weights if mask is not None else weights.squeeze(1)
