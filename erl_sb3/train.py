@@ -251,8 +251,8 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
 #: The sections whose keys added since a run was made take the Python default, which keeps the
 #: run's behaviour as it was (an EA or MERL option is added off); today's train.yaml may differ.
 NEUTRAL = {"ea": EAConfig, "merl": MERLConfig}
-#: The same for ``dqn`` keys: a run made before the compiled TD step existed resumes with the
-#: eager one it ran (the two differ by float rounding).
+#: The same for ``dqn`` keys: a run made before the compiled TD step existed resumes eagerly, as
+#: it ran (compiled and eager steps differ by float rounding).
 DQN_NEUTRAL = {"compile": False}
 
 
