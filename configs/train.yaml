@@ -74,7 +74,7 @@ dqn:
   double_q: false           # double-DQN targets: the target network values the online network's greedy action
   replay_ratio: null        # TD steps per transition stored since the last migration (ERL/MERL: about 1); null: gradient_steps
   dueling: false            # dueling heads: Q = V(s) + A(s, a) - mean_a A (a heading head adds V to its projections)
-  compile: auto             # TD steps of linear heads under Adam in compiled blocks (about 2x faster, bench learner): auto once the learner has taken 10^4 steps, where the 1-7 s of compiling pays; true from the first; false never. Warns and runs plain where it cannot compile
+  compile: auto             # TD steps of linear heads under Adam in compiled blocks (0.18-0.19 ms a step against 0.30-0.37 eager, bench learner): auto once the learner has taken 10^4 steps, where the compiling (about 7 s a process, about 1 s with inductor's cache warm) pays; true from the first; false never. Warns and runs plain where it cannot compile
 rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium env (whole network trained)
   steps_per_generation: 1000  # env steps per metrics row ("generation")
   learning_starts: 1000

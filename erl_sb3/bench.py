@@ -569,9 +569,9 @@ def bench_learner(
                 seconds[arm] = (time.perf_counter() - t) / generations
                 if (where, arm) == ("default", "critic"):
                     out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
-                    compile, merl.model.compile = merl.model.compile, False
+                    setting, merl.model.compile = merl.model.compile, False
                     out["td_step_eager_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
-                    merl.model.compile = compile
+                    merl.model.compile = setting
                     out["portfolio_td_step_ms"] = round(1e3 * _portfolio_step_seconds(merl, td_steps), 3)
                     out["qfilter_s"] = round(_qfilter_seconds(merl, children), 3)
         out[f"{where}_generation_s"] = {arm: round(s, 3) for arm, s in seconds.items()}

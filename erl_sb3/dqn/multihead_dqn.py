@@ -52,8 +52,8 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
       gradient steps per new transition; :meth:`steps_for` turns a count of new transitions into
       gradient steps. None keeps the fixed ``gradient_steps``.
     * ``compile=True``: where only linear heads train, under Adam, :meth:`train` runs its steps in
-      compiled blocks (:func:`~erl_sb3.dqn.td._linear_block`): about 2x faster on CPU, after
-      about 7 s of compiling per process (1 s with inductor's cache warm); the same updates to
+      compiled blocks (:func:`~erl_sb3.dqn.td._linear_block`): about 1.8x faster on CPU, after
+      about 7 s of compiling per process (about 1 s with inductor's cache warm); the same updates to
       float rounding. ``"auto"`` (the train config's ``dqn.compile``) compiles once the model
       has taken :data:`~erl_sb3.dqn.td.COMPILE_AFTER` steps, where it pays. Off by default, as
       ``torch.compile`` is in PyTorch.

@@ -168,9 +168,17 @@ class StackedTD:
                 for key, value in state.items()
             }
 
-    def theta(self) -> torch.Tensor:
-        """The critics' whole online vectors (K, D), in layout order, the trainable part the leaf."""
-        return torch.cat([self.frozen, self.leaf], 1) if self.offset else self.leaf
+    def theta(self, trainable: torch.Tensor | None = None) -> torch.Tensor:
+        """The critics' whole online vectors (K, D), in layout order, the trainable part the leaf
+        (or ``trainable``, the values a compiled block holds for it)."""
+        trainable = self.leaf if trainable is None else trainable
+        return torch.cat([self.frozen, trainable], 1) if self.offset else trainable
+
+    def polyak_rate(self, n_updates: int) -> float:
+        """The Polyak rate of the target update after gradient step ``n_updates``: ``tau`` every
+        ``target_update_interval`` steps, 0 (no update) between."""
+        model = self.model
+        return model.tau if n_updates % model.target_update_interval == 0 else 0.0
 
     def step(self, data: MultiAgentReplayBufferSamples) -> torch.Tensor:
         """One TD update of every critic on the batch ``data`` through autograd; returns the loss
@@ -262,10 +270,7 @@ class StackedTD:
                 self._init_adam_state()
             hyper = torch.tensor([group["lr"], *group["betas"], group["eps"], group["weight_decay"],
                                   model.max_grad_norm], device=self.leaf.device)  # fmt: skip
-            polyak = [  # the rate of each step's Polyak update (0: no update at that step)
-                model.tau if (model._n_updates + i + 1) % model.target_update_interval == 0 else 0.0
-                for i in range(whole)
-            ]
+            polyak = [self.polyak_rate(model._n_updates + i + 1) for i in range(whole)]
             taus = torch.tensor(polyak, device=self.leaf.device).view(-1, BLOCK)
             leaf = self.leaf.detach()
             tensors = (leaf, self.target, state["exp_avg"], state["exp_avg_sq"], state["step"])
@@ -313,9 +318,9 @@ class StackedTD:
         else:
             self.optimizer.step()
         model._n_updates += 1
-        if model._n_updates % model.target_update_interval == 0:
+        if rate := self.polyak_rate(model._n_updates):
             with torch.no_grad():  # as SB3's polyak_update: target * (1 - tau) + tau * online
-                self.target.mul_(1 - model.tau).add_(self.theta().detach(), alpha=model.tau)
+                self.target.mul_(1 - rate).add_(self.theta().detach(), alpha=rate)
 
     def _adam_step(self) -> None:
         """``torch.optim.Adam(fused=True).step()`` on the leaf: its state made as Adam makes it,
@@ -447,8 +452,7 @@ def _linear_block(
         exp_avg_sq = exp_avg_sq * beta2 + grad * grad * (1 - beta2)
         denom = exp_avg_sq.sqrt() / (1 - beta2**step).sqrt() + eps
         heads = heads - lr / (1 - beta1**step) * exp_avg / denom
-        online = torch.cat([td.frozen, heads], 1) if td.offset else heads
-        target = target * (1 - taus[i]) + online * taus[i]  # SB3's polyak_update
+        target = target * (1 - taus[i]) + td.theta(heads) * taus[i]  # SB3's polyak_update
         losses.append(loss)
     return heads, target, exp_avg, exp_avg_sq, step, torch.stack(losses)
 
