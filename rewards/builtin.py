@@ -98,9 +98,15 @@ class EventsReward(RewardFunction):
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
         new = state.done_tasks & ~prev.done_tasks  # (B, K) completed on this step
-        completed = (sim.agents_at_tasks(state.pos, prev.alive, state.tasks) & new.unsqueeze(-2)).sum(-1)
+        # Who stood at a task is asked only of the episodes that completed one, few on any step
+        # (tens of a default generation's 2e5 episode-steps): its labels then cost a fifth.
+        rows = new.any(-1).nonzero().squeeze(1)
+        completed = torch.zeros(state.alive.shape, dtype=sim.dtype, device=sim.device)
+        if len(rows):
+            at_task = sim.agents_at_tasks(state.pos[rows], prev.alive[rows], state.tasks[rows])
+            completed[rows] = (at_task & new[rows].unsqueeze(-2)).sum(-1).to(sim.dtype)
         lost = prev.alive & ~state.alive
-        return self.task_reward * completed.to(sim.dtype) - self.loss_penalty * lost.to(sim.dtype)
+        return self.task_reward * completed - self.loss_penalty * lost.to(sim.dtype)
 
 
 class GlobalReward(RewardFunction):

@@ -425,3 +425,21 @@ def test_events_sum_to_g_minus_n_on_random_play():
         state = nxt
     # Random agents seldom reach a task together; where none did, the sum is exactly G - N.
     assert (total == sim.global_reward(state) - 4).float().mean() > 0.9
+
+
+def test_events_label_a_batch_as_they_label_each_episode_alone():
+    # Only the episodes that complete a task on a step are asked who stood at it: a batch where
+    # several do on one step gets, row for row, what each episode alone gets.
+    sim = MOPBSSimulator(
+        make_scenario("random", task_radius=2000.0, random_tasks={"n_tasks": 4, "radius": [3000.0, 8000.0]})
+    )
+    reward = make_reward("events")
+    state, gen, several = sim.reset(64, seed=0), torch.Generator().manual_seed(0), 0
+    while not sim.truncated(state) and bool(state.alive.any()):
+        nxt = sim.step(state, torch.randint(8, state.alive.shape, generator=gen))
+        several += int((nxt.done_tasks & ~state.done_tasks).any(-1).sum() >= 2)
+        alone = [reward(sim, MOPBSState(*(x[i : i + 1] for x in state[:4]), state.t), None,
+                        MOPBSState(*(x[i : i + 1] for x in nxt[:4]), nxt.t)) for i in range(64)]  # fmt: skip
+        assert torch.equal(reward(sim, state, None, nxt), torch.cat(alone))
+        state = nxt
+    assert several >= 3  # steps where two or more episodes completed a task
