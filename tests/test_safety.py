@@ -145,3 +145,22 @@ def test_the_policy_zip_stays_loadable_by_sb3_and_both_loaders_agree(trained):
     as_data = load_policy(trained / "best_policy.zip")
     assert torch.equal(trusted.parameters_to_vector(), as_data.parameters_to_vector())
     assert trusted.policy_kwargs == as_data.policy_kwargs and trusted.gamma == as_data.gamma
+
+
+def with_entry(data: bytes, key: str, value) -> bytes:
+    """The policy zip ``data`` with one JSON entry of its ``data`` set to ``value``."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w") as dst:
+        for name in src.namelist():
+            content = src.read(name)
+            dst.writestr(name, json.dumps({**json.loads(content), key: value}) if name == "data" else content)
+    return out.getvalue()
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("compile", "yes"), ("loss", "l3"), ("replay_ratio", -1), ("double_q", "no")]
+)
+def test_a_policy_whose_td_settings_are_invalid_is_refused_naming_the_value(trained, key, value):
+    data = with_entry((trained / "best_policy.zip").read_bytes(), key, value)
+    with pytest.raises(UnsafeFileError, match=f"{key}={value!r}"):
+        load_policy(data)

@@ -81,18 +81,8 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         policy_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
-        if loss not in LOSSES:
-            raise ValueError(f"loss={loss!r} is not supported: use one of {sorted(LOSSES)}")
-        self.loss = loss
-        self.double_q = double_q
-        if replay_ratio is not None and not (
-            isinstance(replay_ratio, int | float) and 0 < replay_ratio < float("inf")
-        ):
-            raise ValueError(f"replay_ratio={replay_ratio!r} is invalid: expected None or a number > 0")
-        self.replay_ratio = replay_ratio
-        if not (isinstance(compile, bool) or compile == "auto"):
-            raise ValueError(f"compile={compile!r} is invalid: expected True, False or 'auto'")
-        self.compile = compile
+        self.loss, self.double_q, self.replay_ratio, self.compile = loss, double_q, replay_ratio, compile
+        self.check_settings()
         policy_kwargs = dict(policy_kwargs or {})
         in_kwargs = policy_kwargs.get("train_trunk")
         if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
@@ -110,6 +100,19 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
             policy_kwargs=policy_kwargs,
             **kwargs,
         )
+
+    def check_settings(self) -> None:
+        """Raise ValueError, naming the value, unless the TD settings this class adds to DQN are
+        valid: at construction, and where a saved file set them (:func:`~erl_sb3.dqn.load_policy`)."""
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss={self.loss!r} is not supported: use one of {sorted(LOSSES)}")
+        if not isinstance(self.double_q, bool):
+            raise ValueError(f"double_q={self.double_q!r} is invalid: expected True or False")
+        ratio = self.replay_ratio
+        if ratio is not None and not (isinstance(ratio, int | float) and 0 < ratio < float("inf")):
+            raise ValueError(f"replay_ratio={ratio!r} is invalid: expected None or a number > 0")
+        if not (isinstance(self.compile, bool) or self.compile == "auto"):
+            raise ValueError(f"compile={self.compile!r} is invalid: expected True, False or 'auto'")
 
     def _setup_model(self) -> None:
         if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:

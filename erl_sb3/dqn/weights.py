@@ -76,6 +76,7 @@ def load_policy(
     # As SB3's load: the saved attributes, less those that name the env or were pickled.
     model.__dict__.update({k: v for k, v in settings.items() if k in known and k not in _FROM_ENV})
     try:  # a file's settings and weights are data: any value can be wrong, and that is the file's fault
+        model.check_settings()
         model._setup_model()
         model.set_parameters(params, exact_match=True, device=device)
     except Exception as e:
