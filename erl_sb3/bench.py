@@ -512,12 +512,13 @@ def experiment_arm(experiment: str, method: str) -> list[str]:
 
 
 #: bench_learner's runs, (experiment, method) each: EA-only and the hybrids whose generations are
-#: timed against it, at the default population and on scale at population 100 (there also the
+#: timed against it, at the default population and on scale at population 100 (at both also the
 #: hybrid with its learner cut to the EA's speed).
 LEARNER_RUNS = {
     "default": {
         "ea_only": ("default_critic", "ea_only"),
         "critic": ("default_critic", "merl_critic_qfilter"),  # learner=critic reward=events
+        "fast": ("default_critic_wall", "merl_critic_fast"),
     },
     "scale": {
         "ea_only": ("scale_critic", "ea_only"),
@@ -541,8 +542,9 @@ def bench_learner(
     Q-filtered crossover on ``children`` children (seconds, ``merl.distill_steps`` steps each); and
     seconds per generation of the hybrid against EA-only, each arm as its experiment runs it
     (:data:`LEARNER_RUNS`): at the default population (``experiment=default_critic``) and on
-    ``scale`` at population 100 (``experiment=scale_critic``, and ``scale_critic_wall``'s
-    ``merl_critic_fast``), as ratios. Each run first takes ``generations`` generations, so that the
+    ``scale`` at population 100 (``experiment=scale_critic``), and beside each the hybrid with its
+    learner cut to the EA's speed (``merl_critic_fast`` of ``default_critic_wall`` and
+    ``scale_critic_wall``), as ratios. Each run first takes ``generations`` generations, so that the
     critic has trained and the buffer holds data, then writes the buffer's unfilled rows once
     (their first touch, reported apart as ``buffer_first_touch_s``), then times ``generations``
     more: the steady cost of a generation. The TD steps are compiled (``dqn.compile=true``), as a
