@@ -528,6 +528,11 @@ LEARNER_RUNS = {
 }
 
 
+#: The steady state that bench_learner times: the TD steps and the distillation compiled, as a
+#: run's are (``auto``) once its critic has taken ``COMPILE_AFTER`` TD steps.
+COMPILED = ("dqn.compile=true", "merl.distill_compile=true")
+
+
 def bench_learner(
     generations: int = 3,
     td_steps: int = 300,
@@ -547,9 +552,9 @@ def bench_learner(
     ``scale_critic_wall``), as ratios. Each run first takes ``generations`` generations, so that the
     critic has trained and the buffer holds data, then writes the buffer's unfilled rows once
     (their first touch, reported apart as ``buffer_first_touch_s``), then times ``generations``
-    more: the steady cost of a generation. The TD steps are compiled (``dqn.compile=true``), as a
-    run's are once it has taken ``COMPILE_AFTER`` of them; the eager step's time is reported
-    beside (``td_step_eager_ms``)."""
+    more: the steady cost of a generation. The TD steps and the distillation are compiled
+    (:data:`COMPILED`), as a run's are once it has taken ``COMPILE_AFTER`` TD steps; the eager
+    step's time is reported beside (``td_step_eager_ms``)."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -558,9 +563,7 @@ def bench_learner(
     for where, arms in LEARNER_RUNS.items():
         seconds = {}
         for arm, (experiment, method) in arms.items():
-            cfg = compose(
-                [*experiment_arm(experiment, method), "dqn.compile=true", f"device={device}", *overrides]
-            )
+            cfg = compose([*experiment_arm(experiment, method), *COMPILED, f"device={device}", *overrides])
             cfg["threads"] = cfg["threads"] if threads is None else threads  # what build() gives MERL
             with _threads(cfg["threads"]):
                 merl = build(cfg).learn(generations)

@@ -161,9 +161,10 @@ def _parent(cfg: dict[str, Any], dotted: str, add: bool) -> tuple[dict[str, Any]
     return node, parts[-1]
 
 
-#: Keys that take values of several types (``threads``: auto, an integer or null; ``dqn.compile``:
-#: auto, true or false), checked by their own validators instead of against the default's type.
-SEVERAL_TYPES = {"threads", "dqn.compile"}
+#: Keys that take values of several types (``threads``: auto, an integer or null; ``dqn.compile``
+#: and ``merl.distill_compile``: auto, true or false), checked by their own validators instead of
+#: against the default's type.
+SEVERAL_TYPES = {"threads", "dqn.compile", "merl.distill_compile"}
 
 
 def check_type(dotted: str, default: Any, value: Any) -> None:

@@ -118,7 +118,7 @@ def test_every_dqn_key_refuses_a_bad_value_by_name(key, tmp_path, capsys):
         (["merl.portfolio_gammas=[0.9,2]"], "error: merl.portfolio_gammas=[0.9, 2] is invalid"),
         (
             ["merl.distill_compile=maybe"],
-            "error: merl.distill_compile='maybe' has the wrong type: expected bool",
+            "error: merl.distill_compile='maybe' is invalid: must be true, false or auto",
         ),
     ],
 )

@@ -1,6 +1,7 @@
 """Critic-guided variation: the margin loss, distillation, PDERL's Q-filtered crossover, CEM-RL-style
 critic steps, the distilling learner, and the offspring-improvement diagnostic."""
 
+import dataclasses
 import warnings
 
 import pytest
@@ -9,7 +10,7 @@ import torch
 from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
 from erl_sb3.ea import EAConfig, PopulationEvaluator
 from erl_sb3.merl import MERLConfig, initial_population
-from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions, margin_loss
+from erl_sb3.merl.distill import DistillConfig, _linear_gradient, distill, greedy_actions, margin_loss
 from erl_sb3.merl.variation import (
     CriticSteps,
     QFilteredCrossover,
@@ -243,3 +244,31 @@ def test_a_compiled_function_compiles_every_shape_past_dynamos_recompile_limit()
         for n in range(1, shapes + 1):
             torch.testing.assert_close(compiled(torch.ones(n)), torch.full((n,), 2.0).sin())
     assert counters["stats"]["unique_graphs"] - before == shapes
+
+
+def test_distill_compile_auto_compiles_once_the_critic_has_taken_enough_td_steps(monkeypatch):
+    """``merl.distill_compile=auto`` follows ``dqn.compile=auto``'s rule: eager while the critic
+    has taken fewer than COMPILE_AFTER TD steps, compiled from there; true and false as set."""
+    import erl_sb3.merl.distill as distill_module
+    from erl_sb3.dqn.td import COMPILE_AFTER
+
+    compiled = []
+    monkeypatch.setattr(distill_module, "_compiled_gradient", lambda: compiled.append(1) or _linear_gradient)
+    merl = small_merl("qfilter")
+    assert merl.distillation.compile == "auto"  # MERLConfig's default
+    merl.learn(1)
+    children = merl.population[:2]
+    runs = {}
+    for setting, updates in (
+        ("auto", COMPILE_AFTER - 1),
+        ("auto", COMPILE_AFTER),
+        (True, 0),
+        (False, COMPILE_AFTER),
+    ):
+        merl.distillation = dataclasses.replace(merl.distillation, compile=setting)
+        merl.model._n_updates = updates
+        compiled.clear()
+        merl.variation.vary(merl, children, children, children, torch.ones(2), torch.zeros(2))
+        runs[(setting, updates)] = bool(compiled)
+    assert runs == {("auto", COMPILE_AFTER - 1): False, ("auto", COMPILE_AFTER): True, (True, 0): True,
+                    (False, COMPILE_AFTER): False}  # fmt: skip

@@ -92,6 +92,14 @@ BLOCK = 4
 COMPILE_AFTER = 10_000
 
 
+def compiles(setting: bool | str, model: Any) -> bool:
+    """Whether a compile setting (True, False or ``"auto"``) compiles now, for a learner whose
+    critic is ``model``: ``auto`` once it has taken :data:`COMPILE_AFTER` TD steps. The TD step
+    and the distillation (``merl.distill_compile``) share the rule, so that a run pays the
+    process's first compile once, where it pays."""
+    return model._n_updates >= COMPILE_AFTER if setting == "auto" else bool(setting)
+
+
 class StackedTD:
     """K critics of ``model``'s Q-network shape, trained together on ``model``'s replay buffer with
     its loss, targets, clipping, Polyak rate and optimizer type and settings.
@@ -158,10 +166,9 @@ class StackedTD:
             and bool(hyper.get("fused"))
             and not (hyper.get("capturable") or hyper.get("differentiable"))
         )
-        compile = model.compile if compile is None else compile
-        compile = model._n_updates >= COMPILE_AFTER if compile == "auto" else compile
-        compiles = compile and self.linear and self.fused_adam and not (hyper["amsgrad"] or hyper["maximize"])
-        self.block = _compiled_block() if compiles else None
+        applies = self.linear and self.fused_adam and not (hyper["amsgrad"] or hyper["maximize"])
+        compiled = applies and compiles(model.compile if compile is None else compile, model)
+        self.block = _compiled_block() if compiled else None
         if state:  # (the fused kernel wants its step count on the parameters' device, as Adam puts it)
             self.optimizer.state[self.leaf] = {
                 key: value[:, self.tail] if _per_entry(value, self.leaf) else value.to(device).clone()

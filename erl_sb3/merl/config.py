@@ -25,7 +25,9 @@ class MERLConfig:
     distill_lr: float = 0.01
     distill_margin: float = 0.05
     distill_batch: int = 256
-    distill_compile: bool = True  # linear heads' distillation step through torch.compile
+    distill_compile: bool | str = (
+        "auto"  # linear heads' distillation step through torch.compile: True, False, or auto (once the critic has taken erl_sb3.dqn.td.COMPILE_AFTER TD steps)
+    )
     portfolio_gammas: tuple[float, ...] = (
         0.9,
         0.99,
@@ -72,8 +74,8 @@ class MERLConfig:
         for key in ("distill_steps", "distill_batch"):
             if getattr(self, key) < 1:
                 bad(key, "must be >= 1")
-        if not isinstance(self.distill_compile, bool):
-            bad("distill_compile", "must be true or false")
+        if not (isinstance(self.distill_compile, bool) or self.distill_compile == "auto"):
+            bad("distill_compile", "must be true, false or auto")
         for key in ("distill_lr", "distill_margin"):
             if not getattr(self, key) > 0:
                 bad(key, "must be > 0")

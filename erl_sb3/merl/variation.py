@@ -21,10 +21,12 @@ the learner has trained. Built-ins (each distills with a margin loss, :mod:`erl_
 from __future__ import annotations
 
 import abc
+import dataclasses
 from typing import TYPE_CHECKING
 
 import torch
 
+from erl_sb3.dqn.td import compiles
 from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
@@ -65,8 +67,12 @@ def sample_states(merl: MERL) -> tuple[torch.Tensor, torch.Tensor]:
 def fit(
     merl: MERL, start: torch.Tensor, obs: torch.Tensor, target: torch.Tensor, alive: torch.Tensor
 ) -> torch.Tensor:
-    """``start`` distilled towards ``target`` with the run's settings, within ``ea.weight_limit``."""
-    out = distill(merl.evaluator, start, obs, target, alive, merl.distillation)
+    """``start`` distilled towards ``target`` with the run's settings, within ``ea.weight_limit``;
+    ``merl.distill_compile=auto`` compiles once the critic has taken ``COMPILE_AFTER`` TD steps, as
+    ``dqn.compile=auto`` does (its first compile costs a process seconds, a short run never pays)."""
+    cfg = merl.distillation
+    cfg = dataclasses.replace(cfg, compile=compiles(cfg.compile, merl.model))
+    out = distill(merl.evaluator, start, obs, target, alive, cfg)
     return out.clamp(-merl.ea.weight_limit, merl.ea.weight_limit)
 
 
