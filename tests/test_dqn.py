@@ -124,6 +124,22 @@ def test_dead_agent_transitions_contribute_nothing_to_its_head():
     assert any(p.grad.abs().sum() > 0 for p in model.q_net.heads[0].parameters())
 
 
+@pytest.mark.parametrize(
+    ("shape", "dtype"), [((3, 1, 4), np.float32), ((2**19, 1, 8), np.float32), ((2**22, 1, 4), bool)]
+)
+def test_the_buffers_arrays_are_zeros_that_write_and_pickle_as_numpys(shape, dtype):
+    """lazy_zeros (large arrays on huge pages where the platform has them) is np.zeros to a reader."""
+    import pickle
+
+    from erl_sb3.dqn.buffers import lazy_zeros
+
+    a = lazy_zeros(shape, dtype)
+    assert a.shape == shape and a.dtype == dtype and a.flags.writeable and not a.any()
+    a[-1] = 1
+    back = pickle.loads(pickle.dumps(a))
+    assert back.sum() == a.sum() == np.prod(shape[1:]) and th.from_numpy(a).sum() == a.sum()
+
+
 def test_buffer_wrap_around_keeps_the_newest():
     env = MOPBSEnv()
     buf = MultiAgentReplayBuffer(10, env.observation_space, env.action_space, device="cpu", seed=0)

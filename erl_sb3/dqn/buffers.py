@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mmap
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -9,6 +10,24 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
+
+#: Bytes of a huge page (x86-64, arm64 with 4 KiB base pages): smaller arrays are plain np.zeros.
+HUGE_PAGE = 2**21
+
+
+def lazy_zeros(shape: tuple[int, ...], dtype: Any) -> np.ndarray:
+    """``np.zeros(shape, dtype)`` whose memory the kernel may back with huge pages. A buffer's pages
+    are faulted in when first written; on this project's VMs a 4 KiB page's first write costs far
+    more than the copy (a 1e6-row buffer's rows took 1.4-4.4 s to fill once, over a run's first
+    generations), a 2 MiB page's about as much as the copy. ``np.zeros`` cannot ask for huge pages
+    (it maps zeroed memory without madvise), so large arrays are an anonymous map, zeroed by the
+    kernel, with ``MADV_HUGEPAGE``; where the platform lacks it (not Linux), plain ``np.zeros``."""
+    size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    if size < HUGE_PAGE or not hasattr(mmap, "MADV_HUGEPAGE"):
+        return np.zeros(shape, dtype)
+    memory = mmap.mmap(-1, size)
+    memory.madvise(mmap.MADV_HUGEPAGE)
+    return np.frombuffer(memory, dtype=dtype).reshape(shape)
 
 
 class MultiAgentReplayBufferSamples(NamedTuple):
@@ -55,13 +74,13 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         n = len(action_space.nvec)
         shape = (self.buffer_size, self.n_envs)
         # Replace the parent's scalar-reward arrays (np.zeros pages were never touched).
-        self.observations = np.zeros((*shape, *self.obs_shape), dtype=np.float32)
-        self.next_observations = np.zeros((*shape, *self.obs_shape), dtype=np.float32)
-        self.actions = np.zeros((*shape, n), dtype=np.uint8 if action_space.nvec.max() <= 256 else np.int64)
-        self.rewards = np.zeros((*shape, n), dtype=np.float32)
-        self.dones = np.zeros((*shape, n), dtype=bool)
-        self.alive = np.zeros((*shape, n), dtype=bool)
-        self.returns = np.zeros((*shape, n), dtype=np.float32)
+        self.observations = lazy_zeros((*shape, *self.obs_shape), np.float32)
+        self.next_observations = lazy_zeros((*shape, *self.obs_shape), np.float32)
+        self.actions = lazy_zeros((*shape, n), np.uint8 if action_space.nvec.max() <= 256 else np.int64)
+        self.rewards = lazy_zeros((*shape, n), np.float32)
+        self.dones = lazy_zeros((*shape, n), bool)
+        self.alive = lazy_zeros((*shape, n), bool)
+        self.returns = lazy_zeros((*shape, n), np.float32)
         # Time-outs are folded into the per-agent dones when a transition is written.
         self.timeouts = np.zeros((0, self.n_envs), dtype=bool)
         self.rng = np.random.default_rng(seed)
@@ -83,7 +102,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
                 state[key] = _unknown_returns(state["rewards"])
             rows = state[key]
             if len(rows) < size:
-                full = np.zeros((size, *rows.shape[1:]), dtype=rows.dtype)
+                full = lazy_zeros((size, *rows.shape[1:]), rows.dtype)
                 full[: len(rows)] = rows
                 state[key] = full
         self.__dict__.update(state)
