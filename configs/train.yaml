@@ -53,7 +53,7 @@ merl:                       # how the learner joins the EA, and the critic-guide
   distill_lr: 0.01          # step size as a share of each network's RMS weight,
   distill_margin: 0.05      # the target action's required lead as a share of the state's Q spread,
   distill_batch: 256        # stored states the targets are set on;
-  distill_compile: auto     # linear heads' distillation step through torch.compile (qfilter about 1.5x faster, bench learner): auto once the critic has taken 10^4 TD steps, as dqn.compile (a process's first compile takes 3-5 s, a quarter of a 30 s run); true from the first; false never. Warns and runs plain where it cannot compile
+  distill_compile: auto     # linear heads' distillation step through torch.compile (qfilter about 1.5x faster, bench learner): auto once the critic has taken 10^4 TD steps, as dqn.compile (a process's first compile takes 3-5 s, a sixth of a 30 s run); true from the first; false never. Warns and runs plain where it cannot compile
   portfolio_gammas: [0.9, 0.99, 0.999]  # rl_learner=portfolio (CERL): the TD critics' discounts, trained in one stacked step,
   portfolio_mc: true        # and a critic of Monte-Carlo returns (each agent's reward over the rest of its complete episode);
   portfolio_ucb: 1.0        # UCB1 on the G of each critic's migrants picks the one that migrates (exploration weight, in units of G)
