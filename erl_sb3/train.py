@@ -251,23 +251,25 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
 #: The sections whose keys added since a run was made take the Python default, which keeps the
 #: run's behaviour as it was (an EA or MERL option is added off); today's train.yaml may differ.
 NEUTRAL = {"ea": EAConfig, "merl": MERLConfig}
-#: The same for ``dqn`` keys: a run made before the compiled TD step existed resumes eagerly, as
-#: it ran (compiled and eager steps differ by float rounding).
-DQN_NEUTRAL = {"compile": False}
+#: Keys whose neutral value is not their section's Python default: a run made before the compiled
+#: TD step or distillation existed resumes eagerly, as it ran (compiled and eager steps differ by
+#: float rounding).
+COMPILED_NEUTRAL = {"dqn": {"compile": False}, "merl": {"distill_compile": False}}
 
 
 def _with_new_keys(run: dict[str, Any]) -> dict[str, Any]:
     """A saved run config with every key added to erl_sb3 since it was made: an ``ea`` or ``merl``
-    key at its neutral Python default (:data:`NEUTRAL`), a ``dqn`` key at :data:`DQN_NEUTRAL`'s
-    value, any other at today's default."""
+    key at its neutral Python default (:data:`NEUTRAL`), a key of :data:`COMPILED_NEUTRAL` at its
+    value there, any other at today's default."""
     for key, value in compose([]).items():
         if key not in run:
             run[key] = value
         elif key in NEUTRAL:
             neutral = {f.name: f.default for f in dataclasses.fields(NEUTRAL[key])}
-            run[key] = {**value, **{k: v for k, v in neutral.items() if k in value}, **run[key]}
+            neutral = {k: v for k, v in neutral.items() if k in value} | COMPILED_NEUTRAL.get(key, {})
+            run[key] = {**value, **neutral, **run[key]}
         elif key in ("dqn", "rl_only"):
-            run[key] = {**value, **(DQN_NEUTRAL if key == "dqn" else {}), **run[key]}
+            run[key] = {**value, **COMPILED_NEUTRAL.get(key, {}), **run[key]}
     return run
 
 

@@ -80,20 +80,28 @@ def test_resume_gives_the_uninterrupted_metrics(tmp_path, learner):
 
 
 def test_a_run_whose_td_steps_start_compiling_resumes_exactly(tmp_path, monkeypatch):
-    """dqn.compile=auto (the default) switches to compiled blocks once the learner has taken
-    COMPILE_AFTER steps: a run stopped before the switch and resumed past it ends as the
-    uninterrupted run."""
+    """dqn.compile=auto and merl.distill_compile=auto (the defaults) switch to compiled blocks and
+    the compiled distillation once the learner has taken COMPILE_AFTER steps: a run stopped before
+    the switch and resumed past it ends as the uninterrupted run."""
+    import erl_sb3.merl.distill as distill
     from erl_sb3.dqn import td
 
     monkeypatch.setattr(td, "COMPILE_AFTER", 15)  # 10 steps a generation: compiled from the third
+    distilled, original = [], distill._compiled_gradient
+    monkeypatch.setattr(distill, "_compiled_gradient", lambda: distilled.append(1) or original())
     compiled = []
     steps = td.StackedTD._linear_steps
     monkeypatch.setattr(
         td.StackedTD, "_linear_steps", lambda self, *a: compiled.append(bool(self.block)) or steps(self, *a)
     )
-    straight = metrics(run(tmp_path, "straight", "generations=4", "merl.rl_learner=persistent"))
-    assert compiled == [False, False, True, True]
-    half = run(tmp_path, "half", "generations=2", "merl.rl_learner=persistent")
+    learner = (
+        "merl.rl_learner=persistent",
+        "merl.variation=qfilter",
+        "dqn.net_arch=[]",
+    )  # linear heads: both written out
+    straight = metrics(run(tmp_path, "straight", "generations=4", *learner))
+    assert compiled == [False, False, True, True] and distilled  # qfilter compiled past the switch
+    half = run(tmp_path, "half", "generations=2", *learner)
     assert main([f"resume={half}", "generations=4"]) == 0
     assert metrics(half) == straight and compiled[4:] == [False, False, True, True]
 
@@ -462,12 +470,14 @@ def test_a_run_from_before_a_new_ea_key_resumes_with_that_option_off(tmp_path):
     assert metrics(run_dir) == straight
 
 
-def test_a_run_from_before_the_compiled_td_step_resumes_eager():
-    """dqn.compile's train default is auto; a saved config without the key ran eagerly, and
-    resumes so."""
+@pytest.mark.parametrize(("section", "key"), [("dqn", "compile"), ("merl", "distill_compile")])
+def test_a_run_from_before_a_compiled_path_resumes_eager(section, key):
+    """dqn.compile's and merl.distill_compile's train defaults are auto; a saved config without the
+    key ran eagerly, and resumes so."""
     from erl_sb3.train import _with_new_keys
 
     saved = compose([])
-    del saved["dqn"]["compile"]
-    assert compose([])["dqn"]["compile"] == "auto" and _with_new_keys(saved)["dqn"]["compile"] is False
-    assert _with_new_keys(compose(["dqn.compile=true"]))["dqn"]["compile"] is True  # a saved value stays
+    del saved[section][key]
+    assert compose([])[section][key] == "auto" and _with_new_keys(saved)[section][key] is False
+    kept = _with_new_keys(compose([f"{section}.{key}=true"]))[section][key]
+    assert kept is True  # a saved value stays
