@@ -103,7 +103,7 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
 
     def check_settings(self) -> None:
         """Raise ValueError, naming the value, unless the TD settings this class adds to DQN are
-        valid: at construction, and where a saved file set them (:func:`~erl_sb3.dqn.load_policy`)."""
+        valid: at construction, and where a saved file set them (:func:`~erl_sb3.dqn.weights.load_policy`)."""
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not supported: use one of {sorted(LOSSES)}")
         if not isinstance(self.double_q, bool):

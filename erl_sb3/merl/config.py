@@ -25,9 +25,7 @@ class MERLConfig:
     distill_lr: float = 0.01
     distill_margin: float = 0.05
     distill_batch: int = 256
-    distill_compile: bool | str = (
-        "auto"  # linear heads' distillation step through torch.compile: True, False, or auto (once the critic has taken erl_sb3.dqn.td.COMPILE_AFTER TD steps)
-    )
+    distill_compile: bool | str = "auto"  # through torch.compile: True, False or auto (as dqn.compile)
     portfolio_gammas: tuple[float, ...] = (
         0.9,
         0.99,
