@@ -128,7 +128,7 @@ def test_dead_agent_transitions_contribute_nothing_to_its_head():
     ("shape", "dtype"), [((3, 1, 4), np.float32), ((2**19, 1, 8), np.float32), ((2**22, 1, 4), bool)]
 )
 def test_the_buffers_arrays_are_zeros_that_write_and_pickle_as_numpys(shape, dtype):
-    """lazy_zeros (large arrays on huge pages where the platform has them) is np.zeros to a reader."""
+    """lazy_zeros (large arrays mapped without NumPy's huge-page advice) is np.zeros to a reader."""
     import pickle
 
     from erl_sb3.dqn.buffers import lazy_zeros

@@ -11,22 +11,22 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
-#: Bytes of a huge page (x86-64, arm64 with 4 KiB base pages): smaller arrays are plain np.zeros.
-HUGE_PAGE = 2**21
+#: Arrays from this many bytes on are mapped by :func:`lazy_zeros`; smaller ones are np.zeros.
+LAZY_FROM = 2**21
 
 
 def lazy_zeros(shape: tuple[int, ...], dtype: Any) -> np.ndarray:
-    """``np.zeros(shape, dtype)`` whose memory the kernel may back with huge pages. A buffer's pages
-    are faulted in when first written; on this project's VMs a 4 KiB page's first write costs far
-    more than the copy (a 1e6-row buffer's rows took 1.4-4.4 s to fill once, over a run's first
-    generations), a 2 MiB page's about as much as the copy. ``np.zeros`` cannot ask for huge pages
-    (it maps zeroed memory without madvise), so large arrays are an anonymous map, zeroed by the
-    kernel, with ``MADV_HUGEPAGE``; where the platform lacks it (not Linux), plain ``np.zeros``."""
+    """``np.zeros(shape, dtype)`` without NumPy's huge-page advice. NumPy asks the kernel to back
+    large arrays with huge pages (``madvise``); where transparent huge pages compact memory on such
+    a fault (``defrag`` ``madvise``, these VMs' setting) and free huge pages have run out, each
+    first write to the array stalls: a 10^6-row buffer's rows took 1.4-4.4 s to fill once, over a
+    run's first generations, against 0.03 s a 64 MiB array without the advice. Large arrays are
+    therefore a private anonymous map, which the kernel zero-fills page by page as it is first
+    written; where the platform has no such map (Windows), plain ``np.zeros``."""
     size = int(np.prod(shape)) * np.dtype(dtype).itemsize
-    if size < HUGE_PAGE or not hasattr(mmap, "MADV_HUGEPAGE"):
+    if size < LAZY_FROM or not hasattr(mmap, "MAP_ANONYMOUS"):
         return np.zeros(shape, dtype)
-    memory = mmap.mmap(-1, size)
-    memory.madvise(mmap.MADV_HUGEPAGE)
+    memory = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
     return np.frombuffer(memory, dtype=dtype).reshape(shape)
 
 
