@@ -11,6 +11,7 @@ import torch
 
 from erl_sb3.config import ConfigError, check_keys
 from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.dqn.multihead_dqn import SETTING_RULES
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import RewardFunction
@@ -55,13 +56,10 @@ DQN_RULES: dict[str, tuple[Any, str]] = {
     "buffer_size": (_number(1, integer=True), "an integer >= 1"),
     "target_update_interval": (_number(1, integer=True), "an integer >= 1 (gradient steps)"),
     "tau": (_number(0.0, 1.0, low_open=True), "a number in (0, 1]"),
-    "loss": (lambda v: v in ("mse", "huber"), "'mse' or 'huber'"),
     "max_grad_norm": (_number(0.0, low_open=True), "a number > 0"),
     "train_trunk": (lambda v: isinstance(v, bool), "true or false"),
-    "double_q": (lambda v: isinstance(v, bool), "true or false"),
-    "replay_ratio": (lambda v: v is None or _number(0.0, low_open=True)(v), "null or a number > 0"),
     "dueling": (lambda v: isinstance(v, bool), "true or false"),
-    "compile": (lambda v: isinstance(v, bool) or v == "auto", "auto, true or false"),
+    **SETTING_RULES,  # loss, double_q, replay_ratio, compile: the model's own rules
 }
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -15,9 +16,24 @@ from torch.nn import functional as F
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from erl_sb3.dqn.policies import MultiHeadDQNPolicy, MultiHeadQNetwork
-from erl_sb3.dqn.td import copy_into, train_steps
+from erl_sb3.dqn.td import copy_into, train_steps, valid_compile
 
 LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
+
+
+def _ratio(v: Any) -> bool:
+    return v is None or (isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < float("inf"))
+
+
+#: What each TD setting that MultiHeadDQN adds to DQN accepts, and the words for it: checked at
+#: construction, where a saved file sets them, and on the train config's ``dqn`` keys of the same
+#: names (:data:`erl_sb3.runs.DQN_RULES`).
+SETTING_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "loss": (lambda v: v in LOSSES, f"one of {sorted(LOSSES)}"),
+    "double_q": (lambda v: isinstance(v, bool), "True or False"),
+    "replay_ratio": (_ratio, "None or a number > 0"),
+    "compile": (valid_compile, "True, False or 'auto'"),
+}
 #: Each loss's derivative in q at q - target = d (``smooth_l1_loss``'s beta is 1).
 LOSS_GRADIENTS = {"mse": lambda d: 2.0 * d, "huber": lambda d: d.clamp(-1.0, 1.0)}
 
@@ -104,15 +120,9 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
     def check_settings(self) -> None:
         """Raise ValueError, naming the value, unless the TD settings this class adds to DQN are
         valid: at construction, and where a saved file set them (:func:`~erl_sb3.dqn.weights.load_policy`)."""
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss={self.loss!r} is not supported: use one of {sorted(LOSSES)}")
-        if not isinstance(self.double_q, bool):
-            raise ValueError(f"double_q={self.double_q!r} is invalid: expected True or False")
-        ratio = self.replay_ratio
-        if ratio is not None and not (isinstance(ratio, int | float) and 0 < ratio < float("inf")):
-            raise ValueError(f"replay_ratio={ratio!r} is invalid: expected None or a number > 0")
-        if not (isinstance(self.compile, bool) or self.compile == "auto"):
-            raise ValueError(f"compile={self.compile!r} is invalid: expected True, False or 'auto'")
+        for key, (ok, valid) in SETTING_RULES.items():
+            if not ok(value := getattr(self, key)):
+                raise ValueError(f"{key}={value!r} is invalid: expected {valid}")
 
     def _setup_model(self) -> None:
         if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:

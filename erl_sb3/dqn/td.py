@@ -92,6 +92,11 @@ BLOCK = 4
 COMPILE_AFTER = 10_000
 
 
+def valid_compile(setting: Any) -> bool:
+    """Whether ``setting`` is one :func:`compiles` reads: True, False or ``"auto"``."""
+    return isinstance(setting, bool) or setting == "auto"
+
+
 def compiles(setting: bool | str, model: Any) -> bool:
     """Whether a compile setting (True, False or ``"auto"``) compiles now, for a learner whose
     critic is ``model``: ``auto`` once it has taken :data:`COMPILE_AFTER` TD steps. The TD step
@@ -284,17 +289,14 @@ class StackedTD:
             for i, start in enumerate(range(0, whole, BLOCK)):
                 part = slice(start, start + BLOCK)
                 *out, block_losses = self.block(
-                    self, *tensors, hyper, taus[i], MultiAgentReplayBufferSamples(*(x[part] for x in data)),
-                    rows[part], weights[part],
+                    self, *tensors, hyper, taus[i], _at(data, part), rows[part], weights[part],
                 )  # fmt: skip
                 for x, new in zip(tensors, out, strict=True):
                     x.copy_(new)
                 losses += block_losses.unbind()
             model._n_updates += whole
         for i in range(whole, steps):
-            losses.append(
-                self._linear_step(MultiAgentReplayBufferSamples(*(x[i] for x in data)), rows[i], weights[i])
-            )
+            losses.append(self._linear_step(_at(data, i), rows[i], weights[i]))
         return losses
 
     def _targets(
@@ -308,8 +310,8 @@ class StackedTD:
         return torch.where(self.monte_carlo, data.returns.nan_to_num(), target) if self.any_mc else target
 
     def _known(self, data: MultiAgentReplayBufferSamples) -> torch.Tensor | None:
-        """(..., K, B, N) where the targets hold: Monte-Carlo critics leave out the rows without a
-        stored return (None: everywhere)."""
+        """(..., K, B, N) where the targets hold (in the written-out step's layout (..., K, N, B)):
+        Monte-Carlo critics leave out the rows without a stored return (None: everywhere)."""
         if not self.any_mc:
             return None
         return torch.where(self.monte_carlo, data.returns.isfinite().unsqueeze(-3), True)
@@ -380,7 +382,7 @@ class StackedTD:
             steps = min(CHUNK, gradient_steps - start)
             batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
             if not self.linear:
-                losses += [self.step(MultiAgentReplayBufferSamples(*d)) for d in zip(*batches, strict=True)]
+                losses += [self.step(_at(batches, i)) for i in range(steps)]
                 continue
             # What only the batches decide, for all of the chunk's steps at once.
             batches = _transposed(batches)
@@ -451,8 +453,7 @@ def _linear_block(
     lr, beta1, beta2, eps, weight_decay, max_norm = hyper.unbind()
     losses = []
     for i in range(len(taus)):
-        batch = MultiAgentReplayBufferSamples(*(x[i] for x in data))
-        loss, grad = td._linear_gradient(*td._views(heads, target), batch, rows[i], weights[i])
+        loss, grad = td._linear_gradient(*td._views(heads, target), _at(data, i), rows[i], weights[i])
         grad = grad * clip_factor(grad, max_norm) + weight_decay * heads
         step = step + 1
         exp_avg = exp_avg.lerp(grad, 1 - beta1)
@@ -505,6 +506,11 @@ def train_steps(model: TDLearner, gradient_steps: int, batch_size: int) -> list[
     losses = td.train(gradient_steps, batch_size)
     td.write_back()
     return losses
+
+
+def _at(data: MultiAgentReplayBufferSamples, index: int | slice) -> MultiAgentReplayBufferSamples:
+    """The batches ``data`` (steps, ...) at ``index``: one step's batch, or a block's."""
+    return MultiAgentReplayBufferSamples(*(x[index] for x in data))
 
 
 def _transposed(batches: MultiAgentReplayBufferSamples) -> MultiAgentReplayBufferSamples:

@@ -7,6 +7,8 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+from erl_sb3.dqn.td import valid_compile
+
 
 @dataclasses.dataclass(frozen=True)
 class MERLConfig:
@@ -72,7 +74,7 @@ class MERLConfig:
         for key in ("distill_steps", "distill_batch"):
             if getattr(self, key) < 1:
                 bad(key, "must be >= 1")
-        if not (isinstance(self.distill_compile, bool) or self.distill_compile == "auto"):
+        if not valid_compile(self.distill_compile):
             bad("distill_compile", "must be true, false or auto")
         for key in ("distill_lr", "distill_margin"):
             if not getattr(self, key) > 0:

@@ -33,7 +33,9 @@ class DistillConfig:
     lr: float  # step size, as a share of each network's RMS weight
     margin: float  # the target action's required lead, as a share of the state's Q spread
     batch: int  # stored states the targets are set on
-    compile: bool | str  # linear heads' written-out step through torch.compile (auto: see fit)
+    compile: (
+        bool | str
+    )  # linear heads' written-out step through torch.compile; "auto" is resolved by variation.fit
 
 
 def margin_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, margin: float) -> torch.Tensor:
