@@ -134,6 +134,8 @@ class RewardFunction:
             raise RewardError(
                 f"reward {self.plugin_name!r} {where} returned shape {tuple(out.shape)}, expected (B, N) = {shape}"
             )
+        if bool(torch.isfinite(out.sum())):  # one pass, no mask: a nan or inf makes the sum one
+            return
         bad = ~torch.isfinite(out)
         if bad.any():
             idx = bad.nonzero()[:5].tolist()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from erl_sb3.rewards.base import Param, RewardFunction
 
-from erl_sb3.sim.core import distances, nearest_open_task
+from erl_sb3.sim.core import nearest_open_task, nearest_other_agent
 
 
 class NoReward(RewardFunction):
@@ -32,12 +32,10 @@ class L1Reward(RewardFunction):
     }
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
-        n = state.alive.shape[-1]
-        d = distances(state.pos, state.pos)  # (B, N, N)
-        other = state.alive.unsqueeze(-2) & ~torch.eye(n, dtype=torch.bool, device=d.device)
-        d_agent = torch.where(other, d, torch.full_like(d, torch.inf)).amin(-1)
+        d_agent = nearest_other_agent(state.pos, state.alive)
+        others = state.alive.sum(-1, keepdim=True) - state.alive.long() > 0  # (B, N) without an (N, N) mask
         d_base = (state.pos - sim.base).norm(dim=-1)
-        d_min = torch.where(other.any(-1), d_agent, d_base)
+        d_min = torch.where(others, d_agent, d_base)
         return torch.exp(-((d_min - self.dist_opt) ** 2) / (2 * self.scale**2))
 
 

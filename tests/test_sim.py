@@ -8,13 +8,20 @@ import pytest
 import torch
 
 import erl_sb3
-from erl_sb3.sim import MOPBSSimulator, MOPBSState, make_scenario
+from erl_sb3.sim import MOPBSSimulator, MOPBSState, kernels, make_scenario
 from erl_sb3.sim.scripted import RandomPolicy, RelayChainPolicy, run_policy
 
 E, NE, N, W, S = 0, 1, 2, 4, 6
 
 # The hand-made line scenarios put tasks inside comm range on purpose.
 pytestmark = pytest.mark.filterwarnings("ignore:every task lies within comm_range")
+
+
+@pytest.fixture(autouse=True, params=["numba", "torch"])
+def kernel(request):
+    """Every rule's hand-made case holds for the numba kernels and for the torch rules."""
+    with kernels.use(request.param == "numba"):
+        yield request.param
 
 
 def line_scenario(**kw):

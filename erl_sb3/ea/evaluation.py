@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import torch
@@ -10,6 +11,7 @@ from torch import nn
 
 from erl_sb3.dqn.stacked import Layers, StackedQ
 from erl_sb3.rewards.base import RewardFunction
+from erl_sb3.sim import kernels
 from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances
 from erl_sb3.utils.compiling import warn_compile_failed
 
@@ -76,16 +78,19 @@ class PopulationEvaluator:
     #: Elements of one (steps, B, N, K) distance block in :meth:`_closest_approach` (64 MiB).
     REACH_BLOCK = 2**24
 
-    @staticmethod
     def _closest_approach(
-        history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor
+        self, history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor
     ) -> torch.Tensor:
         """(B, K) the closest any alive agent came to each task over the episode. A few distance
         computations over blocks of steps cost less than one per step; blocks keep the memory
         bounded (a whole 10^5-episode history at once took gigabytes)."""
         b, n, k = history[0].pos.shape[0], history[0].pos.shape[1], tasks.shape[1]
-        steps = max(1, PopulationEvaluator.REACH_BLOCK // max(1, b * n * k))  # b = 0: nothing to do
         closest = torch.full((b, k), math.inf, device=tasks.device)
+        if kernels.runs(tasks, closest):  # one pass a step over the positions, nothing stacked
+            for h, alive in zip(history, alive_t, strict=True):
+                kernels.closest_approach(h.pos, alive, tasks, closest)
+            return closest
+        steps = max(1, self.REACH_BLOCK // max(1, b * n * k))  # b = 0: nothing to do
         for i in range(0, len(history), steps):
             pos = torch.stack([h.pos for h in history[i : i + steps]])  # (S, B, N, 2)
             d = distances(pos, tasks.expand(len(pos), -1, -1, -1))
@@ -99,7 +104,8 @@ class PopulationEvaluator:
 
     def _act(self, layers: Layers, obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
         """Every policy's greedy joint action (k * E, N) on its episodes' observations."""
-        return self.q.q_values(layers, obs.view(k, episodes, -1)).max(-1).indices.view(k * episodes, -1)
+        q = self.q.q_values(layers, obs.view(k, episodes, -1))
+        return (kernels.argmax(q) if kernels.runs(q) else q.max(-1).indices).view(k * episodes, -1)
 
     def _rollout(
         self, layers: Layers, state: MOPBSState, k: int, episodes: int,
@@ -191,15 +197,19 @@ class PopulationEvaluator:
         rewards_t = [
             self.reward(self.sim, s, a, n) for s, a, n in zip(history, actions_t, history[1:], strict=False)
         ]
-        o, rewards = torch.stack(obs), torch.stack(rewards_t)
+        rewards = torch.stack(rewards_t)
         returns = (rewards * alive_t[:-1] * live.unsqueeze(-1)).flip(0).cumsum(0).flip(0)
-        where = live.flatten().nonzero().squeeze(1)  # the live (step, row) pairs, step-major, found once
+        # Step by step, each step's live rows (found once): copies only what is kept, where one
+        # gather over the whole stacked rollout cost 3x as much at 10^7 transitions (cache misses).
+        where = [None if bool(row.all()) else row.nonzero().squeeze(1) for row in live]
 
-        def rows(x: torch.Tensor) -> torch.Tensor:
-            return x.flatten(0, 1).index_select(0, where)
+        def rows(steps: Sequence[torch.Tensor]) -> torch.Tensor:
+            return torch.cat(
+                [x if w is None else x.index_select(0, w) for x, w in zip(steps, where, strict=False)]
+            )
 
         transitions = Transitions(
-            rows(o[:-1]), rows(torch.stack(actions_t)), rows(o[1:]), rows(rewards),
+            rows(obs[:-1]), rows(actions_t), rows(obs[1:]), rows(rewards),
             ~rows(alive_t[1:]), rows(alive_t[:-1]), rows(returns),
         )  # fmt: skip
         self.reward.check(transitions.rewards, tuple(transitions.alive.shape), "in a population rollout")

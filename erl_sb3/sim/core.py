@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import torch
 
+from erl_sb3.sim import kernels
 from erl_sb3.sim.scenario import Scenario
 
 N_ACTIONS = 8
@@ -38,7 +39,10 @@ class MOPBSState(NamedTuple):
 
 def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Euclidean distances (..., P, Q) between points a (..., P, 2) and b (..., Q, 2), computed per
-    pair (not by the matmul expansion), so range checks at the boundary are exact."""
+    pair (not by the matmul expansion), so range checks at the boundary are exact. On the CPU a
+    numba kernel computes the same bits as torch's ``cdist`` (:mod:`erl_sb3.sim.kernels`)."""
+    if a.shape[-1] == 2 and kernels.runs(a, b):
+        return kernels.distances(a, b)
     return torch.cdist(a, b, compute_mode="donot_use_mm_for_euclid_dist")
 
 
@@ -51,6 +55,17 @@ def nearest_open_task(
     dist, index = d.min(-1)
     point = tasks.gather(1, index.unsqueeze(-1).expand(-1, -1, 2))
     return dist, torch.where(dist.isinf().unsqueeze(-1), base, point)
+
+
+def nearest_other_agent(pos: torch.Tensor, alive: torch.Tensor) -> torch.Tensor:
+    """(B, N) each agent's distance to the nearest other alive agent (inf where none is), for
+    ``pos`` (B, N, 2) and ``alive`` (B, N); numba's kernel on the CPU, the same bits."""
+    if kernels.runs(pos):
+        return kernels.nearest_other(pos, alive)
+    # inf to dead agents by an added row: a broadcast masked_fill costs 10x more
+    d = distances(pos, pos) + torch.where(alive, 0.0, torch.inf).unsqueeze(-2)
+    d.diagonal(dim1=-2, dim2=-1).fill_(torch.inf)  # oneself is no other agent
+    return d.amin(-1)
 
 
 def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_range: float) -> torch.Tensor:
@@ -133,6 +148,8 @@ class MOPBSSimulator:
         """Advance every episode by one step; ``actions`` is (B, N) integer in [0, 8)."""
         s = self.scenario
         # 1. Alive agents move (own action plus the ocean current); dead agents stay.
+        if kernels.runs(state.pos, state.tasks) and s.current is None:
+            return self.settle(state, kernels.move(state.pos, actions, self.moves, state.alive))
         delta = self.moves[actions.long()]
         if s.current is not None:
             delta = delta + self.drift + (state.pos - self.base) @ self.drift_gradient.T
@@ -142,10 +159,16 @@ class MOPBSSimulator:
         """The rest of a step once its agents stand at ``pos`` (B, N, 2): what :meth:`step` does
         after the moves, and what a counterfactual of the step (an agent held back or taken out)
         is computed with."""
+        s = self.scenario
+        if kernels.runs(state.pos, state.tasks):
+            alive, done = kernels.settle(
+                pos, state.alive, state.done_tasks, state.tasks, self.base, s.comm_range, s.task_radius
+            )
+            return MOPBSState(pos, alive, done, state.tasks, state.t + 1)
         # 2. An alive agent within task_radius completes a task, once and forever.
         done = state.done_tasks | self.agents_at_tasks(pos, state.alive, state.tasks).any(-2)
         # 3. Agents outside the base's connected component die, permanently.
-        alive = reachable(pos, state.alive, self.base, self.scenario.comm_range)
+        alive = reachable(pos, state.alive, self.base, s.comm_range)
         return MOPBSState(pos, alive, done, state.tasks, state.t + 1)
 
     def agents_at_tasks(self, pos: torch.Tensor, alive: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
@@ -169,9 +192,12 @@ class MOPBSSimulator:
         flag, agent after agent; then the optional task flags, task positions, each agent's nearest
         incomplete task (the base once all are done) and remaining time."""
         s = self.scenario
+        b = state.batch_size
+        if kernels.runs(state.pos, state.tasks):
+            t = torch.as_tensor(state.t, dtype=self.dtype).expand(b)
+            return kernels.observe(state.pos, state.alive, state.done_tasks, state.tasks, t, self.base, s)
         rel = (state.pos - self.base) / s.obs_scale
         parts = [torch.cat([rel, state.alive.unsqueeze(-1).to(self.dtype)], -1).flatten(1)]
-        b = state.batch_size
         if s.obs_task_flags:
             parts.append(state.done_tasks.to(self.dtype))
         if s.obs_task_positions:
