@@ -1,6 +1,7 @@
-"""Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [learner] [eval] [naive] [generation] [scaling] [vector]
-[threads] [compile] [operators] [ray] [device=cpu|cuda|auto] [threads=auto|N]`` (every speed benchmark by
-default, with the train config's ``threads=auto``).
+"""Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [learner] [eval] [naive] [generation] [scaling]
+[profile] [vector] [threads] [compile] [operators] [ray] [device=cpu|cuda|auto] [threads=auto|N]
+[agents=N,...] [population=K,...]`` (every speed benchmark by default, with the train config's
+``threads=auto``).
 
 * buffer: memory of 1e6 paper-scenario transitions in the MultiAgentReplayBuffer (array bytes and
   the process's resident-memory growth while filling it).
@@ -12,12 +13,17 @@ default, with the train config's ``threads=auto``).
   population and on scale at population 100 (the full critic and the one cut to the EA's speed),
   as ratios measured in one run.
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x
-  100 steps by default), with and without collecting transitions, for the default network (linear
-  heads) and the paper's [64, 64] trunk.
+  100 steps, N = 4 agents by default; ``population=`` and ``agents=`` take lists), with and without
+  collecting transitions, for the default network (linear heads) and the paper's [64, 64] trunk.
 * naive: the same policies run one by one through the Gymnasium env with ``model.predict``; checks
   that every G is identical and reports the speed-up.
 * generation: seconds per MERL generation of the default train config.
-* scaling: evaluation seconds as population, episodes and agents grow; peak memory.
+* scaling: evaluation seconds as population, episodes and agents grow (``population=`` and
+  ``agents=`` replace those curves' points), each part's seconds, and the growth order of the whole
+  and of each part; peak memory.
+* profile: milliseconds per step of each part of a collecting evaluation (policy forward, move,
+  tasks and links, observation, reward labels, transitions, bookkeeping) at N = 8 and N = 64 (or
+  ``agents=``), with the simulator's numba kernels and with its torch rules.
 * compile: the eval benchmark plain and through torch.compile: seconds, compile time, when it pays
   off, and both against the naive loop.
 * threads: the default configuration's evaluation and generation seconds, idle and with one core
@@ -50,7 +56,7 @@ from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
-from erl_sb3.sim import MOPBSSimulator, make_scenario
+from erl_sb3.sim import MOPBSSimulator, kernels, make_scenario
 from erl_sb3.utils.cli import run_cli
 
 
@@ -114,23 +120,27 @@ def _population(
 
 
 def bench_eval(
-    k: int = 50, episodes: int = 10, repeats: int = 5, scenario: str = "paper", device: str = "cpu"
-) -> dict[str, dict[str, float]]:
+    population: Sequence[int] = (50,), agents: Sequence[int] = (4,), episodes: int = 10, repeats: int = 5,
+    scenario: str = "paper", device: str = "cpu",
+) -> dict[str, dict[str, float]]:  # fmt: skip
     """Seconds and env-steps per second of one batched evaluation, with and without collecting
-    transitions, for the default network and for the paper's [64, 64] trunk."""
-    sim = MOPBSSimulator(make_scenario(scenario, horizon=100), device=device)
+    transitions, for the default network and for the paper's [64, 64] trunk, at each population
+    (``population=``, policies of ``episodes`` episodes each) and team size (``agents=``)."""
     out = {}
-    for arch in (default_net_arch(), PAPER_TRUNK):
-        model, pop = _population(k, scenario, arch)
-        pop = pop.to(device)
-        evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
-        for collect in (False, True):
-            seconds, batch_steps = _timed(evaluator, pop, episodes, repeats, collect)
-            # Every batch step simulates all k x E episodes (the batch runs in lock-step).
-            out[f"net_arch={arch} {'collect' if collect else 'no_collect'}"] = {
-                "seconds": seconds,
-                "env_steps_per_s": k * episodes * batch_steps / seconds,
-            }
+    for n in agents:
+        sim = MOPBSSimulator(make_scenario(scenario, horizon=100, n_agents=n), device=device)
+        for k in population:
+            for arch in (default_net_arch(), PAPER_TRUNK):
+                model, pop = _population(k, sim.scenario, arch)
+                evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
+                for collect in (False, True):
+                    seconds, batch_steps = _timed(evaluator, pop.to(device), episodes, repeats, collect)
+                    # Every batch step simulates all k x E episodes (the batch runs in lock-step).
+                    size = f"N={n} k={k} " if (len(agents), len(population)) != (1, 1) else ""
+                    out[f"{size}net_arch={arch} {'collect' if collect else 'no_collect'}"] = {
+                        "seconds": seconds,
+                        "env_steps_per_s": k * episodes * batch_steps / seconds,
+                    }
     return out
 
 
@@ -346,14 +356,95 @@ SCALING = {
 
 
 def scaling_point(population: int = 50, episodes: int = 10, agents: int = 4, horizon: int = 100,
-                  repeats: int = 2, device: str = "cpu") -> dict[str, float]:  # fmt: skip
-    """Seconds of one batched evaluation (collecting transitions, as MERL does) and this process's
-    peak resident memory, for one size."""
+                  repeats: int = 2, device: str = "cpu") -> dict[str, Any]:  # fmt: skip
+    """Seconds of one batched evaluation (collecting transitions, as MERL does), its parts' seconds
+    (:func:`evaluation_parts`) and this process's peak resident memory, for one size."""
     scenario = make_scenario("paper", n_agents=agents, horizon=horizon)
     model, pop = _population(population, scenario)
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1"))
     seconds, _ = _timed(evaluator, pop.to(device), episodes, repeats, collect=True)
-    return {"seconds": seconds, "peak_rss_MiB": _peak_rss_mib()}
+    parts = evaluation_parts(evaluator, pop.to(device), episodes, collect=True)
+    return {"seconds": seconds, "parts_seconds": parts, "peak_rss_MiB": _peak_rss_mib()}
+
+
+#: The parts of a population's evaluation that :func:`evaluation_parts` times, each without the
+#: parts it calls: (part, what it is).
+EVALUATION_PARTS = {
+    "policy forward": "the population's Q-values and greedy actions (StackedQ)",
+    "move": "step 1, the moves (the simulator's step less its settle)",
+    "tasks and links": "steps 2-3, tasks completed and the link rule (MOPBSSimulator.settle)",
+    "observation": "MOPBSSimulator.observe",
+    "reward labels": "the reward plugin's compute, once per step after the rollout",
+    "transitions": "assembling the collected transitions, less the reward's compute",
+    "bookkeeping": "the rest: the loop, the kept states, the reach metric, the scores",
+}
+
+
+def evaluation_parts(
+    evaluator: PopulationEvaluator, pop: torch.Tensor, episodes: int, collect: bool
+) -> dict[str, float]:
+    """Seconds of each of :data:`EVALUATION_PARTS` in one evaluation (after a warm-up), timed by
+    wrapping the evaluator's, simulator's and reward's methods for this call only."""
+    spent = dict.fromkeys(EVALUATION_PARTS, 0.0)
+
+    def timed(obj: Any, name: str, part: str, inner: str | None = None) -> None:
+        method = getattr(obj, name)
+
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            before = spent[inner] if inner else 0.0
+            t = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:  # a part's own time: less what its inner part spent meanwhile
+                spent[part] += time.perf_counter() - t - ((spent[inner] - before) if inner else 0.0)
+
+        setattr(obj, name, wrapper)
+
+    sim, reward = evaluator.sim, evaluator.reward
+    wrapped = [(evaluator, "_act", "policy forward", None), (sim, "step", "move", "tasks and links"),
+               (sim, "settle", "tasks and links", None), (sim, "observe", "observation", None),
+               (evaluator, "_transitions", "transitions", "reward labels")]  # fmt: skip
+    if reward is not None:
+        wrapped.append((reward, "compute", "reward labels", None))
+    evaluator.evaluate(pop, episodes, torch.Generator().manual_seed(0), collect=collect)  # warm-up
+    for obj, name, part, inner in wrapped:
+        timed(obj, name, part, inner)
+    try:
+        t = time.perf_counter()
+        evaluator.evaluate(pop, episodes, torch.Generator().manual_seed(0), collect=collect)
+        total = time.perf_counter() - t
+    finally:
+        for obj, name, _, _ in wrapped:
+            delattr(obj, name)  # the instance's wrapper: the class's method shows through again
+    spent["bookkeeping"] = max(0.0, total - sum(spent.values()))
+    return spent
+
+
+def bench_profile(
+    agents: Sequence[int] = (8, 64),
+    population: Sequence[int] = (50,),
+    episodes: int = 10,
+    device: str = "cpu",
+) -> dict[str, Any]:
+    """Milliseconds per step of each part of a collecting evaluation (:data:`EVALUATION_PARTS`), with
+    the simulator's numba kernels and with its torch rules (:func:`erl_sb3.sim.kernels.use`), at each
+    team size."""
+    out: dict[str, Any] = {}
+    for n in agents:
+        scenario = make_scenario("paper", n_agents=n, horizon=100)
+        for k in population:
+            model, pop = _population(k, scenario)
+            row = {}
+            for kernel in ("numba", "torch") if device == "cpu" and kernels.AVAILABLE else ("torch",):
+                sim = MOPBSSimulator(scenario, device=device)
+                evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
+                with kernels.use(kernel == "numba"):
+                    parts = evaluation_parts(evaluator, pop.to(device), episodes, collect=True)
+                steps = scenario.horizon  # the bench's policies keep every agent alive to the horizon
+                row[kernel] = {p: round(1e3 * s / steps, 3) for p, s in parts.items()}
+                row[kernel]["total"] = round(sum(row[kernel].values()), 3)
+            out[f"N={n} k={k} E={episodes}"] = row
+    return out
 
 
 def _peak_rss_mib() -> float:
@@ -366,15 +457,19 @@ def _peak_rss_mib() -> float:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def bench_scaling(device: str = "cpu") -> dict[str, Any]:
-    """Time and peak memory of one evaluation as population (one episode each), agents, episodes and
-    horizon grow (each point in a fresh process with 1 thread, so its peak memory is its own), and
-    the growth order: the log-log slope between the last two points (1 = linear)."""
+def bench_scaling(
+    device: str = "cpu", agents: Sequence[int] | None = None, population: Sequence[int] | None = None
+) -> dict[str, Any]:
+    """Time, parts and peak memory of one evaluation as population (one episode each), agents,
+    episodes and horizon grow (each point in a fresh process with 1 thread, so its peak memory is its
+    own; ``agents=`` and ``population=`` replace those curves' points), and the growth order of the
+    whole and of each part: the log-log slope between the last two points (1 = linear)."""
     import json
     import subprocess
 
+    curves = {**SCALING, **{k: v for k, v in (("agents", agents), ("population", population)) if v}}
     out: dict[str, Any] = {}
-    for kind, values in SCALING.items():
+    for kind, values in curves.items():
         curve = {}
         for value in values:
             args = {
@@ -387,14 +482,29 @@ def bench_scaling(device: str = "cpu") -> dict[str, Any]:
             }
             if kind == "population":
                 args["episodes"] = 1  # up to 10^5 episodes in one batch
-            code = f"import json, torch; torch.set_num_threads(1); from erl_sb3.bench import scaling_point; print(json.dumps(scaling_point(**{args!r})))"
+            code = (
+                "import json, torch; torch.set_num_threads(1); "
+                "from erl_sb3.utils.memory import retain_freed_memory; retain_freed_memory(); "
+                f"from erl_sb3.bench import scaling_point; print(json.dumps(scaling_point(**{args!r})))"
+            )
             result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
             curve[value] = json.loads(result.stdout.strip().splitlines()[-1])
-        (a, ta), (b, tb) = [(v, curve[v]["seconds"]) for v in values[-2:]]
+        a, b = values[-2:]
+
+        def order(ta: float, tb: float, a: float = a, b: float = b) -> float:
+            return round(float(np.log(tb / ta) / np.log(b / a)), 2) if ta > 0 and tb > 0 else float("nan")
+
         out[kind] = {
             "seconds": {v: round(c["seconds"], 4) for v, c in curve.items()},
             "peak_rss_MiB": {v: round(c["peak_rss_MiB"]) for v, c in curve.items()},
-            "growth_order": round(float(np.log(tb / ta) / np.log(b / a)), 2),
+            "growth_order": order(curve[a]["seconds"], curve[b]["seconds"]),
+            "last/previous": round(curve[b]["seconds"] / curve[a]["seconds"], 2),
+            "parts_seconds": {
+                v: {p: round(t, 4) for p, t in c["parts_seconds"].items()} for v, c in curve.items()
+            },
+            "parts_growth_order": {
+                p: order(curve[a]["parts_seconds"][p], curve[b]["parts_seconds"][p]) for p in EVALUATION_PARTS
+            },
         }
     return out
 
@@ -670,6 +780,7 @@ BENCHES = {
     "naive": bench_naive,
     "generation": bench_generation,
     "scaling": bench_scaling,
+    "profile": bench_profile,
     "vector": bench_vector,
     "threads": bench_threads,
     "compile": bench_compile,
@@ -682,8 +793,9 @@ NAMED_ONLY = {"operators", "ray"}
 
 
 def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
-    """(benchmarks, options): ``device=cpu|cuda|auto`` (for the benchmarks that take one) and
-    ``threads=auto|N`` (the train config's default, auto, unless given)."""
+    """(benchmarks, options): ``device=cpu|cuda|auto`` (for the benchmarks that take one),
+    ``threads=auto|N`` (the train config's default, auto, unless given), and ``agents=`` and
+    ``population=`` (comma-separated sizes, for eval, profile and scaling)."""
     from erl_sb3.runs import resolve_device
     from erl_sb3.utils.threads import resolve_threads
 
@@ -691,17 +803,37 @@ def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
     names = []
     for item in argv:
         key, sep, value = item.partition("=")
-        if sep and key in options:
+        if sep and key in SIZES:
+            options[key] = _sizes(key, value)
+        elif sep and key in ("device", "threads"):
             options[key] = int(value) if key == "threads" and value.isdigit() else value
         elif item in BENCHES:
             names.append(item)
         else:
             raise ValueError(
-                f"unknown benchmark or option {item!r}: choose from {list(BENCHES)}, device=, threads="
+                f"unknown benchmark or option {item!r}: choose from {list(BENCHES)}, "
+                "device=, threads=, agents=, population="
             )
     options["device"] = resolve_device(options["device"])
     resolve_threads(options["threads"])
     return names or [n for n in BENCHES if n not in NAMED_ONLY], options
+
+
+#: The size options: their smallest value.
+SIZES = {"agents": 1, "population": 1}
+
+
+def _sizes(key: str, value: str) -> tuple[int, ...]:
+    """``agents=8,64`` -> (8, 64); ``population=1e4,1e5`` -> (10000, 100000)."""
+    try:
+        sizes = tuple(int(float(v)) for v in value.split(","))
+    except ValueError:
+        sizes = ()
+    if not sizes or any(
+        v < SIZES[key] or v != float(x) for v, x in zip(sizes, value.split(","), strict=True)
+    ):
+        raise ValueError(f"{key}={value!r} is invalid: expected comma-separated integers >= {SIZES[key]}")
+    return sizes
 
 
 def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:
@@ -724,7 +856,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv,
         _parse,
         _run,
-        options=lambda: f"benchmarks: {', '.join(BENCHES)}; options: device=cpu|cuda|auto, threads=auto|N",
+        options=lambda: (
+            f"benchmarks: {', '.join(BENCHES)}; options: device=cpu|cuda|auto, threads=auto|N, "
+            "agents=N[,N...], population=K[,K...]"
+        ),
     )
 
 
