@@ -357,14 +357,21 @@ SCALING = {
 
 def scaling_point(population: int = 50, episodes: int = 10, agents: int = 4, horizon: int = 100,
                   repeats: int = 2, device: str = "cpu") -> dict[str, Any]:  # fmt: skip
-    """Seconds of one batched evaluation (collecting transitions, as MERL does), its parts' seconds
-    (:func:`evaluation_parts`) and this process's peak resident memory, for one size."""
+    """Seconds and env steps a second of one batched evaluation (collecting transitions, as MERL
+    does), its parts' seconds (:func:`evaluation_parts`) and this process's peak resident memory,
+    for one size."""
     scenario = make_scenario("paper", n_agents=agents, horizon=horizon)
     model, pop = _population(population, scenario)
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1"))
-    seconds, _ = _timed(evaluator, pop.to(device), episodes, repeats, collect=True)
+    seconds, batch_steps = _timed(evaluator, pop.to(device), episodes, repeats, collect=True)
     parts = evaluation_parts(evaluator, pop.to(device), episodes, collect=True)
-    return {"seconds": seconds, "parts_seconds": parts, "peak_rss_MiB": _peak_rss_mib()}
+    rate = population * episodes * batch_steps / seconds  # every agent lives: every step counts
+    return {
+        "seconds": seconds,
+        "env_steps_per_s": rate,
+        "parts_seconds": parts,
+        "peak_rss_MiB": _peak_rss_mib(),
+    }
 
 
 #: The parts of a population's evaluation that :func:`evaluation_parts` times, each without the
@@ -496,6 +503,7 @@ def bench_scaling(
 
         out[kind] = {
             "seconds": {v: round(c["seconds"], 4) for v, c in curve.items()},
+            "env_steps_per_s": {v: round(c["env_steps_per_s"]) for v, c in curve.items()},
             "peak_rss_MiB": {v: round(c["peak_rss_MiB"]) for v, c in curve.items()},
             "growth_order": order(curve[a]["seconds"], curve[b]["seconds"]),
             "last/previous": round(curve[b]["seconds"] / curve[a]["seconds"], 2),

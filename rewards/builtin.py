@@ -32,10 +32,7 @@ class L1Reward(RewardFunction):
     }
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
-        d_agent = nearest_other_agent(state.pos, state.alive)
-        others = state.alive.sum(-1, keepdim=True) - state.alive.long() > 0  # (B, N) without an (N, N) mask
-        d_base = (state.pos - sim.base).norm(dim=-1)
-        d_min = torch.where(others, d_agent, d_base)
+        d_min = nearest_other_agent(state.pos, state.alive, sim.base)
         return torch.exp(-((d_min - self.dist_opt) ** 2) / (2 * self.scale**2))
 
 

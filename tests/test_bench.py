@@ -47,15 +47,47 @@ def test_generation_breakdown_accounts_for_the_generation():
 
 
 def test_scaling_point_and_options():
-    from erl_sb3.bench import _parse, scaling_point
+    from erl_sb3.bench import EVALUATION_PARTS, _parse, scaling_point
 
     point = scaling_point(population=3, episodes=2, agents=6, horizon=10, repeats=1)
-    assert point["seconds"] > 0 and point["peak_rss_MiB"] > 0
+    assert point["seconds"] > 0 and point["env_steps_per_s"] > 0 and point["peak_rss_MiB"] > 0
+    assert set(point["parts_seconds"]) == set(EVALUATION_PARTS)
     assert _parse(["eval", "threads=2"]) == (["eval"], {"device": "cpu", "threads": 2})
+    assert _parse(["scaling", "agents=8,64", "population=1e4,100000"])[1] == {
+        "device": "cpu", "threads": "auto", "agents": (8, 64), "population": (10_000, 100_000)
+    }  # fmt: skip
     with pytest.raises(ValueError, match="unknown benchmark or option 'evl'"):
         _parse(["evl"])
+    for bad in ("agents=0", "agents=8,x", "population=2.5", "population="):
+        with pytest.raises(ValueError, match="expected comma-separated integers >= 1"):
+            _parse([bad])
     # The learning diagnostic runs only when named, not in a plain `python -m erl_sb3.bench`.
     assert "operators" not in _parse([])[0] and _parse(["operators"])[0] == ["operators"]
+
+
+def test_evaluation_parts_account_for_the_evaluation_and_leave_the_evaluator_as_it_was():
+    from erl_sb3.rewards import make_reward
+
+    from erl_sb3.bench import EVALUATION_PARTS, _population, bench_eval, bench_profile, evaluation_parts
+
+    sc = make_scenario("paper", horizon=10)
+    model, pop = _population(3, sc)
+    evaluator = PopulationEvaluator(MOPBSSimulator(sc), model.q_net, make_reward("l1"))
+    before = evaluator.evaluate(pop, 2, torch.Generator().manual_seed(0), collect=True)
+    parts = evaluation_parts(evaluator, pop, 2, collect=True)
+    assert set(parts) == set(EVALUATION_PARTS) and all(v >= 0 for v in parts.values())
+    assert parts["policy forward"] > 0 and parts["tasks and links"] > 0 and parts["reward labels"] > 0
+    assert not {"_act", "_transitions", "step", "settle", "observe", "compute"} & (
+        set(vars(evaluator)) | set(vars(evaluator.sim)) | set(vars(evaluator.reward))
+    )  # the timing wrappers are gone
+    after = evaluator.evaluate(pop, 2, torch.Generator().manual_seed(0), collect=True)
+    assert torch.equal(before.scores, after.scores)
+    profile = bench_profile(agents=(3,), population=(2,), episodes=1)
+    rows = profile["N=3 k=2 E=1"]
+    assert all(set(r) == {*EVALUATION_PARTS, "total"} for r in rows.values())
+    sizes = bench_eval(population=(2, 3), agents=(3,), episodes=1, repeats=1)
+    assert {k.split(" net_arch")[0] for k in sizes} == {"N=3 k=2", "N=3 k=3"}
+    assert all(v["env_steps_per_s"] > 0 for v in sizes.values())
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")

@@ -100,7 +100,7 @@ def test_a_step_and_its_observation_are_the_torch_rules_bits(scenario):
     assert_same(*both(lambda: sim.observe(per_row)))
     done = state._replace(done_tasks=torch.ones_like(state.done_tasks))  # the nearest task is the base
     assert_same(*both(lambda: sim.observe(done)))
-    assert_same(*both(lambda: nearest_other_agent(state.pos, state.alive)))
+    assert_same(*both(lambda: nearest_other_agent(state.pos, state.alive, sim.base)))
 
 
 def test_the_link_rule_follows_chains_and_breaks_them_at_the_last_bit():

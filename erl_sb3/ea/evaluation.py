@@ -119,7 +119,7 @@ class PopulationEvaluator:
         history, obs, actions_t = [state], [sim.observe(state)], []
         explores = bool((torch.as_tensor(epsilon) > 0).any())
         per_row = isinstance(state.t, torch.Tensor)  # episodes at their own times: each stops at its horizon
-        while not bool(torch.as_tensor(sim.truncated(state)).all()) and bool(state.alive.any()):
+        while not _all(sim.truncated(state)) and bool(state.alive.any()):
             actions = self._act(layers, obs[-1], k, episodes)  # max() is faster than argmax() here
             if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
@@ -312,6 +312,11 @@ def _held(new: MOPBSState, old: MOPBSState, active: torch.Tensor) -> MOPBSState:
         old.tasks,
         torch.where(active, new.t, old.t),
     )
+
+
+def _all(flags: bool | torch.Tensor) -> bool:
+    """One bool of a batch's flags: a batch in lock-step has one already."""
+    return flags if isinstance(flags, bool) else bool(flags.all())
 
 
 def _per_row(epsilon: float | torch.Tensor, k: int, episodes: int) -> float | torch.Tensor:

@@ -57,15 +57,17 @@ def nearest_open_task(
     return dist, torch.where(dist.isinf().unsqueeze(-1), base, point)
 
 
-def nearest_other_agent(pos: torch.Tensor, alive: torch.Tensor) -> torch.Tensor:
-    """(B, N) each agent's distance to the nearest other alive agent (inf where none is), for
-    ``pos`` (B, N, 2) and ``alive`` (B, N); numba's kernel on the CPU, the same bits."""
-    if kernels.runs(pos):
-        return kernels.nearest_other(pos, alive)
+def nearest_other_agent(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor) -> torch.Tensor:
+    """(B, N) each agent's distance to the nearest other alive agent, or to the ``base`` (2,) where
+    no other agent is alive, for ``pos`` (B, N, 2) and ``alive`` (B, N) (L1's spacing); numba's
+    kernel on the CPU, the same bits."""
+    if kernels.runs(pos, base):
+        return kernels.nearest_other(pos, alive, base)
     # inf to dead agents by an added row: a broadcast masked_fill costs 10x more
     d = distances(pos, pos) + torch.where(alive, 0.0, torch.inf).unsqueeze(-2)
     d.diagonal(dim1=-2, dim2=-1).fill_(torch.inf)  # oneself is no other agent
-    return d.amin(-1)
+    others = alive.sum(-1, keepdim=True) - alive.long() > 0  # (B, N) without an (N, N) mask
+    return torch.where(others, d.amin(-1), (pos - base).norm(dim=-1))
 
 
 def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_range: float) -> torch.Tensor:

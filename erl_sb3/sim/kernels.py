@@ -152,26 +152,32 @@ if AVAILABLE:
         """closest[b, k] = min(closest[b, k], the distance of episode b's nearest alive agent to task k)."""
         for b in range(pos.shape[0]):
             for k in range(tasks.shape[1]):
-                c = closest[b, k]
+                c2 = np.float32(np.inf)
                 tx, ty = tasks[b, k, 0], tasks[b, k, 1]
                 for n in range(pos.shape[1]):
                     if alive[b, n]:
-                        d = _dist(pos[b, n, 0], pos[b, n, 1], tx, ty)
-                        if d < c:
-                            c = d
-                closest[b, k] = c
+                        c2 = min(c2, _dist2(pos[b, n, 0], pos[b, n, 1], tx, ty))
+                # One square root per task: the root of the least square is the least distance.
+                closest[b, k] = min(closest[b, k], np.sqrt(c2))
 
     # No nan to order (positions are finite) and no signed zero (squares are +0): with just these
     # two of fast-math's liberties the loop's minimum vectorizes (2x), the same bits.
     @numba.njit(cache=True, nogil=True, fastmath={"nnan", "nsz"})
-    def _nearest_other(pos, alive, out):
-        """out[b, n] = the distance from agent n to the nearest other alive agent (inf if none)."""
+    def _nearest_other(pos, alive, base, out):
+        """out[b, n] = the distance from agent n to the nearest other alive agent, or to the base
+        when no other agent is alive."""
         inf = np.float32(np.inf)
         for b in range(pos.shape[0]):
             xs, ys, linked = pos[b, :, 0], pos[b, :, 1], alive[b]
+            others = 0
+            for j in range(pos.shape[1]):
+                others += linked[j]
             for n in range(pos.shape[1]):
-                best = inf
                 px, py = xs[n], ys[n]
+                if others - linked[n] == 0:
+                    out[b, n] = _dist(px, py, base[0], base[1])
+                    continue
+                best = inf
                 for j in range(pos.shape[1]):
                     d2 = _dist2(px, py, xs[j], ys[j])
                     best = min(best, d2 if linked[j] and j != n else inf)
@@ -259,11 +265,12 @@ def runs(*tensors: torch.Tensor) -> bool:
     """Whether the kernels take these tensors: they are on (:func:`use`, ``ERL_SB3_KERNELS``), the
     tensors are float32 CPU tensors outside autograd, and no ``torch.compile`` is tracing them (it
     traces the torch rules)."""
-    return (
-        _enabled
-        and not torch.compiler.is_compiling()
-        and all(t.device.type == "cpu" and t.dtype == torch.float32 and not t.requires_grad for t in tensors)
-    )
+    if not _enabled or torch.compiler.is_compiling():
+        return False
+    for t in tensors:  # noqa: SIM110 - a loop, not all() of a generator: this runs several times a step
+        if t.device.type != "cpu" or t.dtype != torch.float32 or t.requires_grad:
+            return False
+    return True
 
 
 def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -278,10 +285,11 @@ def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return out.view(*batch, a.shape[1], b.shape[1])
 
 
-def nearest_other(pos: torch.Tensor, alive: torch.Tensor) -> torch.Tensor:
-    """(B, N) each agent's distance to the nearest other alive agent, inf where there is none."""
+def nearest_other(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor) -> torch.Tensor:
+    """(B, N) each agent's distance to the nearest other alive agent, or to the base where no
+    other agent is alive."""
     out = torch.empty(alive.shape)
-    _nearest_other(pos.contiguous().numpy(), alive.contiguous().numpy(), out.numpy())
+    _nearest_other(pos.contiguous().numpy(), alive.contiguous().numpy(), base.numpy(), out.numpy())
     return out
 
 
