@@ -1,6 +1,5 @@
 """The numba kernels against the torch rules they replace: the same bits, boundary cases included."""
 
-import subprocess
 import sys
 
 import numpy as np
@@ -166,14 +165,10 @@ def test_the_kernels_stay_out_of_autograd_and_other_dtypes():
         assert not kernels.runs(torch.randn(2, 3, 2))
 
 
-def test_a_wrong_kernel_choice_is_named():
-    code = "import erl_sb3.sim"
-    env = {"ERL_SB3_KERNELS": "fast", "PATH": ""}
-    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    assert result.returncode != 0 and "ERL_SB3_KERNELS='fast' is not one of numba, torch" in result.stderr
-    env["ERL_SB3_KERNELS"] = "torch"
-    code = "from erl_sb3.sim import kernels; import torch; assert not kernels.runs(torch.zeros(1, 2))"
-    assert subprocess.run([sys.executable, "-c", code], env=env).returncode == 0
+def test_the_environment_variable_chooses_and_a_wrong_choice_is_named():
+    assert kernels.chosen(None) and kernels.chosen("numba") and not kernels.chosen("torch")
+    with pytest.raises(ValueError, match="ERL_SB3_KERNELS='fast' is not one of numba, torch"):
+        kernels.chosen("fast")
 
 
 def test_freed_memory_is_retained_on_glibc_and_allocations_still_work():

@@ -33,13 +33,19 @@ except ImportError:  # pragma: no cover - numba is a dependency; a platform with
 
 AVAILABLE = numba is not None
 
-#: The process's choice: ``ERL_SB3_KERNELS=torch`` runs the torch rules everywhere (for a check,
-#: or a platform where numba misbehaves); unset or ``numba``, the kernels run where they can.
+#: ``ERL_SB3_KERNELS``'s values: ``torch`` runs the torch rules everywhere (for a check, or a
+#: platform where numba misbehaves); unset or ``numba``, the kernels run where they can.
 CHOICES = ("numba", "torch")
-_choice = os.environ.get("ERL_SB3_KERNELS", "numba")
-if _choice not in CHOICES:
-    raise ValueError(f"ERL_SB3_KERNELS={_choice!r} is not one of {', '.join(CHOICES)}")
-_enabled = AVAILABLE and _choice == "numba"
+
+
+def chosen(value: str | None) -> bool:
+    """Whether the kernels start on for this value of ``ERL_SB3_KERNELS`` (None: unset)."""
+    if value is not None and value not in CHOICES:
+        raise ValueError(f"ERL_SB3_KERNELS={value!r} is not one of {', '.join(CHOICES)}")
+    return value != "torch"
+
+
+_enabled = AVAILABLE and chosen(os.environ.get("ERL_SB3_KERNELS"))
 
 
 @contextlib.contextmanager
