@@ -162,7 +162,7 @@ class MOPBSSimulator:
         after the moves, and what a counterfactual of the step (an agent held back or taken out)
         is computed with."""
         s = self.scenario
-        if kernels.runs(state.pos, state.tasks):
+        if kernels.runs(pos, state.tasks):
             alive, done = kernels.settle(
                 pos, state.alive, state.done_tasks, state.tasks, self.base, s.comm_range, s.task_radius
             )
