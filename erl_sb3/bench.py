@@ -364,7 +364,9 @@ def scaling_point(population: int = 50, episodes: int = 10, agents: int = 4, hor
     model, pop = _population(population, scenario)
     evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1"))
     seconds, batch_steps = _timed(evaluator, pop.to(device), episodes, repeats, collect=True)
-    parts = evaluation_parts(evaluator, pop.to(device), episodes, collect=True)
+    parts = evaluation_parts(
+        evaluator, pop.to(device), episodes, collect=True, warm_up=False
+    )  # _timed warmed up
     rate = population * episodes * batch_steps / seconds  # every agent lives: every step counts
     return {
         "seconds": seconds,
@@ -388,10 +390,11 @@ EVALUATION_PARTS = {
 
 
 def evaluation_parts(
-    evaluator: PopulationEvaluator, pop: torch.Tensor, episodes: int, collect: bool
+    evaluator: PopulationEvaluator, pop: torch.Tensor, episodes: int, collect: bool, warm_up: bool = True
 ) -> dict[str, float]:
-    """Seconds of each of :data:`EVALUATION_PARTS` in one evaluation (after a warm-up), timed by
-    wrapping the evaluator's, simulator's and reward's methods for this call only."""
+    """Seconds of each of :data:`EVALUATION_PARTS` in one evaluation (after a warm-up, unless the
+    caller just ran one), timed by wrapping the evaluator's, simulator's and reward's methods for
+    this call only."""
     spent = dict.fromkeys(EVALUATION_PARTS, 0.0)
 
     def timed(obj: Any, name: str, part: str, inner: str | None = None) -> None:
@@ -413,7 +416,8 @@ def evaluation_parts(
                (evaluator, "_transitions", "transitions", "reward labels")]  # fmt: skip
     if reward is not None:
         wrapped.append((reward, "compute", "reward labels", None))
-    evaluator.evaluate(pop, episodes, torch.Generator().manual_seed(0), collect=collect)  # warm-up
+    if warm_up:
+        evaluator.evaluate(pop, episodes, torch.Generator().manual_seed(0), collect=collect)
     for obj, name, part, inner in wrapped:
         timed(obj, name, part, inner)
     try:
@@ -441,10 +445,11 @@ def bench_profile(
         scenario = make_scenario("paper", n_agents=n, horizon=100)
         for k in population:
             model, pop = _population(k, scenario)
+            evaluator = PopulationEvaluator(
+                MOPBSSimulator(scenario, device=device), model.q_net, make_reward("l1")
+            )
             row = {}
             for kernel in ("numba", "torch") if device == "cpu" and kernels.AVAILABLE else ("torch",):
-                sim = MOPBSSimulator(scenario, device=device)
-                evaluator = PopulationEvaluator(sim, model.q_net, make_reward("l1"))
                 with kernels.use(kernel == "numba"):
                     parts = evaluation_parts(evaluator, pop.to(device), episodes, collect=True)
                 steps = scenario.horizon  # the bench's policies keep every agent alive to the horizon
@@ -491,7 +496,6 @@ def bench_scaling(
                 args["episodes"] = 1  # up to 10^5 episodes in one batch
             code = (
                 "import json, torch; torch.set_num_threads(1); "
-                "from erl_sb3.utils.memory import retain_freed_memory; retain_freed_memory(); "
                 f"from erl_sb3.bench import scaling_point; print(json.dumps(scaling_point(**{args!r})))"
             )
             result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -827,21 +831,19 @@ def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:
     return names or [n for n in BENCHES if n not in NAMED_ONLY], options
 
 
-#: The size options: their smallest value.
-SIZES = {"agents": 1, "population": 1}
+#: The size options, each a comma-separated list of integers >= 1.
+SIZES = ("agents", "population")
 
 
 def _sizes(key: str, value: str) -> tuple[int, ...]:
     """``agents=8,64`` -> (8, 64); ``population=1e4,1e5`` -> (10000, 100000)."""
     try:
-        sizes = tuple(int(float(v)) for v in value.split(","))
+        numbers = [float(v) for v in value.split(",")]
     except ValueError:
-        sizes = ()
-    if not sizes or any(
-        v < SIZES[key] or v != float(x) for v, x in zip(sizes, value.split(","), strict=True)
-    ):
-        raise ValueError(f"{key}={value!r} is invalid: expected comma-separated integers >= {SIZES[key]}")
-    return sizes
+        numbers = []
+    if not numbers or any(not x.is_integer() or x < 1 for x in numbers):
+        raise ValueError(f"{key}={value!r} is invalid: expected comma-separated integers >= 1")
+    return tuple(int(x) for x in numbers)
 
 
 def _run(parsed: tuple[list[str], dict[str, Any]]) -> None:

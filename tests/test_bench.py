@@ -94,7 +94,7 @@ def test_evaluation_parts_account_for_the_evaluation_and_leave_the_evaluator_as_
 def test_the_benchmarks_run_on_cuda():
     from erl_sb3.bench import bench_eval
 
-    result = bench_eval(k=4, episodes=2, repeats=1, device="cuda")
+    result = bench_eval(population=(4,), episodes=2, repeats=1, device="cuda")
     assert all(r["env_steps_per_s"] > 0 for r in result.values())
 
 

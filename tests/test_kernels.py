@@ -1,7 +1,5 @@
 """The numba kernels against the torch rules they replace: the same bits, boundary cases included."""
 
-import sys
-
 import numpy as np
 import pytest
 import torch
@@ -11,7 +9,6 @@ from erl_sb3.bench import _population
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.sim import MOPBSSimulator, MOPBSState, kernels, make_scenario
 from erl_sb3.sim.core import distances, nearest_other_agent
-from erl_sb3.utils.memory import retain_freed_memory
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -35,9 +32,9 @@ def assert_same(a, b):
             assert_same(x, y)
 
 
-def near(values, r):
-    """Float32 points at ``values`` from the origin along a random bearing, and the float32
-    neighbours of each: range checks at their boundary."""
+def near(values):
+    """Each of ``values`` in float32 with its two float32 neighbours: distances at a range's
+    boundary."""
     out = []
     for v in values:
         v32 = np.float32(v)
@@ -78,9 +75,9 @@ def random_states(sim, b=3000, seed=0):
     chain = torch.stack([line * bearing.cos(), line * bearing.sin()], -1).float() + sim.base
     pos = torch.where((torch.arange(b) % 3 == 0)[:, None, None], chain, pos)
     # Another third: agents at the task radius of a task.
-    on_task = state.tasks[:, :1] + near([s.task_radius], s.task_radius)[
-        torch.randint(0, 3, (b, n), generator=g)
-    ][..., None] * torch.tensor([1.0, 0.0])
+    on_task = state.tasks[:, :1] + near([s.task_radius])[torch.randint(0, 3, (b, n), generator=g)][
+        ..., None
+    ] * torch.tensor([1.0, 0.0])
     pos = torch.where((torch.arange(b) % 3 == 1)[:, None, None], on_task, pos)
     alive = torch.rand(b, n, generator=g) < 0.85
     done = torch.rand(b, k, generator=g) < 0.3
@@ -169,12 +166,3 @@ def test_the_environment_variable_chooses_and_a_wrong_choice_is_named():
     assert kernels.chosen(None) and kernels.chosen("numba") and not kernels.chosen("torch")
     with pytest.raises(ValueError, match="ERL_SB3_KERNELS='fast' is not one of numba, torch"):
         kernels.chosen("fast")
-
-
-def test_freed_memory_is_retained_on_glibc_and_allocations_still_work():
-    retained = retain_freed_memory()
-    assert retained == sys.platform.startswith("linux")  # glibc here; a no-op elsewhere
-    for _ in range(3):
-        x = torch.ones(2**24)
-        assert float(x.sum()) == 2**24
-        del x

@@ -78,8 +78,9 @@ class PopulationEvaluator:
     #: Elements of one (steps, B, N, K) distance block in :meth:`_closest_approach` (64 MiB).
     REACH_BLOCK = 2**24
 
+    @staticmethod
     def _closest_approach(
-        self, history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor
+        history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor
     ) -> torch.Tensor:
         """(B, K) the closest any alive agent came to each task over the episode. A few distance
         computations over blocks of steps cost less than one per step; blocks keep the memory
@@ -90,7 +91,7 @@ class PopulationEvaluator:
             for h, alive in zip(history, alive_t, strict=True):
                 kernels.closest_approach(h.pos, alive, tasks, closest)
             return closest
-        steps = max(1, self.REACH_BLOCK // max(1, b * n * k))  # b = 0: nothing to do
+        steps = max(1, PopulationEvaluator.REACH_BLOCK // max(1, b * n * k))  # b = 0: nothing to do
         for i in range(0, len(history), steps):
             pos = torch.stack([h.pos for h in history[i : i + steps]])  # (S, B, N, 2)
             d = distances(pos, tasks.expand(len(pos), -1, -1, -1))
@@ -104,7 +105,7 @@ class PopulationEvaluator:
 
     def _act(self, layers: Layers, obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
         """Every policy's greedy joint action (k * E, N) on its episodes' observations."""
-        q = self.q.q_values(layers, obs.view(k, episodes, -1))
+        q = self.q.q_values(layers, obs.view(k, episodes, -1))  # torch: max() is faster than argmax()
         return (kernels.argmax(q) if kernels.runs(q) else q.max(-1).indices).view(k * episodes, -1)
 
     def _rollout(
@@ -120,7 +121,7 @@ class PopulationEvaluator:
         explores = bool((torch.as_tensor(epsilon) > 0).any())
         per_row = isinstance(state.t, torch.Tensor)  # episodes at their own times: each stops at its horizon
         while not _all(sim.truncated(state)) and bool(state.alive.any()):
-            actions = self._act(layers, obs[-1], k, episodes)  # max() is faster than argmax() here
+            actions = self._act(layers, obs[-1], k, episodes)
             if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
                 random = torch.randint(N_ACTIONS, actions.shape, generator=generator)
@@ -205,7 +206,7 @@ class PopulationEvaluator:
 
         def rows(steps: Sequence[torch.Tensor]) -> torch.Tensor:
             return torch.cat(
-                [x if w is None else x.index_select(0, w) for x, w in zip(steps, where, strict=False)]
+                [x if w is None else x.index_select(0, w) for x, w in zip(steps, where, strict=True)]
             )
 
         transitions = Transitions(

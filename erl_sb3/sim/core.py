@@ -1,7 +1,8 @@
-"""The one implementation of the MOP-BS rules: a batched, device-agnostic torch simulator.
+"""The MOP-BS rules: a batched, device-agnostic torch simulator.
 
 Every consumer (the Gymnasium env, the PettingZoo env, the population evaluator, the rewards)
-runs this module, over a batch of B episodes that all advance in lock-step.
+runs this module, over a batch of B episodes that all advance in lock-step. On CPU tensors its
+costly parts run in :mod:`erl_sb3.sim.kernels`, the same rules compiled, with the same bits.
 """
 
 from __future__ import annotations

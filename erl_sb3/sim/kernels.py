@@ -1,14 +1,18 @@
-"""Compiled CPU kernels (numba) for the costly part of a step: tasks and the link rule.
+"""Compiled CPU kernels (numba) for the costly parts of a population's step: the moves, tasks and
+the link rule, the observation, distances, greedy actions, the reach's closest approach and L1's
+spacing.
 
-:meth:`MOPBSSimulator.settle <erl_sb3.sim.core.MOPBSSimulator.settle>` runs them on CPU tensors
-when numba is installed, and the pure-torch rules (:func:`erl_sb3.sim.core.reachable`) everywhere
-else; both give the same bits. The torch rules spend a step in a few dozen small ops (two distance
-matrices, a flood fill of batched products that runs one round per hop); the kernel walks each
-episode once, a breadth-first search over its alive agents that stops as soon as the chain does.
+The simulator (:mod:`erl_sb3.sim.core`), the evaluator and the rewards call them where
+:func:`runs` says so, and the torch rules everywhere else (a GPU, ``torch.compile``, gradients,
+``ERL_SB3_KERNELS=torch``); both give the same bits. The torch rules spend a step in a few dozen
+small ops (two distance matrices, a flood fill of batched products that runs one round per hop);
+the kernels walk each episode once, the link rule a breadth-first search over its alive agents
+that stops once every one is linked.
 
 Distances are computed as torch's CPU ``cdist`` and ``norm`` compute them for two coordinates,
 ``sqrt(fma(dy, dy, dx * dx))`` in float32, so that every range check at its boundary falls the
-same way (``tests/test_sim.py`` holds the two paths to equal results, boundary cases included).
+same way (``tests/test_kernels.py`` holds the two paths to equal results, boundary cases
+included).
 """
 
 from __future__ import annotations
@@ -240,8 +244,10 @@ if AVAILABLE:
                     nx, ny = bx, by
                     for k in range(n_tasks):
                         if not done[b, k]:
+                            # Rooted before comparing: two squares may round to one distance,
+                            # and then the first task is the nearest, as in torch's min.
                             d = _dist(pos[b, n, 0], pos[b, n, 1], tasks[b, k, 0], tasks[b, k, 1])
-                            if d < best:  # the first of equal distances, as torch's min
+                            if d < best:
                                 best = d
                                 nx, ny = tasks[b, k, 0], tasks[b, k, 1]
                     out[b, c] = (nx - bx) / scale
@@ -267,6 +273,11 @@ def squared_range(r: float) -> np.float32:
     return x
 
 
+def _array(t: torch.Tensor) -> np.ndarray:
+    """The NumPy view of a CPU tensor, made contiguous for the kernels' plain loops."""
+    return t.contiguous().numpy()
+
+
 def runs(*tensors: torch.Tensor) -> bool:
     """Whether the kernels take these tensors: they are on (:func:`use`, ``ERL_SB3_KERNELS``), the
     tensors are float32 CPU tensors outside autograd, and no ``torch.compile`` is tracing them (it
@@ -286,24 +297,24 @@ def distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     m = math.prod(batch)
     a = a.expand(*batch, *a.shape[-2:]).reshape(m, *a.shape[-2:])
     b = b.expand(*batch, *b.shape[-2:]).reshape(m, *b.shape[-2:])
-    out = torch.empty(a.shape[0], a.shape[1], b.shape[1])
-    _distances(a.contiguous().numpy(), b.contiguous().numpy(), out.numpy())
+    out = torch.empty(a.shape[0], a.shape[1], b.shape[1], dtype=torch.float32)
+    _distances(_array(a), _array(b), out.numpy())
     return out.view(*batch, a.shape[1], b.shape[1])
 
 
 def nearest_other(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor) -> torch.Tensor:
     """(B, N) each agent's distance to the nearest other alive agent, or to the base where no
     other agent is alive."""
-    out = torch.empty(alive.shape)
-    _nearest_other(pos.contiguous().numpy(), alive.contiguous().numpy(), base.numpy(), out.numpy())
+    out = torch.empty(alive.shape, dtype=torch.float32)
+    _nearest_other(_array(pos), _array(alive), base.numpy(), out.numpy())
     return out
 
 
 def argmax(values: torch.Tensor) -> torch.Tensor:
     """The indices (...,) of the largest of each row of ``values`` (..., A), as ``values.max(-1)``."""
-    flat = values.reshape(-1, values.shape[-1]).contiguous()
+    flat = values.reshape(-1, values.shape[-1])
     out = torch.empty(flat.shape[0], dtype=torch.int64)
-    _argmax(flat.numpy(), out.numpy())
+    _argmax(_array(flat), out.numpy())
     return out.view(values.shape[:-1])
 
 
@@ -311,19 +322,15 @@ def closest_approach(
     pos: torch.Tensor, alive: torch.Tensor, tasks: torch.Tensor, closest: torch.Tensor
 ) -> None:
     """Lower ``closest`` (B, K), in place, to the distance of each task's nearest alive agent."""
-    _closest(
-        pos.contiguous().numpy(), alive.contiguous().numpy(), tasks.contiguous().numpy(), closest.numpy()
-    )
+    _closest(_array(pos), _array(alive), _array(tasks), closest.numpy())
 
 
 def move(pos: torch.Tensor, actions: torch.Tensor, moves: torch.Tensor, alive: torch.Tensor) -> torch.Tensor:
     """(B, N, 2) positions after step 1 (no current): each alive agent moves ``moves[action]``.
     An action out of range raises torch's IndexError, as the torch rule's indexing does."""
-    out = torch.empty(pos.shape)
-    actions = actions.long().contiguous()
-    bad = _move(
-        pos.contiguous().numpy(), actions.numpy(), moves.numpy(), alive.contiguous().numpy(), out.numpy()
-    )
+    out = torch.empty(pos.shape, dtype=torch.float32)
+    actions = actions.long()
+    bad = _move(_array(pos), _array(actions), moves.numpy(), _array(alive), out.numpy())
     if bad >= 0:
         value = int(actions.flatten()[bad])
         raise IndexError(f"index {value} is out of bounds for dimension 0 with size {len(moves)}")
@@ -342,13 +349,13 @@ def observe(
     """(B, obs_dim) observations, the kernel's form of :meth:`MOPBSSimulator.observe`; ``t`` is
     (B,) float32, each episode's time."""
     s = scenario
-    out = torch.empty(pos.shape[0], s.obs_dim)
+    out = torch.empty(pos.shape[0], s.obs_dim, dtype=torch.float32)
     _observe(
-        pos.contiguous().numpy(),
-        alive.contiguous().numpy(),
-        done.contiguous().numpy(),
-        tasks.contiguous().numpy(),
-        t.contiguous().numpy(),
+        _array(pos),
+        _array(alive),
+        _array(done),
+        _array(tasks),
+        _array(t),
         base.numpy(),
         np.float32(s.obs_scale),
         np.float32(s.horizon),
@@ -380,10 +387,10 @@ def settle(
     out_alive = torch.empty((n_batch, n_agents), dtype=torch.bool)
     out_done = torch.empty(done.shape, dtype=torch.bool)
     _settle(
-        pos.contiguous().numpy(),
-        alive.contiguous().numpy(),
-        done.contiguous().numpy(),
-        tasks.contiguous().numpy(),
+        _array(pos),
+        _array(alive),
+        _array(done),
+        _array(tasks),
         base.numpy(),
         squared_range(comm_range),
         squared_range(task_radius),
