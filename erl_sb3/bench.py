@@ -496,6 +496,7 @@ def bench_scaling(
                 args["episodes"] = 1  # up to 10^5 episodes in one batch
             code = (
                 "import json, torch; torch.set_num_threads(1); "
+                "from erl_sb3.utils.memory import retain_freed_memory; retain_freed_memory(); "
                 f"from erl_sb3.bench import scaling_point; print(json.dumps(scaling_point(**{args!r})))"
             )
             result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -388,8 +388,10 @@ def _cell_main(cell: Cell, driver: int) -> None:
     the driver alone, which then tells every cell once; on Linux the kernel sends it SIGTERM if the
     driver dies (PR_SET_PDEATHSIG), so no cell outlives its driver."""
     from erl_sb3.train import TrainingStopped
+    from erl_sb3.utils.memory import retain_freed_memory
 
     os.setpgrp()
+    retain_freed_memory()
     if sys.platform.startswith("linux"):
         import ctypes
 

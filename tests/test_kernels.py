@@ -1,5 +1,7 @@
 """The numba kernels against the torch rules they replace: the same bits, boundary cases included."""
 
+import sys
+
 import numpy as np
 import pytest
 import torch
@@ -9,6 +11,7 @@ from erl_sb3.bench import _population
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.sim import MOPBSSimulator, MOPBSState, kernels, make_scenario
 from erl_sb3.sim.core import distances, nearest_other_agent
+from erl_sb3.utils.memory import retain_freed_memory
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -166,3 +169,12 @@ def test_the_environment_variable_chooses_and_a_wrong_choice_is_named():
     assert kernels.chosen(None) and kernels.chosen("numba") and not kernels.chosen("torch")
     with pytest.raises(ValueError, match="ERL_SB3_KERNELS='fast' is not one of numba, torch"):
         kernels.chosen("fast")
+
+
+def test_freed_memory_is_retained_on_glibc_and_allocations_still_work():
+    retained = retain_freed_memory()
+    assert retained == sys.platform.startswith("linux")  # glibc here; a no-op elsewhere
+    for _ in range(3):
+        x = torch.ones(2**24)
+        assert float(x.sum()) == 2**24
+        del x

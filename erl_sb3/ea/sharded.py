@@ -23,6 +23,7 @@ from erl_sb3.ea.evaluation import Evaluation, PopulationEvaluator, Transitions
 from erl_sb3.rewards.base import RewardFunction
 from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
 from erl_sb3.sim.scenario import make_scenario
+from erl_sb3.utils.memory import retain_freed_memory
 from erl_sb3.utils.ray_cluster import connect
 
 #: Episodes in one chunk of a sharded evaluation: 5000 balanced two actors on 10^5 members (2.0x
@@ -35,6 +36,7 @@ class Shard:
 
     def __init__(self, scenario: dict[str, Any], q_net: nn.Module, reward: RewardFunction | None) -> None:
         torch.set_num_threads(1)
+        retain_freed_memory()
         self.evaluator = PopulationEvaluator(MOPBSSimulator(make_scenario(scenario)), q_net, reward)
 
     def evaluate(self, pop: np.ndarray, episodes: int, tasks: torch.Tensor, collect: bool) -> dict[str, Any]:

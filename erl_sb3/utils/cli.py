@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from erl_sb3.utils.errors import ReportedError
+from erl_sb3.utils.memory import retain_freed_memory
 
 #: What a bad command line raises (ConfigError, ConfigKeyError and RewardPluginError included):
 #: reported as "error: ..." with exit status 2, never as a traceback.
@@ -38,6 +39,7 @@ def run_cli(
     except USER_ERRORS as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    retain_freed_memory()  # a command's large evaluations reuse their memory (erl_sb3.utils.memory)
     try:
         return run(parsed) or 0
     except ReportedError as e:
