@@ -1,5 +1,6 @@
 # Policy evaluation (python -m erl_sb3.evaluate <run dir or zip>).
-scenario: null    # default: the scenario the policy was trained on
+domain: null      # default: the domain the policy was trained on (mopbs or vmas); another is refused
+scenario: null    # default: the scenario the policy was trained on (another of its domain: its own agents and observation)
 episodes: 100
 seed: 0
 device: cpu

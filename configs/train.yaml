@@ -1,4 +1,5 @@
-# MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>; preset: learner=<configs/learner/*>.
+# MERL training (python -m erl_sb3.train). Groups: reward=<configs/reward/*>, scenario=<configs/scenario/*>; presets: domain=<configs/domain/*>, learner=<configs/learner/*>.
+domain: mopbs         # the simulator: mopbs (these defaults are its own) or vmas (configs/domain/vmas.yaml: its own defaults, scenario=<configs/vmas/*> or any VMAS scenario, reward=env; pip install 'erl-sb3[vmas]')
 reward: l1
 scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
 learner: null         # a preset of the ea/merl/dqn keys below, set before key=value overrides: plan (configs/learner/plan.yaml: random plans as the first population, the best measured method, which these defaults already are), plan_random (plan sized for random task positions: 200 members x 50 episodes), critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values)
@@ -7,6 +8,7 @@ seed: 0
 generations: 100
 max_seconds: null     # wall seconds (resumed parts included) after which the run stops as a signal stops it: checkpoint and best policy written, resume= with more goes on
 stop_at_g: null       # stop (as max_seconds does) once the best G reaches this, e.g. the scenario's maximum, where nothing is left to gain
+eval_episodes: 0      # >0: every generation also evaluates the best policy on this many episodes of their own (metrics.csv's eval_score; not counted in env_steps nor in the wall time); domain=vmas: 200, as BenchMARL's paper
 name: null            # run directory name under runs_dir; default: <reward>-seed<seed>-<timestamp>
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)
@@ -74,6 +76,7 @@ dqn:
   double_q: false           # double-DQN targets: the target network values the online network's greedy action
   replay_ratio: null        # TD steps per transition stored since the last migration (ERL/MERL: about 1); null: gradient_steps
   dueling: false            # dueling heads: Q = V(s) + A(s, a) - mean_a A (a heading head adds V to its projections)
+  decentralized: false      # each head reads its own agent's observation through one shared trunk (domains whose agents observe on their own: vmas); false: the joint observation
   compile: auto             # TD steps of linear heads under Adam in compiled blocks (0.18-0.19 ms a step against 0.30-0.37 eager, bench learner): auto once the learner has taken 10^4 steps, where the compiling (about 7 s a process, about 1 s with inductor's cache warm) pays; true from the first; false never. Warns and runs plain where it cannot compile
 rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium env (whole network trained)
   steps_per_generation: 1000  # env steps per metrics row ("generation")

@@ -1,5 +1,5 @@
 """Benchmarks: ``python -m erl_sb3.bench [buffer] [checkpoint] [learner] [eval] [naive] [generation] [scaling]
-[profile] [vector] [threads] [compile] [operators] [ray] [device=cpu|cuda|auto] [threads=auto|N]
+[profile] [vector] [threads] [compile] [operators] [ray] [vmas] [device=cpu|cuda|auto] [threads=auto|N]
 [agents=N,...] [population=K,...]`` (every speed benchmark by default, with the train config's
 ``threads=auto``).
 
@@ -35,6 +35,8 @@
 * ray (only when named: it needs Ray, and starts a local instance unless ``RAY_ADDRESS`` names a
   cluster): seconds of one greedy evaluation of populations of 10^4 and 10^5 sharded over 1 and
   2 Ray actors, against the local evaluator, with identical G.
+* vmas (only when named: it needs VMAS): MERL's evaluation on VMAS navigation, population 100
+  (``population=``) x 1 episode, greedy and collecting, against VMAS's own stepping of the batch.
 """
 
 from __future__ import annotations
@@ -52,11 +54,11 @@ import numpy as np
 import torch
 
 from erl_sb3.dqn import MultiAgentReplayBuffer, MultiHeadDQN
-from erl_sb3.dqn.homing import homing_vector
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
 from erl_sb3.sim import MOPBSSimulator, kernels, make_scenario
+from erl_sb3.sim.homing import homing_vector
 from erl_sb3.utils.cli import run_cli
 
 
@@ -786,6 +788,60 @@ def bench_ray(sizes: Sequence[int] = (10_000, 100_000), actors: Sequence[int] = 
     return out
 
 
+def bench_vmas(population: Sequence[int] = (100,), repeats: int = 3, device: str = "cpu") -> dict[str, Any]:
+    """MERL's evaluation on VMAS ``navigation`` (BenchMARL's task, 100 steps) against VMAS's own
+    stepping of the same batch: ``population`` decentralized policies (the domain's defaults: a
+    trunk of 64, linear heads) x 1 episode, greedy and collecting transitions (``reward=env``),
+    against a reset and 100 ``env.step`` calls with actions drawn beforehand. Median seconds over
+    ``repeats``, after a warm-up; the ratios are the overhead of the policy forward and the
+    bookkeeping."""
+    return {f"population {k}": _vmas_point(k, repeats, device) for k in population}
+
+
+def _vmas_point(k: int, repeats: int, device: str) -> dict[str, Any]:
+    from erl_sb3.domains import make_domain
+    from erl_sb3.domains.vmas import scenario_config
+    from erl_sb3.merl.merl import initial_population
+
+    domain = make_domain({"domain": "vmas", "scenario": scenario_config("navigation")}, device=device)
+    model = MultiHeadDQN("MlpPolicy", domain.make_env("env"), policy_kwargs={"net_arch": [64], "decentralized": True},
+                         buffer_size=1, device=device, seed=0)  # fmt: skip
+    pop = initial_population(model, k).to(device)
+    plain = PopulationEvaluator(domain, model.q_net)
+    collecting = PopulationEvaluator(domain, model.q_net, make_reward("env"))
+    vmas_env = domain._env(k)  # the very environments the evaluator steps
+    shape = (domain.n_agents, k)
+    actions = [
+        list(torch.randint(domain.n_actions, shape).to(device).unbind(0)) for _ in range(domain.horizon)
+    ]
+
+    def own() -> None:
+        vmas_env.reset(seed=0)
+        for a in actions:
+            vmas_env.step(a)
+
+    runs = {
+        "vmas_step": own,
+        "greedy": lambda: plain.evaluate(pop, 1, torch.Generator().manual_seed(0)),
+        "collecting": lambda: collecting.evaluate(pop, 1, torch.Generator().manual_seed(0), collect=True),
+    }
+    seconds = {}
+    for name, fn in runs.items():
+        fn()  # warm-up
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        seconds[name] = sorted(times)[len(times) // 2]
+    per_step = domain.horizon / plain.evaluate(pop, 1, torch.Generator().manual_seed(0)).batch_steps
+    return {
+        **{f"{name}_s": round(t, 3) for name, t in seconds.items()},
+        "greedy_over_vmas": round(seconds["greedy"] / seconds["vmas_step"] * per_step, 2),
+        "collecting_over_vmas": round(seconds["collecting"] / seconds["vmas_step"] * per_step, 2),
+    }
+
+
 BENCHES = {
     "buffer": bench_buffer,
     "checkpoint": bench_checkpoint,
@@ -800,9 +856,11 @@ BENCHES = {
     "operators": bench_operators,
     "learner": bench_learner,
     "ray": bench_ray,
+    "vmas": bench_vmas,
 }
-#: Benchmarks run only when named: one measures learning, not speed; one needs Ray and starts it.
-NAMED_ONLY = {"operators", "ray"}
+#: Benchmarks run only when named: one measures learning, not speed; one needs Ray and starts it;
+#: one needs VMAS (the extra ``vmas``).
+NAMED_ONLY = {"operators", "ray", "vmas"}
 
 
 def _parse(argv: list[str]) -> tuple[list[str], dict[str, Any]]:

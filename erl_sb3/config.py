@@ -35,8 +35,10 @@ from erl_sb3.utils.config_files import (
 from erl_sb3.utils.errors import ConfigError
 
 GROUPS = ("reward", "scenario")
-#: Keys that name a preset: an option file ``configs/<key>/<option>.yaml`` of other keys' values.
-PRESETS = ("learner",)
+#: Keys that name a preset: an option file ``configs/<key>/<option>.yaml`` of other keys' values,
+#: applied in this order. A ``domain`` option may also choose the groups' options (its default
+#: scenario and reward), which the command line's ``scenario=`` and ``reward=`` override.
+PRESETS = ("domain", "learner")
 
 
 def parse_value(raw: str) -> Any:
@@ -68,11 +70,25 @@ def _load(path: Path, group: str | None = None) -> dict[str, Any]:
         raise ConfigError(str(e)) from e
 
 
-def load_group(group: str, option: Any) -> dict[str, Any]:
+def load_group(group: str, option: Any, domain: str = "mopbs") -> dict[str, Any]:
     """The mapping that a ``group=option`` selects; a reward given as ``module:Class`` or a
-    registered plugin name without a config file becomes ``{name: ..., <its parameters' defaults>}``."""
+    registered plugin name without a config file becomes ``{name: ..., <its parameters' defaults>}``.
+    A scenario of another ``domain`` than MOP-BS is what its ``scenario_option`` makes of the name
+    (VMAS: ``configs/vmas/<option>.yaml``, or any of its scenarios with VMAS's defaults)."""
     if isinstance(option, Mapping):
         return dict(option)
+    if (
+        group == "scenario"
+        and domain != "mopbs"
+        and isinstance(option, str)
+        and not option.endswith((".yaml", ".yml"))
+    ):
+        from erl_sb3.domains import domain_class
+
+        try:
+            return domain_class(domain).scenario_option(option)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
     if not isinstance(option, str):
         raise ConfigError(
             f"{group}={option!r} is invalid: give one of the {group} options {config_options(group)} or a YAML file"
@@ -91,11 +107,15 @@ def load_group(group: str, option: Any) -> dict[str, Any]:
 
 def apply_preset(cfg: dict[str, Any], preset: str, option: Any) -> None:
     """Set in ``cfg`` every key that ``preset=option`` gives (an option file, as :func:`load_group`
-    finds it). Each must be a key of the base with its type; a group or preset key is refused."""
+    finds it). Each must be a key of the base with its type; a group or preset key is refused (a
+    domain's groups are chosen before, by :func:`compose`)."""
     try:
-        values = dotted_items(load_group(preset, option))
+        values = load_group(preset, option)
     except ValueError as e:
         raise ConfigError(str(e)) from e
+    if preset == "domain":
+        values = {k: v for k, v in values.items() if k not in GROUPS}
+    values = dotted_items(values)
     for key, value in values.items():
         if key.split(".")[0] in (*GROUPS, *PRESETS):
             raise ConfigError(
@@ -241,6 +261,7 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
     # A whole config (config=<file>) has its presets applied already; the base's are applied now.
     presets = {} if base != config_dir() / f"{entry}.yaml" else {k: cfg[k] for k in PRESETS if k in cfg}
     pending: list[tuple[str, str, Any]] = []  # (how: "=", "+", "++" or "~", key, value)
+    given: set[str] = set()  # the groups the command line selects
     for item in overrides:
         how, key, raw, value = _parse_override(item)
         if how == "~":
@@ -251,13 +272,20 @@ def compose(overrides: Iterable[str], entry: str = "train") -> dict[str, Any]:
                 plugin = " or module:Class" if key == "reward" else ""
                 raise ConfigError(f"{key}={raw} is empty: give one of {options}, a YAML file{plugin}")
             cfg[key] = value  # selected now, loaded below, before dotted overrides
+            given.add(key)
         elif key in PRESETS and how == "=" and key in cfg:
             cfg[key] = presets[key] = value  # applied below, before dotted overrides
         else:
             pending.append((how, key, value))
+    if presets.get("domain") is not None:  # the domain's own scenario and reward, unless given
+        try:
+            chosen = load_group("domain", presets["domain"])
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        cfg.update({g: chosen[g] for g in GROUPS if g in chosen and g not in given})
     for group in GROUPS:
         if cfg.get(group) is not None:
-            cfg[group] = load_group(group, cfg[group])
+            cfg[group] = load_group(group, cfg[group], cfg.get("domain") or "mopbs")
     for preset, option in presets.items():
         if option is not None:
             apply_preset(cfg, preset, option)
@@ -288,6 +316,11 @@ def config_help(entry: str, groups: Sequence[str] = ()) -> str:
     lines += [line for line in (config_dir() / f"{entry}.yaml").read_text().splitlines() if line.strip()]
     for group in groups:
         lines += ["", f"{group}=<option>: {', '.join(group_options(group))}, or a YAML file"]
+    if "scenario" in groups:
+        from erl_sb3.domains import DOMAINS, domain_class
+
+        lines += [f"scenario=<option> with domain={name}: {domain_class(name).scenario_help()}"
+                  for name in DOMAINS if name != "mopbs"]  # fmt: skip
     return "\n".join(lines)
 
 

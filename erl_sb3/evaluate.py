@@ -1,7 +1,8 @@
 """Evaluate a saved policy: ``python -m erl_sb3.evaluate <run dir or zip> [scenario=random] [episodes=100]``.
 
-Prints G statistics over the episodes (one batched simulation) and writes a trajectory picture.
-The scenario defaults to the one the policy was trained on (saved in its zip). A hand-written
+Prints fitness statistics (MOP-BS: G) over the episodes (one batched simulation) and writes a
+trajectory picture. The domain and scenario default to those the policy was trained on (saved in
+its zip). A hand-written
 reference policy is scored the same way: ``python -m erl_sb3.evaluate scripted:relay scenario=scale``
 (``scripted:random``, the uniform random walk; ``scripted:nearest``, the nearest-task chain;
 ``scripted:relay``, the relay chain; default scenario: paper).
@@ -17,9 +18,9 @@ from typing import Any
 import torch
 
 from erl_sb3.config import check_integer, compose, config_help, to_yaml
+from erl_sb3.domains import make_domain, saved_domain
 from erl_sb3.dqn.weights import load_policy, zip_settings
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.envs import MOPBSEnv
 from erl_sb3.runs import draw_policy, resolve_device
 from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.sim.render import save_trajectory, trajectory_arrays
@@ -37,27 +38,34 @@ def policy_path(target: str | Path) -> Path:
 
 
 def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
-    """G statistics of the policy at ``target`` over ``cfg['episodes']`` episodes."""
+    """Fitness statistics of the policy at ``target`` over ``cfg['episodes']`` episodes of its
+    domain (its own scenario, or ``cfg['scenario']``)."""
     for key, low in (("episodes", 1), ("seed", 0)):
         check_integer(key, cfg[key], low)
     device = resolve_device(cfg["device"])
     path = policy_path(target)
-    # The zip's own scenario gives the network's spaces; the one evaluated on may differ.
-    own = zip_settings(path).get("mopbs_scenario", cfg["scenario"] or "paper")
-    model = load_policy(path, env=MOPBSEnv(scenario=own), device=device)
-    scenario = make_scenario(cfg["scenario"] if cfg["scenario"] is not None else own)
-    obs_dim = model.observation_space.shape[0]
-    if scenario.obs_dim != obs_dim or scenario.n_agents != len(model.action_space.nvec):
+    # The zip's own domain gives the network's spaces; the scenario evaluated on may differ.
+    own = saved_domain(zip_settings(path)) or {"domain": "mopbs", "scenario": cfg["scenario"] or "paper"}
+    if cfg.get("domain") not in (None, own["domain"]):
         raise ValueError(
-            f"the policy at {path} takes {obs_dim} observations for {len(model.action_space.nvec)} agents; "
-            f"the scenario gives {scenario.obs_dim} for {scenario.n_agents}: pick a scenario with the same "
-            "agents and observation switches"
+            f"the policy at {path} is a {own['domain']} policy: it cannot run on domain={cfg['domain']}"
         )
-    sim = MOPBSSimulator(scenario, device=device)
-    evaluator = PopulationEvaluator(sim, model.q_net)
+    model = load_policy(path, env=make_domain(own).make_env(), device=device)
+    domain = make_domain(
+        {**own, **({"scenario": cfg["scenario"]} if cfg["scenario"] is not None else {})}, device
+    )
+    obs_dim, n_agents = model.observation_space.shape[0], len(model.action_space.nvec)
+    if domain.obs_dim != obs_dim or domain.n_agents != n_agents:
+        raise ValueError(
+            f"the policy at {path} takes {obs_dim} observations for {n_agents} agents; the scenario gives "
+            f"{domain.obs_dim} for {domain.n_agents}: pick a scenario with the same agents and observation"
+            + (" switches" if domain.name == "mopbs" else "")
+        )
+    evaluator = PopulationEvaluator(domain, model.q_net)
     vector = model.parameters_to_vector()[None]
     ev = evaluator.evaluate(vector, cfg["episodes"], torch.Generator().manual_seed(cfg["seed"]))
-    stats = _stats(ev.episode_fitness[0], float(ev.tasks[0]), float(ev.agents_alive[0]), scenario)
+    means = {name: float(ev.score(name)[0]) for name in domain.champion_scores}
+    stats = _stats(ev.episode_fitness[0], means, domain.score_names[0], getattr(domain, "scenario", None))
     out = Path(cfg["output"]) if cfg["output"] else path.with_name(f"{path.stem}_eval.png")
     draw_policy(evaluator, vector[0], out, cfg["seed"])
     return {**stats, "picture": str(out)}
@@ -73,25 +81,27 @@ def evaluate_scripted(name: str, cfg: dict[str, Any]) -> dict[str, float]:
     policy = make_policy(name, sim, cfg["seed"])
     final, history = run_policy(sim, policy, cfg["episodes"], seed=cfg["seed"])
     g = sim.global_reward(final).float().cpu()
-    stats = _stats(
-        g, float(final.done_tasks.sum(-1).float().mean()), float(final.alive.sum(-1).float().mean()), scenario
-    )
+    means = {
+        "tasks": float(final.done_tasks.sum(-1).float().mean()),
+        "alive": float(final.alive.sum(-1).float().mean()),
+    }
+    stats = _stats(g, means, "G", scenario)
     out = Path(cfg["output"]) if cfg["output"] else Path(f"scripted_{name}_eval.png")
     save_trajectory(out, scenario, **trajectory_arrays(history))
     return {**stats, "picture": str(out)}
 
 
-def _stats(g: torch.Tensor, tasks: float, alive: float, scenario: Scenario) -> dict[str, float]:
-    """What evaluate prints of the episodes' G (E,), their mean tasks done and agents connected."""
+def _stats(g: torch.Tensor, means: dict[str, float], name: str, scenario: Any = None) -> dict[str, float]:
+    """What evaluate prints of the episodes' fitness ``g`` (E,) (MOP-BS: ``G``) and the other scores'
+    means (MOP-BS: tasks done, agents connected), and MOP-BS's maximum G."""
     return {
         "episodes": len(g),
-        "G_mean": float(g.mean()),
-        "G_std": float(g.std()) if len(g) > 1 else 0.0,
-        "G_min": float(g.min()),
-        "G_max": float(g.max()),
-        "tasks_mean": tasks,
-        "alive_mean": alive,
-        "max_G": float(scenario.max_global_reward),
+        f"{name}_mean": float(g.mean()),
+        f"{name}_std": float(g.std()) if len(g) > 1 else 0.0,
+        f"{name}_min": float(g.min()),
+        f"{name}_max": float(g.max()),
+        **{f"{k}_mean": v for k, v in means.items()},
+        **({"max_G": float(scenario.max_global_reward)} if isinstance(scenario, Scenario) else {}),
     }
 
 

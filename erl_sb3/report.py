@@ -144,16 +144,15 @@ REFERENCE_LABELS = {"random": "random walk", "nearest": "nearest-task chain", "r
 
 
 def references_of(exp_dir: Path, runs: Runs, baseline: str) -> dict[str, float]:
-    """The hand-written references' G on the scenario the baseline's first cell trained on (its
-    ``config.yaml``); none where no cell has one."""
-    from erl_sb3.sim import make_scenario
-    from erl_sb3.sim.scripted import reference_scores
+    """The hand-written references' scores on the domain and scenario the baseline's first cell
+    trained on (its ``config.yaml``; :meth:`Domain.references`); none where no cell has one."""
+    from erl_sb3.runs import make_domain_of
 
     for method in sorted(runs, key=lambda m: m != baseline):
         for seed in sorted(runs[method]):
             path = exp_dir / method / f"seed_{seed}" / "config.yaml"
             if path.exists():
-                return reference_scores(make_scenario(yaml.safe_load(path.read_text())["scenario"]))
+                return make_domain_of(yaml.safe_load(path.read_text())).references()
     return {}
 
 
@@ -610,18 +609,17 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
 
 def _draw_best_policies(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], out: Path) -> None:
     """``trajectory_<method>.png``: one episode of each method's best policy over its seeds."""
-    from erl_sb3.dqn.weights import load_policy
+    from erl_sb3.domains import make_domain, saved_domain
+    from erl_sb3.dqn.weights import load_policy, zip_settings
     from erl_sb3.ea import PopulationEvaluator
     from erl_sb3.runs import draw_policy
-    from erl_sb3.sim import MOPBSSimulator, make_scenario
 
     for method, seeds in curves.items():
         path = best_cell(exp_dir, method, seeds)
         if path is None:
             continue
         model = load_policy(path)
-        sim = MOPBSSimulator(make_scenario(model.mopbs_scenario))
-        evaluator = PopulationEvaluator(sim, model.q_net)
+        evaluator = PopulationEvaluator(make_domain(saved_domain(zip_settings(path))), model.q_net)
         draw_policy(evaluator, model.parameters_to_vector(), out / f"trajectory_{method}.png", 0)
 
 

@@ -20,13 +20,12 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.utils import set_random_seed
 
+from erl_sb3.domains import Domain
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.envs import MOPBSEnv
-from erl_sb3.merl.callbacks import METRICS
+from erl_sb3.merl.callbacks import metrics_columns
 from erl_sb3.rewards import RewardFunction, make_reward
-from erl_sb3.runs import draw_policy, make_model, resolve_device, save_policy
-from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.runs import draw_policy, make_domain_of, make_model, resolve_device, save_policy
 from erl_sb3.utils.io import MetricsCSV
 from erl_sb3.utils.threads import set_threads
 
@@ -37,9 +36,12 @@ RL_ONLY_KEYS = ["steps_per_generation", "learning_starts", "train_freq", "gradie
 class GenerationCallback(BaseCallback):
     """Every ``steps`` env steps: evaluate the greedy policy in the batched simulator, write a row."""
 
-    def __init__(self, steps: int, evaluator: PopulationEvaluator, metrics: MetricsCSV, seed: int) -> None:
+    def __init__(
+        self, steps: int, evaluator: PopulationEvaluator, metrics: MetricsCSV, seed: int, episodes: int = 1
+    ) -> None:
         super().__init__()
         self.steps, self.evaluator, self.metrics, self.seed = steps, evaluator, metrics, seed
+        self.episodes = episodes
         self.best_fitness, self.best_vector = -math.inf, None
         self.t0 = self.t_gen = time.perf_counter()
 
@@ -48,7 +50,7 @@ class GenerationCallback(BaseCallback):
             return True
         gen = self.num_timesteps // self.steps - 1
         vector = self.model.parameters_to_vector()
-        ev = self.evaluator.evaluate(vector[None], 1, torch.Generator().manual_seed(self.seed))
+        ev = self.evaluator.evaluate(vector[None], self.episodes, torch.Generator().manual_seed(self.seed))
         g = float(ev.fitness[0])
         if g > self.best_fitness:
             self.best_fitness, self.best_vector = g, vector
@@ -56,23 +58,25 @@ class GenerationCallback(BaseCallback):
         now = time.perf_counter()
         row = {
             "generation": gen, "best_fitness": self.best_fitness, "mean_fitness": g, "median_fitness": g,
-            "rl_fitness": g, "rl_fate": "", "champion_tasks": float(ev.tasks[0]), "champion_alive": float(ev.agents_alive[0]),
+            "rl_fitness": g, "rl_fate": "", **{f"champion_{n}": float(ev.score(n)[0]) for n in self.evaluator.sim.champion_scores},
             "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.num_timesteps,
             "generation_seconds": now - self.t_gen, "wall_time": now - self.t0,
         }  # fmt: skip
+        if "eval_score" in self.metrics.fields:
+            row["eval_score"] = g
         self.t_gen = now
         self.metrics.write(row, self.logger)
         return True
 
 
-def make_dqn(cfg: dict[str, Any], scenario: Scenario, reward: RewardFunction, device: str) -> MultiHeadDQN:
+def make_dqn(cfg: dict[str, Any], domain: Domain, reward: RewardFunction, device: str) -> MultiHeadDQN:
     """The RL-only baseline's learner: the whole network trained, epsilon-greedy, on a seeded env."""
     r = cfg["rl_only"]
-    env = MOPBSEnv(scenario=scenario, reward=reward)
+    env = domain.make_env(reward)
     env.reset(seed=cfg["seed"])
     env.action_space.seed(cfg["seed"])
     return make_model(
-        cfg, scenario, reward, device, env=env, train_trunk=True, learning_starts=r["learning_starts"],
+        cfg, domain, reward, device, env=env, train_trunk=True, learning_starts=r["learning_starts"],
         train_freq=r["train_freq"], gradient_steps=r["gradient_steps"], exploration_initial_eps=1.0,
         exploration_fraction=r["exploration_fraction"], exploration_final_eps=r["exploration_final_eps"],
     )  # fmt: skip
@@ -83,14 +87,16 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     r = cfg["rl_only"]
     device = resolve_device(cfg["device"])
     set_threads(cfg["threads"])
-    scenario = make_scenario(cfg["scenario"])
+    domain = make_domain_of(cfg, device)
     reward = make_reward(cfg["reward"])
     set_random_seed(cfg["seed"])
-    model = make_dqn(cfg, scenario, reward, device)
+    model = make_dqn(cfg, domain, reward, device)
     model.set_logger(Logger(str(run_dir), [TensorBoardOutputFormat(str(run_dir / "tb"))]))
-    evaluator = PopulationEvaluator(MOPBSSimulator(scenario, device=device), model.q_net)
-    metrics = MetricsCSV(run_dir / "metrics.csv", METRICS, keep_before=0)
-    callback = GenerationCallback(r["steps_per_generation"], evaluator, metrics, cfg["seed"])
+    evaluator = PopulationEvaluator(domain, model.q_net)
+    columns = metrics_columns(domain.champion_scores, cfg["eval_episodes"] > 0)
+    metrics = MetricsCSV(run_dir / "metrics.csv", columns, keep_before=0)
+    episodes = max(1, cfg["eval_episodes"])
+    callback = GenerationCallback(r["steps_per_generation"], evaluator, metrics, cfg["seed"], episodes)
     try:
         model.learn(cfg["generations"] * r["steps_per_generation"], callback=callback,
                     log_interval=None, progress_bar=cfg["progress"])  # fmt: skip
@@ -99,5 +105,7 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     model.vector_to_parameters(callback.best_vector)
     save_policy(model, run_dir / "best_policy.zip")
     draw_policy(evaluator, callback.best_vector, run_dir / "trajectory.png", cfg["seed"])
-    print(f"best G {callback.best_fitness:.2f}; run directory: {run_dir}", file=sys.stderr)
+    print(
+        f"best {domain.score_names[0]} {callback.best_fitness:.2f}; run directory: {run_dir}", file=sys.stderr
+    )
     return run_dir

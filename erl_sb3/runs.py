@@ -10,19 +10,17 @@ from typing import Any
 import torch
 
 from erl_sb3.config import ConfigError, check_keys
+from erl_sb3.domains import Domain, DomainError, make_domain, tag_model
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.dqn.multihead_dqn import SETTING_RULES
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import RewardFunction
-from erl_sb3.sim import Scenario
-from erl_sb3.sim.render import save_trajectory, trajectory_arrays
 from erl_sb3.utils.io import atomic_open
 
 DQN_KEYS = [
     "net_arch", "head_arch", "heading", "learning_rate", "gamma", "batch_size", "gradient_steps", "buffer_size",
     "target_update_interval", "tau", "loss", "max_grad_norm", "train_trunk", "double_q", "replay_ratio", "dueling",
-    "compile",
+    "compile", "decentralized",
 ]  # fmt: skip
 #: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
 #: ``threads`` could change reductions, so it is not one: a run resumes exactly.)
@@ -59,6 +57,7 @@ DQN_RULES: dict[str, tuple[Any, str]] = {
     "max_grad_norm": (_number(0.0, low_open=True), "a number > 0"),
     "train_trunk": (lambda v: isinstance(v, bool), "true or false"),
     "dueling": (lambda v: isinstance(v, bool), "true or false"),
+    "decentralized": (lambda v: isinstance(v, bool), "true or false"),
     **SETTING_RULES,  # loss, double_q, replay_ratio, compile: the model's own rules
 }
 
@@ -86,30 +85,59 @@ def resolve_device(device: str) -> str:
 
 def make_model(
     cfg: dict[str, Any],
-    scenario: Scenario,
+    domain: Domain,
     reward: RewardFunction,
     device: str,
-    env: MOPBSEnv | None = None,
+    env: Any = None,
     **extra: Any,
 ) -> MultiHeadDQN:
-    """The MultiHeadDQN learner for ``cfg['dqn']`` on the scenario's spaces. MERL drives it by
+    """The MultiHeadDQN learner for ``cfg['dqn']`` on the domain's spaces. MERL drives it by
     ``train(gradient_steps, batch_size)`` alone (no exploration, no warm-up); ``extra`` replaces any
     argument (the RL-only baseline sets its exploration, train frequency and ``train_trunk`` there)."""
     d = cfg["dqn"]
     check_dqn(d)
     kwargs = dict(
-        learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
-        gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
-        target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"], loss=d["loss"],
-        train_trunk=d["train_trunk"], double_q=d["double_q"], replay_ratio=d["replay_ratio"], compile=d["compile"], learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
-        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"],
-                       "dueling": d["dueling"]},
-        seed=cfg["seed"], device=device,
-    )  # fmt: skip
-    env = env if env is not None else MOPBSEnv(scenario=scenario, reward=reward)
+        learning_rate=d["learning_rate"],
+        buffer_size=d["buffer_size"],
+        batch_size=d["batch_size"],
+        gradient_steps=d["gradient_steps"],
+        gamma=d["gamma"],
+        tau=d["tau"],
+        target_update_interval=d["target_update_interval"],
+        max_grad_norm=d["max_grad_norm"],
+        loss=d["loss"],
+        train_trunk=d["train_trunk"],
+        double_q=d["double_q"],
+        replay_ratio=d["replay_ratio"],
+        compile=d["compile"],
+        learning_starts=0,
+        exploration_initial_eps=0.0,
+        exploration_final_eps=0.0,
+        policy_kwargs={
+            "net_arch": list(d["net_arch"]),
+            "head_arch": list(d["head_arch"]),
+            "heading": d["heading"],
+            "dueling": d["dueling"],
+            **({"decentralized": True} if d["decentralized"] else {}),
+        },
+        seed=cfg["seed"],
+        device=device,
+    )  # fmt: skip  (decentralized only where set: a joint-observation zip's policy_kwargs stay as they were)
+    env = env if env is not None else domain.make_env(reward)
     model = MultiHeadDQN("MlpPolicy", env, **{**kwargs, **extra})
-    model.mopbs_scenario = scenario.to_dict()  # saved in every zip, so a policy knows its scenario
+    tag_model(model, domain)  # saved in every zip, so a policy knows its domain
     return model
+
+
+def make_domain_of(cfg: dict[str, Any], device: str = "cpu") -> Domain:
+    """The domain a composed config names: ``domain`` with its ``scenario``; a bad one is a
+    ConfigError naming it."""
+    try:
+        return make_domain(
+            {"domain": cfg.get("domain") or "mopbs", "scenario": cfg["scenario"]}, device=device
+        )
+    except (DomainError, TypeError) as e:
+        raise ConfigError(f"domain={cfg.get('domain')}: {e}") from None
 
 
 def save_policy(model: MultiHeadDQN, path: Path) -> None:
@@ -119,7 +147,7 @@ def save_policy(model: MultiHeadDQN, path: Path) -> None:
 
 
 def draw_policy(evaluator: PopulationEvaluator, vector: torch.Tensor, path: Path, seed: int) -> float:
-    """Trajectory PNG of one greedy episode of ``vector``; returns its G."""
+    """Trajectory PNG of one greedy episode of ``vector`` (the domain's picture); returns its fitness."""
     ev = evaluator.evaluate(vector[None], 1, torch.Generator().manual_seed(seed), keep_history=True)
-    save_trajectory(path, evaluator.sim.scenario, **trajectory_arrays(ev.history))
+    evaluator.sim.save_picture(path, ev.history)
     return float(ev.fitness[0])

@@ -49,16 +49,17 @@ from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import make_learner
+from erl_sb3.merl.merl import check_domain_use
 from erl_sb3.merl.variation import check_archive_use, make_variation
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.runs import (
     RESUME_KEYS,
     check_dqn,
+    make_domain_of,
     make_model,
     resolve_device,
 )
-from erl_sb3.sim import make_scenario
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.errors import ReportedError
 from erl_sb3.utils.io import STOPS, atomic_write_bytes, budget_spent, run_lock
@@ -116,11 +117,18 @@ def build(cfg: dict[str, Any]) -> MERL:
     device = resolve_device(cfg["device"])
     ea = EAConfig(**_checked("ea", cfg["ea"], EAConfig))
     config = MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
-    scenario = make_scenario(cfg["scenario"])
+    domain = make_domain_of(cfg, device)
     reward = make_reward(cfg["reward"])
     set_random_seed(cfg["seed"])
-    model = make_model(cfg, scenario, reward, device)
-    return MERL(model, ea=ea, config=config, seed=cfg["seed"], threads=cfg["threads"])
+    model = make_model(cfg, domain, reward, device)
+    return MERL(
+        model,
+        ea=ea,
+        config=config,
+        seed=cfg["seed"],
+        threads=cfg["threads"],
+        eval_episodes=cfg["eval_episodes"],
+    )
 
 
 def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
@@ -315,14 +323,30 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["algorithm"] == "dqn" and cfg.get("resume"):
         raise ConfigError("an RL-only (algorithm=dqn) run cannot resume: rerun it")
     check_keys("rl_only", cfg["rl_only"], RL_ONLY_KEYS)
-    make_scenario(cfg["scenario"])
-    make_reward(cfg["reward"])
+    domain = make_domain_of(cfg)
+    reward = make_reward(cfg["reward"])
+    try:
+        check_domain_use(domain, EAConfig(**cfg["ea"]), merl, reward)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    if cfg["dqn"]["heading"] and domain.n_actions != 8:
+        raise ConfigError(f"dqn.heading=true needs MOP-BS's 8 compass moves; the {domain.name} domain has "
+                          f"{domain.n_actions} actions (set dqn.heading=false)")  # fmt: skip
+    if cfg["dqn"]["decentralized"] and domain.obs_size is None:
+        raise ConfigError(f"dqn.decentralized=true needs each agent's own observation; the {domain.name} domain "
+                          "gives one joint observation (set dqn.decentralized=false)")  # fmt: skip
     resolve_device(cfg["device"])
     if cfg["checkpoint"] not in CHECKPOINT_POLICIES:
         choices = "; ".join(f"{k}: {v}" for k, v in CHECKPOINT_POLICIES.items())
         raise ConfigError(f"checkpoint={cfg['checkpoint']!r} is invalid: choose {choices}")
     resolve_threads(cfg["threads"])
-    for key, low in (("generations", 1), ("checkpoint_every", 1), ("seed", 0), ("log_interval", 0)):
+    for key, low in (
+        ("generations", 1),
+        ("checkpoint_every", 1),
+        ("seed", 0),
+        ("log_interval", 0),
+        ("eval_episodes", 0),
+    ):
         check_integer(key, cfg[key], low)
     for key, what in zip(STOPS, ("a number of seconds > 0", "a G > 0"), strict=True):
         value = cfg[key]

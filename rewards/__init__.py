@@ -3,6 +3,7 @@
 from erl_sb3.rewards.base import FunctionReward, Param, RewardError, RewardFunction
 from erl_sb3.rewards.builtin import (
     DifferenceReward,
+    EnvReward,
     EventsReward,
     GlobalReward,
     L1Reward,
@@ -21,6 +22,7 @@ from erl_sb3.rewards.registry import (
 __all__ = [
     "GROUP",
     "DifferenceReward",
+    "EnvReward",
     "EventsReward",
     "FunctionReward",
     "GlobalReward",

@@ -13,7 +13,7 @@ from erl_sb3.utils.config_files import check_keys
 from erl_sb3.utils.errors import ReportedError
 
 if TYPE_CHECKING:
-    from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
+    from erl_sb3.domains.base import Domain
 
 
 class RewardError(ReportedError, RuntimeError):
@@ -71,6 +71,12 @@ class RewardFunction:
     #: were already dead before the step get 0. Otherwise every agent dead after the step gets 0.
     pays_on_death: ClassVar[bool] = False
     check_calls: ClassVar[int] = 3
+    #: The domains whose states ``compute`` reads (``("mopbs",)`` for the built-in dense rewards);
+    #: None: any domain. MERL refuses a reward on a domain it does not name.
+    domains: ClassVar[tuple[str, ...] | None] = None
+    #: True for a reward that passes on the simulator's own rewards (``env``): only a domain that
+    #: gives them (``Domain.has_env_rewards``) takes it.
+    uses_env_rewards: ClassVar[bool] = False
 
     def __init__(self, debug: bool = False, **kwargs: Any) -> None:
         check_keys(f"reward {self.plugin_name!r}", kwargs, self.params)
@@ -86,15 +92,11 @@ class RewardFunction:
     def plugin_name(self) -> str:
         return self.name or type(self).__name__
 
-    def compute(
-        self, sim: MOPBSSimulator, prev: MOPBSState, actions: torch.Tensor, state: MOPBSState
-    ) -> torch.Tensor:
+    def compute(self, sim: Domain, prev: Any, actions: torch.Tensor, state: Any) -> torch.Tensor:
         """Per-agent rewards (B, N) for the transition ``prev --actions--> state``."""
         raise NotImplementedError
 
-    def __call__(
-        self, sim: MOPBSSimulator, prev: MOPBSState, actions: torch.Tensor, state: MOPBSState
-    ) -> torch.Tensor:
+    def __call__(self, sim: Domain, prev: Any, actions: torch.Tensor, state: Any) -> torch.Tensor:
         try:
             out = self.compute(sim, prev, actions, state)
         except RewardError:
@@ -104,16 +106,15 @@ class RewardFunction:
                 f"reward {self.plugin_name!r} at step {state.t} raised {type(e).__name__}: {e}"
             ) from e
         # The shape is checked on every call (cheap): a (B, 1) output would broadcast to every agent.
-        wrong_shape = not isinstance(out, torch.Tensor) or out.shape != state.alive.shape
+        alive = sim.alive(state)
+        wrong_shape = not isinstance(out, torch.Tensor) or out.shape != alive.shape
         if self.debug or self._calls < self.check_calls or wrong_shape:
-            self.check(out, tuple(state.alive.shape), f"at step {state.t}")
+            self.check(out, tuple(alive.shape), f"at step {state.t}")
         self._calls += 1
-        paid = prev.alive if self.pays_on_death else state.alive
+        paid = sim.alive(prev) if self.pays_on_death else alive
         return torch.where(paid, out, torch.zeros((), dtype=out.dtype, device=out.device))
 
-    def team_reward(
-        self, sim: MOPBSSimulator, prev: MOPBSState, state: MOPBSState, agent_rewards: torch.Tensor
-    ) -> torch.Tensor:
+    def team_reward(self, sim: Domain, prev: Any, state: Any, agent_rewards: torch.Tensor) -> torch.Tensor:
         """The env's scalar reward (B,) for a step: by default the sum of the per-agent rewards.
 
         A team reward whose sum over agents double counts (the global reward) overrides this.

@@ -26,6 +26,7 @@ class L1Reward(RewardFunction):
     """
 
     name = "l1"
+    domains = ("mopbs",)
     params = {
         "dist_opt": Param(15000.0, low=0.0, tune=(2000.0, 20000.0), doc="preferred spacing"),
         "scale": Param(3000.0, low=1e-6, tune=(500.0, 10000.0), log=True, doc="width of the Gaussian"),
@@ -41,6 +42,7 @@ class L2Reward(RewardFunction):
     task; 0 once every task is complete."""
 
     name = "l2"
+    domains = ("mopbs",)
     params = {
         "distance_scalar": Param(10000.0, low=1e-6, tune=(1000.0, 50000.0), log=True, doc="decay length"),
     }
@@ -56,6 +58,7 @@ class MixReward(RewardFunction):
     towards tasks rather than agents running out alone."""
 
     name = "mix"
+    domains = ("mopbs",)
     params = {
         "l1_weight": Param(1.0, low=0.0, tune=(0.0, 2.0)),
         "l2_weight": Param(1.0, low=0.0, tune=(0.0, 2.0)),
@@ -85,6 +88,7 @@ class EventsReward(RewardFunction):
     """
 
     name = "events"
+    domains = ("mopbs",)
     pays_on_death = True
     params = {
         "task_reward": Param(1.0, low=0.0, tune=(0.1, 10.0), log=True, doc="per task completed"),
@@ -112,6 +116,7 @@ class GlobalReward(RewardFunction):
     """
 
     name = "global"
+    domains = ("mopbs",)
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
         return self._on_last_step(sim, state).unsqueeze(-1).expand_as(state.pos[..., 0]).contiguous()
@@ -137,6 +142,7 @@ class DifferenceReward(RewardFunction):
     """
 
     name = "difference"
+    domains = ("mopbs",)
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
         b, n = state.alive.shape
@@ -161,6 +167,7 @@ class TeamEventsReward(RewardFunction):
     """
 
     name = "team_events"
+    domains = ("mopbs",)
     pays_on_death = True
 
     def compute(self, sim, prev, actions, state):  # noqa: D102
@@ -178,3 +185,15 @@ def _per_agent(state, n: int):  # noqa: ANN001, ANN202 (an MOPBSState)
     return state._replace(
         **{k: getattr(state, k).repeat_interleave(n, 0) for k in ("pos", "alive", "done_tasks", "tasks")}
     )
+
+
+class EnvReward(RewardFunction):
+    """The simulator's own per-agent rewards (VMAS's, say): what the domain gave for the step
+    (:meth:`~erl_sb3.domains.base.Domain.env_rewards`), for a domain that gives them."""
+
+    name = "env"
+    uses_env_rewards = True
+    pays_on_death = True  # the step that ends an episode (navigation: every agent on its goal) pays
+
+    def compute(self, sim, prev, actions, state):  # noqa: D102 - see RewardFunction.compute
+        return sim.env_rewards(state)

@@ -271,8 +271,8 @@ def test_the_readme_dqn_example_is_the_rl_only_baseline(doc_blocks):
     from erl_sb3.rewards import make_reward
 
     from erl_sb3.config import compose
+    from erl_sb3.domains import make_domain
     from erl_sb3.rl_only import make_dqn
-    from erl_sb3.sim import make_scenario
 
     (example,) = doc_blocks("docs/guide/multihead_dqn.md")
     namespace = {}
@@ -281,7 +281,7 @@ def test_the_readme_dqn_example_is_the_rl_only_baseline(doc_blocks):
     cfg = compose(
         ["algorithm=dqn", "reward=l2", "scenario=paper", "dqn.net_arch=[64,64]", "dqn.heading=false"]
     )
-    theirs = make_dqn(cfg, make_scenario("paper"), make_reward("l2"), "cpu")
+    theirs = make_dqn(cfg, make_domain("paper"), make_reward("l2"), "cpu")
     keys = ["learning_rate", "gamma", "batch_size", "buffer_size", "learning_starts", "train_freq",
             "gradient_steps", "target_update_interval", "max_grad_norm", "exploration_fraction",
             "exploration_final_eps", "exploration_initial_eps", "train_trunk", "loss", "tau"]  # fmt: skip

@@ -93,6 +93,7 @@ def test_report_statistics_equal_direct_computations(tmp_path):
         assert [r["method"] for r in csv.DictReader(f)] == ["ea_only", "merl_l1"]
 
 
+@pytest.mark.slow
 def test_experiment_end_to_end_skips_finished_and_resumes_stopped(tmp_path):
     results = run_experiment(tiny_experiment(tmp_path))
     assert sorted(results) == [
@@ -181,6 +182,7 @@ def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test
     assert "heldout" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow
 def test_heldout_evaluation_of_methods_with_different_networks(tmp_path):
     methods = ("methods={small: {reward: none, scenario: random}, "
                "linear: {reward: none, scenario: random, dqn.net_arch: [], dqn.heading: true}}")  # fmt: skip
@@ -221,6 +223,7 @@ def test_seeds_as_a_count_or_a_list_on_the_command_line():
     assert [c.seed for c in make_cells(load_experiment(["experiment=paper", "seeds=[7]"]))] == [7] * 7
 
 
+@pytest.mark.slow
 def test_ray_executor_on_a_two_node_cluster(tmp_path, ray_cluster):
     results = run_experiment(tiny_experiment(tmp_path, "executor=ray"))
     assert sorted(s for *_, s in results) == ["ran"] * 4
@@ -267,6 +270,7 @@ CELLS = ["ea_only/seed_0", "ea_only/seed_1", "merl_l1/seed_0", "merl_l1/seed_1"]
 
 
 @pytest.mark.parametrize(("how", "status"), [("ctrl-c", 130), ("sigterm", 143)])
+@pytest.mark.slow
 def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(tmp_path, how, status):
     root = tmp_path / "paper"
     driver = _driver(tmp_path)
@@ -311,6 +315,7 @@ def test_a_cell_the_driver_stops_is_stopped_with_or_without_a_checkpoint_and_oth
     )
 
 
+@pytest.mark.slow
 def test_cells_die_with_a_killed_driver(tmp_path):
     root = tmp_path / "paper"
     driver = _driver(tmp_path)
@@ -361,6 +366,7 @@ def test_a_second_driver_of_one_experiment_is_refused(tmp_path):
     assert child.returncode != 0 and "is being written by another process" in child.stderr
 
 
+@pytest.mark.slow
 def test_a_rerun_with_changed_settings_is_refused_unless_retrain(tmp_path, capsys):
     run_experiment(tiny_experiment(tmp_path, "seeds=1"))
     changed = "methods={ea_only: {reward: none, ea.mutation_strength: 0.3}, merl_l1: {reward: l1}}"

@@ -97,3 +97,33 @@ def test_the_ea_never_imports_merl_and_utils_are_leaves():
     utils = {m: deps for m, deps in graph.items() if m.startswith("erl_sb3.utils")}
     assert "erl_sb3.utils.cli" in utils
     assert {m: deps - set(utils) for m, deps in utils.items() if deps - set(utils)} == {}
+
+
+#: The domains' own modules: the core reaches a domain only through the protocol and the registry.
+DOMAIN_MODULES = ("erl_sb3.sim", "erl_sb3.envs", "erl_sb3.domains.vmas")
+
+
+def test_the_core_imports_no_domain():
+    graph = import_graph()
+    core = {
+        m: deps for m, deps in graph.items() if m.startswith(("erl_sb3.ea", "erl_sb3.dqn", "erl_sb3.merl"))
+    }
+    assert "erl_sb3.merl.merl" in core and "erl_sb3.domains.base" in graph
+    imported = {m: sorted(d for d in deps if d.startswith(DOMAIN_MODULES)) for m, deps in core.items()}
+    assert {m: d for m, d in imported.items() if d} == {}
+    assert "erl_sb3.domains.base" in graph["erl_sb3.ea.evaluation"]  # the protocol is what it reads
+
+
+def test_the_moved_modules_still_import_and_say_where_they_went():
+    import importlib
+
+    import pytest
+
+    from erl_sb3.sim import homing, state_archive
+    from erl_sb3.utils import imports
+
+    imports._warned.clear()
+    with pytest.warns(DeprecationWarning, match="erl_sb3.dqn.homing.homing_vector moved to erl_sb3.sim.homing"):
+        assert importlib.import_module("erl_sb3.dqn.homing").homing_vector is homing.homing_vector
+    with pytest.warns(DeprecationWarning, match="StateArchive moved to erl_sb3.sim.state_archive"):
+        assert importlib.import_module("erl_sb3.ea.archive").StateArchive is state_archive.StateArchive

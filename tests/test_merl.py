@@ -492,7 +492,7 @@ def test_restarts_from_an_archive_of_states_start_from_its_states_at_their_own_t
         return draw(n, generator)
 
     def spy(pop, *args, start=None, **kwargs):
-        if start is not None:
+        if start is not None and isinstance(start.t, torch.Tensor):  # not the generation's new episodes
             starts.append(start)
         return evaluate(pop, *args, start=start, **kwargs)
 

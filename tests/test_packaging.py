@@ -38,6 +38,7 @@ def test_wheel_ships_configs_tuning_and_reward_entry_points(wheel):
     assert "erl_sb3/py.typed" in names and any(n.endswith("licenses/LICENSE") for n in names)
 
 
+@pytest.mark.slow
 def test_the_installed_wheel_runs_its_console_script_outside_the_repository(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     venv.create(env_dir, system_site_packages=True, with_pip=False)  # the dependencies from this Python

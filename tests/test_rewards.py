@@ -181,7 +181,7 @@ def test_make_reward_accepts_names_mappings_classes_instances_and_paths():
 def test_unknown_name_lists_the_available_ones():
     with pytest.raises(
         RewardPluginError,
-        match=r"unknown reward 'l3'.*\['difference', 'events', 'global', 'l1', 'l2', 'mix', 'none'",
+        match=r"unknown reward 'l3'.*\['difference', 'env', 'events', 'global', 'l1', 'l2', 'mix', 'none'",
     ):
         make_reward("l3")
 

@@ -336,6 +336,7 @@ def test_a_second_writer_of_one_run_directory_is_refused(tmp_path, capsys):
         pass
 
 
+@pytest.mark.slow
 def test_sigkill_at_random_moments_then_resume_ends_as_an_uninterrupted_run(tmp_path):
     """Fault injection: SIGKILL a run at random moments (checkpointing every generation, so some kills
     land mid-checkpoint), resume each time, and end with the uninterrupted run's metrics."""
@@ -402,6 +403,7 @@ def test_checkpoint_policy_light_and_delete(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("reward", ["none", "l2"])
+@pytest.mark.slow
 def test_a_run_sharded_over_ray_actors_matches_the_local_run(tmp_path, ray_cluster, reward):
     """ea.evaluator=ray on a two-node cluster: the same metrics, generation for generation, for
     EA-only and for MERL (whose transitions come back in the local evaluator's order)."""

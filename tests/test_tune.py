@@ -153,6 +153,7 @@ def two_workers_reach_exactly_the_cap(tmp_path, storage_arg, storage):
     assert all("run_dirs" in t.user_attrs for t in complete)  # none lost
 
 
+@pytest.mark.slow
 def test_two_workers_on_one_journal_file(tmp_path):
     from optuna.storages.journal import JournalFileBackend, JournalStorage
 
@@ -161,10 +162,12 @@ def test_two_workers_on_one_journal_file(tmp_path):
     two_workers_reach_exactly_the_cap(tmp_path, "journal", storage)
 
 
+@pytest.mark.slow
 def test_two_workers_on_the_default_sqlite_file(tmp_path):
     two_workers_reach_exactly_the_cap(tmp_path, "null", f"sqlite:///{tmp_path / 'w' / 'study.db'}")
 
 
+@pytest.mark.slow
 def test_two_workers_on_postgresql(tmp_path, postgres_url):
     import psycopg
 

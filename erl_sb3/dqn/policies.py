@@ -11,7 +11,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_
 from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
 from torch import nn
 
-from erl_sb3.sim.core import action_directions
+from erl_sb3.utils.compass import action_directions
 
 
 def _check_action_space(action_space: spaces.Space) -> tuple[int, int]:
@@ -71,6 +71,10 @@ class MultiHeadQNetwork(QNetwork):
     With ``dueling=True`` each head has one more output, a state value V(s): plain heads become
     :class:`Dueling` (V + A - mean A), heading heads V + u_a . h. Greedy actions do not depend on
     V, so for the EA it is a neutral extra output; for TD it is where the state's value goes.
+
+    With ``decentralized=True`` the observation is the agents' own observations side by side
+    (a domain's ``obs_size`` each, as VMAS gives them): the trunk runs on each agent's alone, with
+    one set of weights, and head i reads agent i's latent only, as MAPPO's and QMIX's actors do.
     """
 
     action_space: spaces.MultiDiscrete
@@ -85,6 +89,7 @@ class MultiHeadQNetwork(QNetwork):
         head_arch: list[int] | None = None,
         heading: bool = False,
         dueling: bool = False,
+        decentralized: bool = False,
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_images: bool = True,
     ) -> None:
@@ -101,16 +106,23 @@ class MultiHeadQNetwork(QNetwork):
         self.head_arch = head_arch or []
         self.heading = heading
         self.dueling = dueling
-        for name, flag in (("heading", heading), ("dueling", dueling)):
+        self.decentralized = decentralized
+        for name, flag in (("heading", heading), ("dueling", dueling), ("decentralized", decentralized)):
             if not isinstance(flag, bool):
                 raise TypeError(f"{name}={flag!r} is invalid: expected true or false")
         if heading and self.n_actions != 8:
             raise ValueError(f"heading=True needs the 8 MOP-BS move actions, got {self.n_actions} actions")
         self.activation_fn = activation_fn
         self.features_dim = features_dim
+        if decentralized and features_dim % self.n_agents:
+            raise ValueError(
+                f"decentralized=True needs the {self.n_agents} agents' observations side by side, got "
+                f"{features_dim} features"
+            )
+        width = features_dim // self.n_agents if decentralized else features_dim  # what the trunk reads
         # Every trunk layer, the last included, is followed by its activation.
-        self.trunk = nn.Sequential(*create_mlp(features_dim, -1, self.net_arch, activation_fn))
-        latent = self.net_arch[-1] if self.net_arch else features_dim
+        self.trunk = nn.Sequential(*create_mlp(width, -1, self.net_arch, activation_fn))
+        latent = self.net_arch[-1] if self.net_arch else width
         self.heads = nn.ModuleList(self._make_head(latent) for _ in range(self.n_agents))
 
     def _make_head(self, latent: int) -> nn.Sequential:
@@ -119,11 +131,16 @@ class MultiHeadQNetwork(QNetwork):
         return nn.Sequential(*create_mlp(latent, out, self.head_arch, self.activation_fn), *last)
 
     def latent(self, obs: th.Tensor) -> th.Tensor:
-        """The trunk's output (batch, latent)."""
-        return self.trunk(self.extract_features(obs, self.features_extractor))
+        """The trunk's output (batch, latent), or (batch, n_agents, latent) decentralized."""
+        features = self.extract_features(obs, self.features_extractor)
+        if self.decentralized:
+            features = features.view(*features.shape[:-1], self.n_agents, -1)
+        return self.trunk(features)
 
     def head_values(self, latent: th.Tensor) -> th.Tensor:
         """(batch, n_agents, n_actions) from the trunk's output."""
+        if self.decentralized:
+            return th.stack([head(latent[..., i, :]) for i, head in enumerate(self.heads)], dim=-2)
         return th.stack([head(latent) for head in self.heads], dim=-2)
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
@@ -134,7 +151,12 @@ class MultiHeadQNetwork(QNetwork):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(head_arch=self.head_arch, heading=self.heading, dueling=self.dueling)
+        data.update(
+            head_arch=self.head_arch,
+            heading=self.heading,
+            dueling=self.dueling,
+            decentralized=self.decentralized,
+        )
         return data
 
 
@@ -151,20 +173,23 @@ class MultiHeadDQNPolicy(DQNPolicy):
         head_arch: list[int] | None = None,
         heading: bool = False,
         dueling: bool = False,
+        decentralized: bool = False,
         train_trunk: bool = False,
         **kwargs: Any,
     ) -> None:
         self.head_arch = head_arch
         self.heading = heading
         self.dueling = dueling
+        self.decentralized = decentralized
         self.train_trunk = train_trunk
         super().__init__(*args, **kwargs)
 
     def make_q_net(self) -> MultiHeadQNetwork:
         net_args = self._update_features_extractor(self.net_args, features_extractor=None)
         return MultiHeadQNetwork(
-            head_arch=self.head_arch, heading=self.heading, dueling=self.dueling, **net_args
-        ).to(self.device)
+            head_arch=self.head_arch, heading=self.heading, dueling=self.dueling,
+            decentralized=self.decentralized, **net_args,
+        ).to(self.device)  # fmt: skip
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
@@ -176,8 +201,9 @@ class MultiHeadDQNPolicy(DQNPolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
-            head_arch=self.head_arch, heading=self.heading, dueling=self.dueling, train_trunk=self.train_trunk
-        )
+            head_arch=self.head_arch, heading=self.heading, dueling=self.dueling,
+            decentralized=self.decentralized, train_trunk=self.train_trunk,
+        )  # fmt: skip
         return data
 
 

@@ -135,10 +135,21 @@ class StackedQ:
         dueling and heading heads' state value is left out, for what does not see it (greedy
         actions, a loss on differences between actions) and need not pay for it."""
         trunk, heads = layers
-        latent = self._apply(trunk, obs)
         k, b = obs.shape[:2]
+        n = len(self.net.heads)
+        if getattr(self.net, "decentralized", False):  # each agent's own observation, one trunk
+            latent = self._apply(trunk, obs.reshape(k, b * n, -1)).view(k, b, n, -1)
+            if self.fused_heads:  # head i on agent i's latent: one product per (network, agent)
+                (w, bias), *rest = heads[0]
+                w = w.view(k, w.shape[1], n, -1)
+                out = torch.einsum("kbnl,klno->kbno", latent, w) + bias.view(k, 1, n, -1)
+                return self._apply(rest, out, up_to_a_constant)
+            return torch.stack(
+                [self._apply(h, latent[:, :, i], up_to_a_constant) for i, h in enumerate(heads)], dim=2
+            )
+        latent = self._apply(trunk, obs)
         if self.fused_heads:
             fused, *rest = heads[0]
-            fused_out = self._apply([fused], latent).view(k, b, len(self.net.heads), -1)
+            fused_out = self._apply([fused], latent).view(k, b, n, -1)
             return self._apply(rest, fused_out, up_to_a_constant)
         return torch.stack([self._apply(h, latent, up_to_a_constant) for h in heads], dim=2)

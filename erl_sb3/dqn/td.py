@@ -146,8 +146,11 @@ class StackedTD:
         self.any_mc = bool(monte_carlo.any())
         # Where only fused linear heads train, the step is written out (_linear_step), no autograd.
         heads = self.stacked.spec[1][0] if self.stacked.head_map is not None else None
-        self.linear = (
-            not autograd and heads is not None and self.leaf.shape[1] == sum(t.numel() for t in heads)
+        self.linear = (  # decentralized heads read one latent each: the written-out step reads one for all
+            not autograd
+            and heads is not None
+            and self.leaf.shape[1] == sum(t.numel() for t in heads)
+            and not model.q_net.decentralized
         )
         if self.linear:
             # Views of the leaf and the targets, which follow their in-place updates.

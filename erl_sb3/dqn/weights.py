@@ -22,6 +22,7 @@ import torch
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.utils import get_device
 
+from erl_sb3.domains import make_domain, saved_domain
 from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
 from erl_sb3.utils.errors import ReportedError
 
@@ -47,8 +48,8 @@ def load_policy(
     source: str | Path | bytes | BinaryIO, env: Any = None, device: str | torch.device = "auto"
 ) -> MultiHeadDQN:
     """The MultiHeadDQN that ``source`` (a path, the zip's bytes or a file object) holds, read as
-    data. ``env`` gives the spaces (and is the model's env); None builds a :class:`MOPBSEnv` of the
-    scenario saved in the zip (``mopbs_scenario``). A zip whose network does not fit the env, or
+    data. ``env`` gives the spaces (and is the model's env); None builds the env of the domain
+    saved in the zip (``domain_spec``, or MOP-BS's ``mopbs_scenario``). A zip whose network does not fit the env, or
     whose ``policy_kwargs`` were pickled (an activation class, say), is an :class:`UnsafeFileError`."""
     settings = zip_settings(source)
     if not isinstance(settings.get("policy_kwargs"), dict):
@@ -57,13 +58,15 @@ def load_policy(
             "if you trust the file, load it with MultiHeadDQN.load"
         )
     if env is None:
-        from erl_sb3.envs import MOPBSEnv
-
-        if "mopbs_scenario" not in settings:
+        spec = saved_domain(settings)
+        if spec is None:
+            raise UnsafeFileError(f"{_name(source)} names no domain: pass env= (an env of its domain)")
+        try:
+            env = make_domain(spec).make_env()
+        except Exception as e:  # a spec is data too
             raise UnsafeFileError(
-                f"{_name(source)} names no scenario: pass env= (a MOPBSEnv of its scenario)"
-            )
-        env = MOPBSEnv(scenario=settings["mopbs_scenario"])
+                f"{_name(source)}: its domain {spec} cannot be built ({type(e).__name__}: {e})"
+            ) from e
     device = get_device(device)
     try:
         _, params, variables = load_from_zip_file(_file(source), device=device, load_data=False)
@@ -72,7 +75,7 @@ def load_policy(
             f"{_name(source)}: its weights cannot be read as data ({why_refused(e)})"
         ) from None
     model = MultiHeadDQN("MlpPolicy", env, device=device, _init_setup_model=False)
-    known = set(vars(model)) | {"mopbs_scenario"}
+    known = set(vars(model)) | {"mopbs_scenario", "domain_spec"}
     # As SB3's load: the saved attributes, less those that name the env or were pickled.
     model.__dict__.update({k: v for k, v in settings.items() if k in known and k not in _FROM_ENV})
     try:  # a file's settings and weights are data: any value can be wrong, and that is the file's fault

@@ -4,7 +4,8 @@ evaluation only parameter vectors go out and scores (and collected transitions) 
 population goes out in chunks of about :data:`CHUNK_EPISODES` episodes, handed to the actors as they
 free up (``ray.util.ActorPool``), so that an actor slowed by a shared core takes fewer.
 
-The episodes' tasks are drawn here from the run's generator and sent with the shards, and greedy
+The episodes are drawn here from the run's generator (:meth:`Domain.draw`) and sent with the
+shards, and greedy
 rollouts of a row do not depend on the other rows, so the scores equal the local evaluator's,
 seed for seed. A rollout with random actions (``epsilon > 0``) draws from the run's generator step
 by step for the whole batch, and a kept history is one batch's: both run locally, unchanged.
@@ -19,10 +20,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from erl_sb3.domains import Domain, make_domain
 from erl_sb3.ea.evaluation import Evaluation, PopulationEvaluator, Transitions
 from erl_sb3.rewards.base import RewardFunction
-from erl_sb3.sim.core import MOPBSSimulator, MOPBSState
-from erl_sb3.sim.scenario import make_scenario
 from erl_sb3.utils.memory import retain_freed_memory
 from erl_sb3.utils.ray_cluster import connect
 
@@ -34,12 +34,12 @@ CHUNK_EPISODES = 5000
 class Shard:
     """A Ray actor's side: its own simulator and evaluator; one CPU thread."""
 
-    def __init__(self, scenario: dict[str, Any], q_net: nn.Module, reward: RewardFunction | None) -> None:
+    def __init__(self, domain: dict[str, Any], q_net: nn.Module, reward: RewardFunction | None) -> None:
         torch.set_num_threads(1)
         retain_freed_memory()
-        self.evaluator = PopulationEvaluator(MOPBSSimulator(make_scenario(scenario)), q_net, reward)
+        self.evaluator = PopulationEvaluator(make_domain(domain), q_net, reward)
 
-    def evaluate(self, pop: np.ndarray, episodes: int, tasks: torch.Tensor, collect: bool) -> dict[str, Any]:
+    def evaluate(self, pop: np.ndarray, episodes: int, start: Any, collect: bool) -> dict[str, Any]:
         """The evaluation of these rows (NumPy: Ray hands arrays over without pickling them), with
         where each transition came from (step, row)."""
         ev = self.evaluator.evaluate(
@@ -48,7 +48,7 @@ class Shard:
             torch.Generator(),
             collect=collect,
             keep_history=collect,
-            tasks=tasks,
+            start=start,
         )
         out = ev._replace(history=None)._asdict()
         if collect:
@@ -61,13 +61,17 @@ class RayEvaluator(PopulationEvaluator):
     population on Ray (connected by :func:`erl_sb3.utils.ray_cluster.connect`)."""
 
     def __init__(
-        self, sim: MOPBSSimulator, q_net: nn.Module, reward: RewardFunction | None = None, actors: int = 2
+        self, sim: Domain, q_net: nn.Module, reward: RewardFunction | None = None, actors: int = 2
     ) -> None:
         super().__init__(sim, q_net, reward)
+        if not sim.compilable:  # its states are values, so that a shard starts the episodes sent
+            raise sim.unsupported(
+                "ea.evaluator=ray", "its simulator keeps its own state; use ea.evaluator=local"
+            )
         ray = connect("ea.evaluator=ray")
         remote = ray.remote(num_cpus=1)(Shard)
         net = copy.deepcopy(q_net).cpu()
-        self.shards = [remote.remote(sim.scenario.to_dict(), net, reward) for _ in range(actors)]
+        self.shards = [remote.remote(sim.spec(), net, reward) for _ in range(actors)]
         self._ray = ray
 
     def close(self) -> None:
@@ -84,18 +88,18 @@ class RayEvaluator(PopulationEvaluator):
         epsilon: float | torch.Tensor = 0.0,
         collect: bool = False,
         keep_history: bool = False,
-        tasks: torch.Tensor | None = None,
-        start: MOPBSState | None = None,
+        start: Any = None,
     ) -> Evaluation:
         explores = bool((torch.as_tensor(epsilon) > 0).any())
-        if explores or keep_history or start is not None or len(pop) < len(self.shards):
-            return super().evaluate(pop, episodes, generator, epsilon, collect, keep_history, tasks, start)
+        per_row = start is not None and isinstance(start.t, torch.Tensor)
+        if explores or keep_history or per_row or len(pop) < len(self.shards):
+            return super().evaluate(pop, episodes, generator, epsilon, collect, keep_history, start)
         self._check_collect(collect)
-        tasks = self.draw_tasks(episodes, generator) if tasks is None else tasks
+        start = self.draw(episodes, generator) if start is None else start
         actors = len(self.shards)
         chunks = actors * -(-len(pop) * episodes // (actors * CHUNK_EPISODES))  # a multiple of actors
         rows = np.array_split(pop.detach().cpu().numpy(), min(chunks, len(pop)))
-        sent = self._ray.put(tasks.cpu())
+        sent = self._ray.put(type(start)(*(x.cpu() if isinstance(x, torch.Tensor) else x for x in start)))
         pool = self._ray.util.ActorPool(self.shards)
         parts = list(pool.map(lambda shard, r: shard.evaluate.remote(r, episodes, sent, collect), rows))
         return _joined(parts, [len(r) * episodes for r in rows])
@@ -104,13 +108,10 @@ class RayEvaluator(PopulationEvaluator):
 def _joined(parts: list[dict[str, Any]], batch_rows: list[int]) -> Evaluation:
     """One Evaluation from the shards', rows in order; transitions in the local evaluator's order
     (step-major, then batch row)."""
-    cat = {
-        key: torch.cat([p[key] for p in parts])
-        for key in ("fitness", "episode_fitness", "tasks", "agents_alive", "reach")
-    }
+    cat = {key: torch.cat([p[key] for p in parts]) for key in ("scores", "episode_scores")}
     finals = [p["final"] for p in parts]
-    final = MOPBSState(*(torch.cat([getattr(f, k) for f in finals]) for k in ("pos", "alive", "done_tasks", "tasks")),
-                       max(int(f.t) for f in finals))  # fmt: skip
+    final = type(finals[0])(*(torch.cat(fields) for fields in zip(*(f[:-1] for f in finals), strict=True)),
+                            max(int(f.t) for f in finals))  # fmt: skip
     transitions = None
     if parts[0]["transitions"] is not None:
         offsets = torch.tensor([0, *batch_rows]).cumsum(0)[:-1].tolist()
@@ -124,13 +125,13 @@ def _joined(parts: list[dict[str, Any]], batch_rows: list[int]) -> Evaluation:
         transitions = Transitions(
             *(torch.cat(x)[order] for x in zip(*(p["transitions"] for p in parts), strict=True))
         )
-    return Evaluation(**cat, env_steps=sum(p["env_steps"] for p in parts),
+    return Evaluation(**cat, names=parts[0]["names"], env_steps=sum(p["env_steps"] for p in parts),
                       batch_steps=max(p["batch_steps"] for p in parts), transitions=transitions, final=final,
                       history=None)  # fmt: skip
 
 
 def make_evaluator(
-    ea: Any, sim: MOPBSSimulator, q_net: nn.Module, reward: RewardFunction | None
+    ea: Any, sim: Domain, q_net: nn.Module, reward: RewardFunction | None
 ) -> PopulationEvaluator:
     """The evaluator ``ea.evaluator`` names: local, or sharded over ``ea.actors`` Ray actors."""
     if ea.evaluator == "ray":

@@ -148,6 +148,11 @@ class MOPBSEnv(gym.Env):
         self._task_seed: torch.Generator = torch.Generator()
         self._window: Any = None  # the pyplot figure of render_mode="human"
 
+    @property
+    def domain(self) -> MOPBSSimulator:
+        """The simulator, as the domain protocol (:mod:`erl_sb3.domains`) sees it."""
+        return self.sim
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self.state = new_episode(self.sim, self.np_random, self._task_seed)

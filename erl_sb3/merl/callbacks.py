@@ -9,7 +9,7 @@ SIGINT/SIGTERM are callbacks like any other, so the loop itself knows none of th
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -31,6 +31,13 @@ METRICS = [
     "generation", "best_fitness", "mean_fitness", "median_fitness", "rl_fitness", "rl_fate", "champion_tasks",
     "champion_alive", "dqn_loss", "buffer_size", "env_steps", "generation_seconds", "wall_time",
 ]  # fmt: skip
+
+
+def metrics_columns(champion: Sequence[str] = ("tasks", "alive"), evaluated: bool = False) -> list[str]:
+    """``metrics.csv``'s columns on a domain whose champion's scores are ``champion`` (MOP-BS's:
+    :data:`METRICS`), with ``eval_score`` where the best policy is evaluated every generation."""
+    head, tail = METRICS[: METRICS.index("champion_tasks")], METRICS[METRICS.index("champion_alive") + 1 :]
+    return [*head, *(f"champion_{n}" for n in champion), *tail, *(["eval_score"] if evaluated else [])]
 
 
 class MERLCallback:
@@ -96,7 +103,8 @@ class MetricsCallback(MERLCallback):
         self.hparams = dict(hparams or {})
 
     def on_training_start(self, merl: MERL) -> None:
-        self.metrics = MetricsCSV(self.run_dir / "metrics.csv", METRICS, keep_before=merl.num_generations)
+        columns = metrics_columns(merl.domain.champion_scores, merl.eval_episodes > 0)
+        self.metrics = MetricsCSV(self.run_dir / "metrics.csv", columns, keep_before=merl.num_generations)
         merl.model.set_logger(Logger(str(self.run_dir), [TensorBoardOutputFormat(str(self.run_dir / "tb"))]))
         if self.hparams and merl.num_generations == 0:
             # TensorBoard's hparams take numbers, strings and bools; anything else as its text.
@@ -184,7 +192,7 @@ class ProgressBarCallback(MERLCallback):
             self.bar.update()
             self.bar.set_postfix(best=f"{best:.2f}", rl=f"{row['rl_fitness']:.2f}")
         elif merl.num_generations % self.plain_every == 0 or merl.num_generations == self.total:
-            print(f"generation {merl.num_generations}/{self.total}: best G {best:.2f}, "
+            print(f"generation {merl.num_generations}/{self.total}: best {merl.domain.score_names[0]} {best:.2f}, "
                   f"env steps {merl.env_steps}, {row['wall_time']:.1f} s", file=self.file, flush=True)  # fmt: skip
         return True
 
@@ -241,7 +249,10 @@ class CheckpointCallback(MERLCallback):
             merl.save(self.run_dir, replay_buffer=policy == "keep")
         if self.verbose:
             best = float(merl.best_scores[0])
-            tqdm.write(f"best G {best:.2f} (drawn episode: G {g:.0f}); run directory: {self.run_dir}")
+            name = merl.domain.score_names[0]
+            tqdm.write(
+                f"best {name} {best:.2f} (drawn episode: {name} {g:.4g}); run directory: {self.run_dir}"
+            )
 
 
 class StopAtBudget(MERLCallback):

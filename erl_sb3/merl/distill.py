@@ -69,7 +69,8 @@ def distill(
     holds (the agents that were alive)."""
     start = start.detach()
     scale = start.pow(2).mean(1, keepdim=True).sqrt().clamp_min(1e-8)
-    if evaluator.q.head_map is not None and not evaluator.q.spec[0]:  # linear heads on the observation
+    linear_heads = evaluator.q.head_map is not None and not evaluator.q.spec[0]
+    if linear_heads and not evaluator.q.net.decentralized:  # linear heads on the whole observation
         return _linear_distill(evaluator.q, start, scale, obs, target, mask, cfg)
     z = torch.zeros_like(start, requires_grad=True)
     optimizer = torch.optim.Adam([z], lr=cfg.lr)

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from erl_sb3.domains import DOMAINS, Domain, check_score_use, make_domain, saved_domain, tag_model
 from erl_sb3.dqn import MultiHeadDQN
-from erl_sb3.dqn.homing import HomingError, homing_vector, observed_points, random_homing
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
@@ -33,9 +33,8 @@ from erl_sb3.ea import (
     row_ids,
     selection_fitness,
 )
-from erl_sb3.ea.archive import EliteArchive, StateArchive
+from erl_sb3.ea.archive import EliteArchive
 from erl_sb3.ea.sharded import make_evaluator
-from erl_sb3.envs import MOPBSEnv
 from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
 from erl_sb3.merl.checkpoint import (
     CHECKPOINT,
@@ -53,7 +52,6 @@ from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
 from erl_sb3.merl.variation import Variation, VariationSpec, check_archive_use, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
-from erl_sb3.sim import MOPBSSimulator, MOPBSState, Scenario, make_scenario
 from erl_sb3.utils.threads import set_threads
 
 
@@ -86,8 +84,10 @@ class MERL:
 
     :param model: the learner; its Q-network's shape is every member's shape, and its
         ``gradient_steps`` and ``batch_size`` are what the built-in learners train with.
-    :param env: a :class:`MOPBSEnv` (its scenario and reward), a scenario (name, mapping or
-        :class:`Scenario`), or None for the model's own env.
+    :param env: a domain's Gymnasium env (its ``domain`` and reward: a :class:`MOPBSEnv`, say), a
+        :class:`~erl_sb3.domains.base.Domain`, anything :func:`~erl_sb3.domains.make_domain` takes
+        (a MOP-BS scenario's name, mapping or :class:`Scenario`; a ``{"domain": ...}`` spec), or
+        None for the model's own env.
     :param ea: the EA's settings.
     :param config: MERL's own settings: how the learner joins the EA, and the critic-guided variation.
     :param reward: labels the rollouts' transitions; None takes the env's (a scenario given as
@@ -100,12 +100,15 @@ class MERL:
     :param seed: seeds the EA's generator (episodes, selection, variation); None: the model's seed.
     :param threads: torch's CPU threads for this process, by the command line's rule: ``auto`` (1,
         measured fastest on a shared machine), an integer, or None to leave torch's setting alone.
+    :param eval_episodes: where > 0, every generation's row also holds ``eval_score``: the best
+        policy's mean fitness on this many episodes of their own (drawn from the seed and the
+        generation, so a resumed run repeats them), as BenchMARL evaluates; not counted in ``env_steps``.
     """
 
     def __init__(
         self,
         model: MultiHeadDQN,
-        env: MOPBSEnv | Scenario | str | dict[str, Any] | None = None,
+        env: Any = None,
         ea: EAConfig | None = None,
         config: MERLConfig | None = None,
         reward: RewardSpec = None,
@@ -113,13 +116,17 @@ class MERL:
         seed: int | None = None,
         variation: VariationSpec = None,
         threads: int | str | None = "auto",
+        eval_episodes: int = 0,
     ) -> None:
         set_threads(threads)
+        self.eval_episodes = eval_episodes
         self.model = model
         self.ea = ea if ea is not None else EAConfig()
         self.config = config if config is not None else MERLConfig()
-        self.scenario, env_reward = _scenario_and_reward(model, env)
+        self.device = model.device
+        self.domain, env_reward = _domain_and_reward(model, env, self.device)
         self.reward: RewardFunction = make_reward(reward) if reward is not None else env_reward
+        check_domain_use(self.domain, self.ea, self.config, self.reward)
         self.learner: Learner = make_learner(learner if learner is not None else self.config.rl_learner)
         self.variation: Variation | None = make_variation(
             variation if variation is not None else self.config.variation
@@ -127,28 +134,22 @@ class MERL:
         check_archive_use(self.variation, self.config, self.ea.archive_share)
         self.distillation = distill_config(self.config)
         self.seed = seed if seed is not None else (model.seed or 0)
-        self.device = model.device
-        model.mopbs_scenario = self.scenario.to_dict()  # saved in every zip, so a policy knows its scenario
-        self.sim = MOPBSSimulator(self.scenario, device=self.device)
-        self.evaluator = make_evaluator(self.ea, self.sim, model.q_net, self.reward)
+        tag_model(model, self.domain)  # saved in every zip, so a policy knows its domain
+        self.sim = self.domain  # the name the learners and callbacks know it by
+        self.evaluator = make_evaluator(self.ea, self.domain, model.q_net, self.reward)
         self.rows = row_ids(model.q_net, self.ea.crossover)
         self.archive = (
-            EliteArchive(len(self.rows), self.scenario.n_tasks, self.scenario.n_agents)
-            if self.ea.archive_share > 0
-            else None
+            EliteArchive(len(self.rows), *self.domain.archive_shape()) if self.ea.archive_share > 0 else None
         )
-        self.state_archive = (
-            StateArchive(self.scenario.n_tasks, self.scenario.n_agents)
-            if self.config.rl_restart_from == "states"
-            else None
-        )
+        self.state_archive = self.domain.state_archive() if self.config.rl_restart_from == "states" else None
         self.generator = torch.Generator().manual_seed(self.seed)
         k = self.ea.population_size
         self.population = self._initial_population(k).to(self.device)
-        self.scores = torch.full((k, 4), math.nan)  # per member: mean G, tasks done, agents alive, reach
-        # The best member ever (by selection fitness) and its scores; none yet: G = -inf, reach 0.
+        # Per member, the domain's scores (MOP-BS: mean G, tasks done, agents alive, reach).
+        self.scores = torch.full((k, len(self.domain.score_names)), math.nan)
+        # The best member ever (by selection fitness) and its scores; none yet: fitness -inf, the rest 0.
         self.best_vector = self.population[0].clone()
-        self.best_scores = torch.tensor([-math.inf, 0.0, 0.0, 0.0])
+        self.best_scores = torch.tensor([-math.inf] + [0.0] * (len(self.domain.score_names) - 1))
         # The latest migrant's index while it waits for its first selection (rl_slot=child).
         self.migrant_index: int | None = None
         self.num_generations = 0  # generations done
@@ -158,22 +159,15 @@ class MERL:
         self._t0 = time.perf_counter()
 
     def _initial_population(self, k: int) -> torch.Tensor:
-        """The first population ``ea.init`` names: fresh networks, or random plans (every agent
-        homing on a random point within the tasks' reach); its first ``ea.hold_position`` members
-        then hold position at the base (the control)."""
+        """The first population ``ea.init`` names: fresh networks, or the domain's own (MOP-BS's
+        ``homing``: random plans, every agent homing on a random point within the tasks' reach);
+        its first ``ea.hold_position`` members then hold position where they start (the control)."""
         if self.ea.init == "default":
             pop = initial_population(self.model, k)
         else:
-            try:
-                reach = self.scenario.task_reach / self.scenario.obs_scale
-                pop = random_homing(self.model, k, reach, self.generator, observed_points(self.scenario))
-            except HomingError as e:
-                raise HomingError(
-                    f"ea.init=homing cannot build this network: {e} (or use ea.init=default)"
-                ) from e
+            pop = self.domain.initial_population(self.model, k, self.ea.init, self.generator)
         if self.ea.hold_position:
-            base = torch.zeros(self.scenario.n_agents, 2)  # observation units: relative to the base
-            pop[: self.ea.hold_position] = homing_vector(self.model, base)
+            pop[: self.ea.hold_position] = self.domain.hold_position(self.model)
         return pop
 
     # --- the loop ------------------------------------------------------------------------------
@@ -215,9 +209,10 @@ class MERL:
         self.evaluate_population()
         champ = self.champion()
         fitness, champ_scores = self.scores[:, 0], self.scores[champ]
+        names = self.domain.score_names
         stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
-                 "median_fitness": float(fitness.median()), "champion_tasks": float(champ_scores[1]),
-                 "champion_alive": float(champ_scores[2])}  # fmt: skip
+                 "median_fitness": float(fitness.median()),
+                 **{f"champion_{n}": float(champ_scores[names.index(n)]) for n in self.domain.champion_scores}}  # fmt: skip
         rl_vector, rl_scores, loss = self.learner_step(self.population[champ])
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
@@ -230,8 +225,18 @@ class MERL:
             "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.env_steps,
             "generation_seconds": time.perf_counter() - t_gen, "wall_time": self.wall_time,
         }  # fmt: skip
+        if self.eval_episodes > 0:
+            row["eval_score"] = self.eval_score()
         self.num_generations += 1
         return row
+
+    def eval_score(self) -> float:
+        """The best policy's mean fitness on ``eval_episodes`` episodes of the evaluation's own,
+        drawn from the seed and the generation (the run's generators are left alone); its time
+        counts in no budget (``wall_time`` is taken before it)."""
+        generator = torch.Generator().manual_seed(self.seed * 1_000_003 + self.num_generations + 1)
+        ev = self.evaluator.evaluate(self.best_vector[None], self.eval_episodes, generator)
+        return float(ev.fitness[0])
 
     def evaluate_population(self) -> None:
         """Score every unevaluated member (all of them with ``ea.reevaluate``) in one batched
@@ -240,7 +245,7 @@ class MERL:
         counted in ``env_steps`` like every rollout; then the learner's :meth:`restart_rollouts`,
         with ``config.rl_restarts``."""
         todo = (self.scores[:, 0].isnan() | self.ea.reevaluate).nonzero().squeeze(1)
-        self.episode_tasks = self.evaluator.draw_tasks(self.ea.episodes, self.generator)
+        self.episodes = self.evaluator.draw(self.ea.episodes, self.generator)
         members = self.population[todo.to(self.device)]
         epsilon: float | torch.Tensor = self.ea.epsilon
         explore = self.config.rl_explore if self.reward.dense and self.config.rl_every > 0 else 0
@@ -249,10 +254,10 @@ class MERL:
             members = torch.cat([members, learner.expand(explore, -1)])
             epsilon = torch.tensor([self.ea.epsilon] * len(todo) + [self.config.rl_explore_epsilon] * explore)
         ev = self.evaluator.evaluate(members, self.ea.episodes, self.generator, epsilon,
-                                     collect=self.reward.dense, tasks=self.episode_tasks)  # fmt: skip
+                                     collect=self.reward.dense, start=self.episodes)  # fmt: skip
         self.scores[todo] = ev.scores[: len(todo)]
         if self.archive is not None:
-            cells = self.archive.measures(ev.final, len(members), self.ea.episodes)[: len(todo)]
+            cells = self.domain.archive_cells(ev.final, len(members), self.ea.episodes)[: len(todo)]
             self.archive.add(members[: len(todo)], selection_fitness(self.scores[todo], self.ea), cells)
         self.env_steps += ev.env_steps
         if ev.transitions is not None:
@@ -277,16 +282,15 @@ class MERL:
         if self.config.rl_restart_from == "archive" and self.archive is not None and len(self.archive):
             policy, _ = self.archive.sample(1, self.generator)
         best = self.evaluator.evaluate(policy.to(self.device), self.ea.episodes, self.generator,
-                                       self.ea.epsilon, keep_history=True, tasks=self.episode_tasks)  # fmt: skip
+                                       self.ea.epsilon, keep_history=True, start=self.episodes)  # fmt: skip
         self.env_steps += best.env_steps
         assert best.history is not None
         if self.state_archive is not None:
             self.state_archive.add_states(best.history, self.sim.horizon)
             if not len(self.state_archive):
                 return
-            start = MOPBSState(
-                *(x.to(self.device) for x in self.state_archive.draw(self.ea.episodes, self.generator))
-            )
+            start = self.state_archive.draw(self.ea.episodes, self.generator)
+            start = type(start)(*(x.to(self.device) for x in start))
         else:
             if len(best.history) < 3:
                 return
@@ -336,13 +340,13 @@ class MERL:
         )
 
     def learner_step(self, champion: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor, float]:
-        """(migrant vector or None, its scores (4,), the learner's loss): the learner's migrant,
+        """(migrant vector or None, its scores (M,), the learner's loss): the learner's migrant,
         evaluated on this generation's episodes (those the population met), its transitions stored."""
         if not self.migrates():
-            return None, torch.full((4,), math.nan), math.nan
+            return None, torch.full((len(self.domain.score_names),), math.nan), math.nan
         vector = self.learner.migrate(self, champion).to(self.device)
         ev = self.evaluator.evaluate(vector[None], self.ea.episodes, self.generator, self.ea.epsilon,
-                                     collect=True, tasks=self.episode_tasks)  # fmt: skip
+                                     collect=True, start=self.episodes)  # fmt: skip
         self.env_steps += ev.env_steps
         self.store(ev.transitions)
         self.learner.scored(self, ev.scores[0])
@@ -373,6 +377,15 @@ class MERL:
         g = self.num_generations - 1
         migrated = g >= 0 and self.reward.dense and self.config.rl_every > 0 and g % self.config.rl_every == 0
         return self.ea.elites if migrated and self.config.rl_slot == "child" else None
+
+    def _domain_settings(self) -> dict[str, Any]:
+        """The checkpoint's record of the domain: its spec, and MOP-BS's scenario where erl_sb3
+        before domains reads it."""
+        spec = self.domain.spec()
+        return {
+            "domain_spec": spec,
+            **({"scenario": spec["scenario"]} if self.domain.name == "mopbs" else {}),
+        }
 
     def _offer_best(self, vector: torch.Tensor, scores: torch.Tensor) -> None:
         both = selection_fitness(torch.stack([scores, self.best_scores]), self.ea)
@@ -407,7 +420,7 @@ class MERL:
             "migrant_index": self.migrant_index,
             "archive": self.archive.state_dict() if self.archive is not None else None,
             "state_archive": self.state_archive.state_dict() if self.state_archive is not None else None,
-            "settings": {"scenario": self.scenario.to_dict(), "ea": dataclasses.asdict(self.ea),
+            "settings": {**self._domain_settings(), "ea": dataclasses.asdict(self.ea),
                          "merl": dataclasses.asdict(self.config),
                          "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
                          "variation": plugin_state(self.variation)},
@@ -437,10 +450,12 @@ class MERL:
             )
         ea, config = saved_configs(settings)
         plugins = _saved_plugins(path, settings, config, reward=reward, learner=learner, variation=variation)
-        scenario = make_scenario(settings["scenario"])
-        env = MOPBSEnv(scenario=scenario, reward=plugins["reward"])
+        domain = make_domain(saved_domain(settings), device="cpu")
+        env = domain.make_env(plugins["reward"])
         model = load_policy(bytes(ckpt["model"].numpy()), env=env, device=device)  # restore() resets the RNGs
-        merl = cls(model, scenario, ea, config, seed=settings["seed"], threads=threads, **plugins)
+        merl = cls(
+            model, saved_domain(settings), ea, config, seed=settings["seed"], threads=threads, **plugins
+        )
         merl.restore(ckpt)
         return merl
 
@@ -458,7 +473,7 @@ class MERL:
         else:
             warnings.warn("the checkpoint has no replay buffer (checkpoint=light): the learner's data restarts, "
                           "so this resume is not exact", stacklevel=2)  # fmt: skip
-        self.evaluator = make_evaluator(self.ea, self.sim, self.model.q_net, self.reward)
+        self.evaluator = make_evaluator(self.ea, self.domain, self.model.q_net, self.reward)
         self.population, self.scores = ckpt["population"].to(self.device), ckpt["scores"]
         self.best_vector, self.best_scores = ckpt["best_vector"].to(self.device), ckpt["best_scores"]
         self.num_generations, self.env_steps, self.wall_time = (
@@ -502,14 +517,64 @@ def _saved_plugins(path: Path, settings: dict[str, Any], config: MERLConfig, **g
     return plugins
 
 
-def _scenario_and_reward(model: MultiHeadDQN, env: Any) -> tuple[Scenario, RewardFunction]:
-    """The scenario MERL simulates and the reward of the env it came from."""
-    if isinstance(env, MOPBSEnv):
-        return env.scenario, env.reward_fn
+def _domain_and_reward(model: MultiHeadDQN, env: Any, device: Any) -> tuple[Domain, RewardFunction]:
+    """The domain MERL simulates and the reward of the env it came from."""
+    if hasattr(env, "domain") and hasattr(env, "reward_fn"):  # a domain's Gymnasium env
+        return _trainable(env.domain, device), env.reward_fn
     vec_env = model.get_env()
     own = vec_env.get_attr("reward_fn")[0] if vec_env is not None else make_reward("none")
     if env is None:
         if vec_env is None:
-            raise ValueError("the model has no env: give MERL an env (a MOPBSEnv or a scenario)")
-        return vec_env.get_attr("scenario")[0], own
-    return make_scenario(env), own
+            raise ValueError(
+                "the model has no env: give MERL an env (a domain's env, a domain or a scenario)"
+            )
+        return _trainable(vec_env.get_attr("domain")[0], device), own
+    if isinstance(env, Domain):
+        return _trainable(env, device), own
+    return make_domain(env, device=device), own
+
+
+def _trainable(domain: Domain, device: Any) -> Domain:
+    """A built-in domain rebuilt from its spec on ``device``, with what the trainer builds from it
+    (MOP-BS's :class:`~erl_sb3.sim.domain.MOPBSDomain` for its bare simulator); a user's domain as
+    it is given."""
+    return make_domain(domain.spec(), device=device) if domain.name in DOMAINS else domain
+
+
+def check_domain_use(domain: Domain, ea: EAConfig, config: MERLConfig, reward: RewardFunction) -> None:
+    """Refuse, naming the option and the domain, what belongs to another domain: MOP-BS's reach
+    bonus, random-plan start, hold-position control and archives (a domain that does not override
+    their methods), restarts from a rollout's states and Ray shards (a simulator that keeps its own
+    state), and a reward written for other domains."""
+    own = type(domain)
+    needs = [
+        (ea.init != "default", "initial_population", f"ea.init={ea.init}"),
+        (ea.hold_position > 0, "hold_position", "ea.hold_position"),
+        (ea.archive_share > 0, "archive_shape", "ea.archive_share"),
+        (config.rl_restart_from == "states" and config.rl_restarts > 0, "state_archive", "merl.rl_restart_from=states"),
+    ]  # fmt: skip
+    for asked, method, option in needs:
+        if asked and getattr(own, method) is getattr(Domain, method):
+            raise domain.unsupported(option)
+    if not domain.compilable and (config.rl_restarts > 0 or ea.evaluator == "ray"):
+        option = "merl.rl_restarts" if config.rl_restarts > 0 else "ea.evaluator=ray"
+        raise domain.unsupported(
+            option, "its simulator keeps its own state, so no rollout goes on from a copy of one"
+        )
+    check_score_use(domain, ea.reach_bonus)
+    check_reward_use(reward, domain)
+
+
+def check_reward_use(reward: RewardFunction, domain: Domain) -> None:
+    """Refuse a reward plugin written for other domains (``domains``, None: any), or one that
+    passes on rewards the domain does not give."""
+    if reward.uses_env_rewards and not domain.has_env_rewards:
+        raise ValueError(
+            f"reward {reward.plugin_name!r} passes on the simulator's own rewards, and the {domain.name} "
+            "domain gives none: choose one of its reward plugins"
+        )
+    if reward.domains is not None and domain.name not in reward.domains:
+        raise ValueError(
+            f"reward {reward.plugin_name!r} is for the {', '.join(reward.domains)} domain, not {domain.name}: "
+            f"choose a reward for {domain.name} (env: the simulator's own rewards) or none"
+        )

@@ -210,8 +210,8 @@ def offspring_improvement(merl: MERL, pairs: int = 200, seed: int = 0) -> dict[s
         "critic_parent": towards_critic(merl, fitter),
     }
     batch = torch.cat([fitter, *children.values()])
-    tasks = merl.evaluator.draw_tasks(ea.episodes, gen)
-    scores = merl.evaluator.evaluate(batch, ea.episodes, gen, tasks=tasks).scores
+    episodes = merl.evaluator.draw(ea.episodes, gen)
+    scores = merl.evaluator.evaluate(batch, ea.episodes, gen, start=episodes).scores
     judged = selection_fitness(scores, ea).view(len(children) + 1, pairs)
     out = {}
     for i, name in enumerate(children, start=1):

@@ -8,20 +8,16 @@ costly parts run in :mod:`erl_sb3.sim.kernels`, the same rules compiled, with th
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import torch
 
+from erl_sb3.domains.base import Domain
 from erl_sb3.sim import kernels
-from erl_sb3.sim.scenario import Scenario
+from erl_sb3.sim.scenario import Scenario, make_scenario
+from erl_sb3.utils.compass import N_MOVES, action_directions
 
-N_ACTIONS = 8
-
-
-def action_directions() -> torch.Tensor:
-    """(8, 2) float64 unit vectors: action k moves along (cos k*pi/4, sin k*pi/4) (E, NE, N, ... SE)."""
-    angles = torch.arange(N_ACTIONS, dtype=torch.float64) * (math.pi / 4)
-    return torch.stack([angles.cos(), angles.sin()], -1)
+N_ACTIONS = N_MOVES
 
 
 class MOPBSState(NamedTuple):
@@ -94,15 +90,26 @@ def reachable(pos: torch.Tensor, alive: torch.Tensor, base: torch.Tensor, comm_r
     return (reach * alive_f) > 0
 
 
-class MOPBSSimulator:
-    """Batched MOP-BS dynamics for one scenario on one device.
+class MOPBSSimulator(Domain):
+    """Batched MOP-BS dynamics for one scenario on one device: the ``mopbs`` domain.
 
     ``reset`` starts B episodes; ``step`` applies the step rules in order (move, complete tasks,
     connectivity, count time) and returns the next state; ``observe`` and ``global_reward`` read a
-    state.
+    state. States are values, so a rollout can go on from any of them.
     """
 
-    def __init__(self, scenario: Scenario, device: str | torch.device = "cpu") -> None:
+    name = "mopbs"
+    score_names = ("G", "tasks", "alive", "reach")
+    champion_scores = ("tasks", "alive")
+    compilable = True
+    n_actions = N_ACTIONS
+    obs_size = None  # one joint observation: no agent has its own
+
+    #: Elements of one (steps, B, N, K) distance block in :meth:`closest_approach` (64 MiB).
+    REACH_BLOCK = 2**24
+
+    def __init__(self, scenario: Scenario | str | dict[str, Any], device: str | torch.device = "cpu") -> None:
+        scenario = make_scenario(scenario)
         self.scenario = scenario
         self.device = torch.device(device)
         self.dtype = torch.float32
@@ -117,6 +124,7 @@ class MOPBSSimulator:
         self.n_agents = s.n_agents
         self.n_tasks = s.n_tasks
         self.horizon = s.horizon
+        self.obs_dim = s.obs_dim
 
     def reset(
         self, batch_size: int, seed: int | None = None, generator: torch.Generator | None = None
@@ -212,3 +220,73 @@ class MOPBSSimulator:
             t = torch.as_tensor(state.t, device=self.device, dtype=self.dtype).expand(b)
             parts.append((1.0 - t / s.horizon).unsqueeze(-1))
         return torch.cat(parts, -1)
+
+    # --- the domain protocol (erl_sb3.domains.base.Domain) ---------------------------------------
+    def draw(self, episodes: int, generator: torch.Generator) -> MOPBSState:
+        """``episodes`` new episodes, their task positions drawn from ``generator``."""
+        return self.reset(episodes, generator=generator)
+
+    def start(self, drawn: MOPBSState, copies: int) -> MOPBSState:
+        """``copies`` of the E episodes ``drawn`` (any state of E episodes), policy-major."""
+        t = drawn.t.repeat(copies) if isinstance(drawn.t, torch.Tensor) else drawn.t
+        return MOPBSState(*(x.repeat(copies, *[1] * (x.dim() - 1)) for x in drawn[:4]), t)
+
+    def alive(self, state: MOPBSState) -> torch.Tensor:
+        return state.alive
+
+    def scores(self, history: list[MOPBSState], alive_t: torch.Tensor) -> torch.Tensor:
+        """(B, 4) G, tasks completed, agents connected at the end, and the reach."""
+        state = history[-1]
+        return torch.stack(
+            [
+                self.global_reward(state),
+                state.done_tasks.sum(-1).float(),
+                state.alive.sum(-1).float(),
+                self.reach(history, alive_t),
+            ],
+            1,
+        )
+
+    def reach(self, history: list[MOPBSState], alive_t: torch.Tensor) -> torch.Tensor:
+        """(B,) the mean reach of each episode's tasks: 1 once done, else the share of its distance
+        from the base that the closest alive agent covered at any step (0 if none ever left the
+        base in its direction)."""
+        state = history[-1]
+        closest = self.closest_approach(history, alive_t, state.tasks)  # (B, K)
+        start = (state.tasks - self.base).norm(dim=-1)  # (B, K) distance of each task from the base
+        covered = (1.0 - closest / start.clamp_min(self.scenario.task_radius)).clamp(0.0, 1.0)
+        return torch.where(state.done_tasks, 1.0, covered).mean(-1)
+
+    @staticmethod
+    def closest_approach(
+        history: list[MOPBSState], alive_t: torch.Tensor, tasks: torch.Tensor
+    ) -> torch.Tensor:
+        """(B, K) the closest any alive agent came to each task over the episode. A few distance
+        computations over blocks of steps cost less than one per step; blocks keep the memory
+        bounded (a whole 10^5-episode history at once took gigabytes)."""
+        b, n, k = history[0].pos.shape[0], history[0].pos.shape[1], tasks.shape[1]
+        closest = torch.full((b, k), math.inf, device=tasks.device)
+        if kernels.runs(tasks, closest):  # one pass a step over the positions, nothing stacked
+            for h, alive in zip(history, alive_t, strict=True):
+                kernels.closest_approach(h.pos, alive, tasks, closest)
+            return closest
+        steps = max(1, MOPBSSimulator.REACH_BLOCK // max(1, b * n * k))  # b = 0: nothing to do
+        for i in range(0, len(history), steps):
+            pos = torch.stack([h.pos for h in history[i : i + steps]])  # (S, B, N, 2)
+            d = distances(pos, tasks.expand(len(pos), -1, -1, -1))
+            d = d.masked_fill_(~alive_t[i : i + steps].unsqueeze(-1), math.inf)
+            closest = torch.minimum(closest, d.amin(2).amin(0))
+        return closest
+
+    def hold(self, new: MOPBSState, old: MOPBSState, active: torch.Tensor) -> MOPBSState:
+        """``new`` for the (B,) ``active`` episodes, ``old`` for the others (past their horizon)."""
+        return MOPBSState(
+            torch.where(active[:, None, None], new.pos, old.pos),
+            torch.where(active[:, None], new.alive, old.alive),
+            torch.where(active[:, None], new.done_tasks, old.done_tasks),
+            old.tasks,
+            torch.where(active, new.t, old.t),
+        )
+
+    def spec(self) -> dict[str, Any]:
+        return {"domain": self.name, "scenario": self.scenario.to_dict()}

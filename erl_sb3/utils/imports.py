@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import warnings
 from typing import Any
 
 
@@ -43,3 +44,17 @@ def plugin_choices(table: dict[str, tuple[type | None, str]], base: type) -> str
     """The valid values of a key that names one of ``table`` or a ``base`` subclass, for errors."""
     names = ", ".join(f"{name!r} ({doc})" for name, (_, doc) in table.items())
     return f"must be one of {names} or 'package.module:Class' naming a {base.__name__} subclass"
+
+
+_warned: set[str] = set()
+
+
+def moved(old: str, new: str, name: str) -> Any:
+    """``name`` of the module ``new``, asked for under its old module ``old``: a module's
+    ``__getattr__`` (PEP 562) that keeps an old import working and warns once with the new name."""
+    if name.startswith("__"):  # the import system's own questions (__path__, ...)
+        raise AttributeError(f"module {old!r} has no attribute {name!r}")
+    if old not in _warned:
+        _warned.add(old)
+        warnings.warn(f"{old}.{name} moved to {new}: import it from there", DeprecationWarning, stacklevel=3)
+    return getattr(importlib.import_module(new), name)

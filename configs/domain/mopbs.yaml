@@ -1,0 +1,2 @@
+# domain=mopbs: the MOP-BS simulator (erl_sb3.sim). configs/train.yaml's defaults are its own.
+{}
