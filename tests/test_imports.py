@@ -123,7 +123,9 @@ def test_the_moved_modules_still_import_and_say_where_they_went():
     from erl_sb3.utils import imports
 
     imports._warned.clear()
-    with pytest.warns(DeprecationWarning, match="erl_sb3.dqn.homing.homing_vector moved to erl_sb3.sim.homing"):
+    with pytest.warns(
+        DeprecationWarning, match="erl_sb3.dqn.homing.homing_vector moved to erl_sb3.sim.homing"
+    ):
         assert importlib.import_module("erl_sb3.dqn.homing").homing_vector is homing.homing_vector
     with pytest.warns(DeprecationWarning, match="StateArchive moved to erl_sb3.sim.state_archive"):
         assert importlib.import_module("erl_sb3.ea.archive").StateArchive is state_archive.StateArchive

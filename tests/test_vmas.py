@@ -163,7 +163,11 @@ def test_domain_vmas_brings_its_own_defaults_and_the_command_line_wins():
     cfg = compose(["domain=vmas", "scenario=balance", "reward=none", "ea.population_size=7"])
     assert cfg["scenario"]["n_agents"] == 4 and cfg["reward"]["name"] == "none"
     assert cfg["ea"]["population_size"] == 7
-    assert compose(["domain=vmas", "scenario=dropout"])["scenario"] == {"name": "dropout", "horizon": 100, "fitness": "return"}
+    assert compose(["domain=vmas", "scenario=dropout"])["scenario"] == {
+        "name": "dropout",
+        "horizon": 100,
+        "fitness": "return",
+    }
     assert compose([])["domain"] == "mopbs" and compose([])["scenario"]["n_agents"] == 4
 
 
