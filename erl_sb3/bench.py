@@ -788,13 +788,13 @@ def bench_ray(sizes: Sequence[int] = (10_000, 100_000), actors: Sequence[int] = 
     return out
 
 
-def bench_vmas(population: Sequence[int] = (100,), repeats: int = 3, device: str = "cpu") -> dict[str, Any]:
+def bench_vmas(population: Sequence[int] = (100,), repeats: int = 7, device: str = "cpu") -> dict[str, Any]:
     """MERL's evaluation on VMAS ``navigation`` (BenchMARL's task, 100 steps) against VMAS's own
     stepping of the same batch: ``population`` decentralized policies (the domain's defaults: a
     trunk of 64, linear heads) x 1 episode, greedy and collecting transitions (``reward=env``),
     against a reset and 100 ``env.step`` calls with actions drawn beforehand. Median seconds over
-    ``repeats``, after a warm-up; the ratios are the overhead of the policy forward and the
-    bookkeeping."""
+    ``repeats`` rounds of the three, after a warm-up; the ratios are the overhead of the policy
+    forward and the bookkeeping."""
     return {f"population {k}": _vmas_point(k, repeats, device) for k in population}
 
 
@@ -825,15 +825,15 @@ def _vmas_point(k: int, repeats: int, device: str) -> dict[str, Any]:
         "greedy": lambda: plain.evaluate(pop, 1, torch.Generator().manual_seed(0)),
         "collecting": lambda: collecting.evaluate(pop, 1, torch.Generator().manual_seed(0), collect=True),
     }
-    seconds = {}
-    for name, fn in runs.items():
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for fn in runs.values():
         fn()  # warm-up
-        times = []
-        for _ in range(repeats):
+    for _ in range(repeats):  # rounds of all three, so that a noisy moment falls on each alike
+        for name, fn in runs.items():
             t0 = time.perf_counter()
             fn()
-            times.append(time.perf_counter() - t0)
-        seconds[name] = sorted(times)[len(times) // 2]
+            times[name].append(time.perf_counter() - t0)
+    seconds = {name: sorted(t)[len(t) // 2] for name, t in times.items()}
     per_step = domain.horizon / plain.evaluate(pop, 1, torch.Generator().manual_seed(0)).batch_steps
     return {
         **{f"{name}_s": round(t, 3) for name, t in seconds.items()},
