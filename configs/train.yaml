@@ -7,8 +7,8 @@ algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn 
 seed: 0
 generations: 100
 max_seconds: null     # wall seconds (resumed parts included) after which the run stops as a signal stops it: checkpoint and best policy written, resume= with more goes on
-stop_at_g: null       # stop (as max_seconds does) once the best G reaches this, e.g. the scenario's maximum, where nothing is left to gain
-eval_episodes: 0      # >0: every generation also evaluates the best policy on this many episodes of their own (metrics.csv's eval_score; not counted in env_steps nor in the wall time); domain=vmas: 200, as BenchMARL's paper
+stop_at_fitness: null # stop (as max_seconds does) once the best fitness (MOP-BS: G) reaches this, e.g. the scenario's maximum, where nothing is left to gain (stop_at_g: its old name)
+eval_episodes: 0      # >0: every generation also evaluates its champion on this many episodes of their own (metrics.csv's eval_score; not counted in env_steps nor in the wall time); domain=vmas: 200, as BenchMARL's paper
 name: null            # run directory name under runs_dir; default: <reward>-seed<seed>-<timestamp>
 runs_dir: runs
 resume: null          # a run directory to continue (to `generations`)

@@ -41,6 +41,16 @@ GROUPS = ("reward", "scenario")
 PRESETS = ("domain", "learner")
 
 
+#: Old names of keys, each still taken for its new, domain-neutral one.
+KEY_ALIASES = {"stop_at_g": "stop_at_fitness"}
+
+
+def canonical(key: str) -> str:
+    """A dotted key under its current name (:data:`KEY_ALIASES`)."""
+    head, dot, rest = key.partition(".")
+    return KEY_ALIASES.get(head, head) + dot + rest
+
+
 def parse_value(raw: str) -> Any:
     """An override's value, parsed as OmegaConf's dotlist parses it: YAML with 1.2 numbers
     (``3e-4``, ``1e4`` are floats); an ``${...}`` interpolation stays text until :func:`compose`
@@ -242,14 +252,14 @@ def _parse_override(item: str) -> tuple[str, str, str, Any]:
         key, _, raw = item[1:].partition("=")
         if raw:
             raise ConfigError(f"{item}: ~ deletes a key and takes no value (write ~{key})")
-        return "~", key, "", None
+        return "~", canonical(key), "", None
     if "=" not in item:
         raise ConfigError(
             f"override {item!r} is not key=value (e.g. reward=l1, seed=3, ea.population_size=20)"
         )
     key, raw = item.split("=", 1)
     how = "++" if key.startswith("++") else "+" if key.startswith("+") else "="
-    key = key.lstrip("+")
+    key = canonical(key.lstrip("+"))
     return how, key, raw, raw if key in GROUPS and ":" in raw else parse_value(raw)
 
 

@@ -25,7 +25,16 @@ from typing import Any
 import yaml
 from tqdm import tqdm
 
-from erl_sb3.config import ConfigError, check_keys, compose, dotted_items, parse_value, set_key, to_yaml
+from erl_sb3.config import (
+    ConfigError,
+    canonical,
+    check_keys,
+    compose,
+    dotted_items,
+    parse_value,
+    set_key,
+    to_yaml,
+)
 from erl_sb3.runs import RESUME_KEYS
 from erl_sb3.stats import ALTERNATIVES
 from erl_sb3.utils.cli import run_cli
@@ -50,7 +59,7 @@ class Cell:
     run_dir: str
     generations: int  # the experiment's, or the method's own (equal env steps at another population)
     max_seconds: float | None = None  # a wall-time budget: a cell that spent it is done
-    stop_at_g: float | None = None  # a goal: a cell whose best G reached it is done
+    stop_at_fitness: float | None = None  # a goal: a cell whose best G reached it is done
 
 
 def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
@@ -80,12 +89,22 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
-PRIMARY_METRICS = ("final", "curve_mean", "g_at_steps", "g_at_seconds", "seconds_to_g", "heldout")
+PRIMARY_METRICS = (
+    "final",
+    "curve_mean",
+    "fitness_at_steps",
+    "fitness_at_seconds",
+    "seconds_to_fitness",
+    "heldout",
+)
+#: The metrics' and the goal's old names, still taken for the new, domain-neutral ones.
+METRIC_ALIASES = {"g_at_steps": "fitness_at_steps", "g_at_seconds": "fitness_at_seconds",
+                  "seconds_to_g": "seconds_to_fitness", "g": "fitness"}  # fmt: skip
 PRIMARY_TESTS = ("mannwhitney", "welch")
 #: The primary test's budget keys: {key: (the metric it goes with, its unit, how a summary says it)}.
-BUDGETS = {"steps": ("g_at_steps", "env steps", "at {:.3g} env steps"),
-           "seconds": ("g_at_seconds", "wall seconds", "within {:.3g} wall seconds"),
-           "g": ("seconds_to_g", "G to reach", "to G = {:g} (inf: never reached)")}  # fmt: skip
+BUDGETS = {"steps": ("fitness_at_steps", "env steps", "at {:.3g} env steps"),
+           "seconds": ("fitness_at_seconds", "wall seconds", "within {:.3g} wall seconds"),
+           "fitness": ("seconds_to_fitness", "fitness to reach", "to fitness {:g} (inf: never reached)")}  # fmt: skip
 
 
 def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
@@ -96,6 +115,9 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         return None
     if not isinstance(primary, dict):
         raise ConfigError(f"primary={primary!r} is invalid: give a mapping {{metric, test, ...}} or null")
+    primary = {
+        METRIC_ALIASES.get(k, k): METRIC_ALIASES.get(v, v) if k == "metric" else v for k, v in primary.items()
+    }
     check_keys("primary", primary, ["metric", *BUDGETS, "test", "alternative", "alpha", "methods"])
     others = [m for m in cfg["methods"] if m != cfg["baseline"]]
     p = {**dict.fromkeys(BUDGETS), "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
@@ -148,14 +170,15 @@ def cell_generations(cfg: dict[str, Any], method: str) -> int:
 
 
 def cell_stops(cfg: dict[str, Any], method: str) -> dict[str, float | None]:
-    """A method's wall-time budget and goal (``max_seconds`` and ``stop_at_g``, its own or the
+    """A method's wall-time budget and goal (``max_seconds`` and ``stop_at_fitness``, its own or the
     shared ``train``'s; None where not set), as :func:`run_finished` takes them."""
     settings = _cell_settings(cfg, method)
     return {key: settings.get(key) for key in STOPS}
 
 
 def _cell_settings(cfg: dict[str, Any], method: str) -> dict[str, Any]:
-    return {**(cfg.get("train") or {}), **((cfg.get("methods") or {}).get(method) or {})}
+    settings = {**(cfg.get("train") or {}), **((cfg.get("methods") or {}).get(method) or {})}
+    return {canonical(k): v for k, v in settings.items()}
 
 
 def make_cells(cfg: dict[str, Any]) -> list[Cell]:
@@ -204,10 +227,10 @@ def _yaml_value(value: Any) -> str:
 
 
 def run_finished(
-    run_dir: Path, generations: int, max_seconds: float | None = None, stop_at_g: float | None = None
+    run_dir: Path, generations: int, max_seconds: float | None = None, stop_at_fitness: float | None = None
 ) -> bool:
     """Whether a run wrote its best policy and all ``generations`` rows, spent its ``max_seconds``
-    of wall time, or reached its goal ``stop_at_g``."""
+    of wall time, or reached its goal ``stop_at_fitness``."""
     metrics = run_dir / "metrics.csv"
     if not (metrics.exists() and (run_dir / "best_policy.zip").exists()):
         return False
@@ -215,7 +238,7 @@ def run_finished(
     if len(rows) >= generations:
         return True
     return bool(rows) and budget_spent(float(rows[-1]["wall_time"]), float(best_so_far(rows)[-1]), max_seconds,
-                                       stop_at_g) is not None  # fmt: skip
+                                       stop_at_fitness) is not None  # fmt: skip
 
 
 def cell_status(cell: Cell) -> str:
@@ -223,7 +246,11 @@ def cell_status(cell: Cell) -> str:
     run_dir = Path(cell.run_dir)
     if not (run_dir / "metrics.csv").exists():
         return "new"
-    return "done" if run_finished(run_dir, cell.generations, cell.max_seconds, cell.stop_at_g) else "stopped"
+    return (
+        "done"
+        if run_finished(run_dir, cell.generations, cell.max_seconds, cell.stop_at_fitness)
+        else "stopped"
+    )
 
 
 def changed_settings(cell: Cell) -> dict[str, tuple[Any, Any]]:

@@ -55,8 +55,8 @@ from erl_sb3.utils.io import (
     atomic_write_bytes,
     best_so_far,
     curve_score,
-    g_at_seconds,
-    g_at_steps,
+    fitness_at_seconds,
+    fitness_at_steps,
     g_within,
     pyplot,
     read_metrics,
@@ -278,14 +278,14 @@ def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
 
 def run_metric(rows: list[dict[str, str]], metric: str, steps: float | None = None) -> float:
     """One run's score: ``final`` best G, ``curve_mean`` (mean of the best-so-far curve over the
-    generations), ``g_at_steps`` (the best G within ``steps`` env steps), ``g_at_seconds`` (within
-    ``steps`` wall seconds) or ``seconds_to_g`` (the wall seconds to reach G = ``steps``; inf if
+    generations), ``fitness_at_steps`` (the best G within ``steps`` env steps), ``fitness_at_seconds`` (within
+    ``steps`` wall seconds) or ``seconds_to_fitness`` (the wall seconds to reach G = ``steps``; inf if
     never: lower is better)."""
-    if metric == "g_at_steps":
-        return g_at_steps(rows, steps)
-    if metric == "g_at_seconds":
-        return g_at_seconds(rows, steps)
-    if metric == "seconds_to_g":
+    if metric == "fitness_at_steps":
+        return fitness_at_steps(rows, steps)
+    if metric == "fitness_at_seconds":
+        return fitness_at_seconds(rows, steps)
+    if metric == "seconds_to_fitness":
         return steps_to_reach(rows, steps, "wall_time")
     return curve_score(best_so_far(rows), {"final": "final", "curve_mean": "mean"}[metric])
 
@@ -360,7 +360,7 @@ def budget_table(runs: Runs, budgets: list[float]) -> list[dict[str, Any]]:
     within it (a run that ended earlier counts with its final G: it spent less)."""
     rows = []
     for budget in budgets:
-        for method, x in per_seed(runs, "g_at_steps", budget).items():
+        for method, x in per_seed(runs, "fitness_at_steps", budget).items():
             reached = sum(final_env_steps(r) >= budget for r in runs[method].values())
             x = x[~np.isnan(x)]
             rows.append({
@@ -540,10 +540,12 @@ def summary(
     if primary is not None:
         lines += _primary_section(runs, primary, baseline, heldout_values, out)
     lines += _exploratory_section(runs, baseline, primary, heldout_values, out)
-    if primary is not None and primary["metric"] == "seconds_to_g":
-        goal = reach_table(runs, primary["g"])
-        _write_table(goal, out / "reach_goal", f"wall seconds and env steps to reach G = {primary['g']:g}")
-        lines += [f"## Wall seconds and env steps to reach G = {primary['g']:g}", "",
+    if primary is not None and primary["metric"] == "seconds_to_fitness":
+        goal = reach_table(runs, primary["fitness"])
+        _write_table(
+            goal, out / "reach_goal", f"wall seconds and env steps to reach G = {primary['fitness']:g}"
+        )
+        lines += [f"## Wall seconds and env steps to reach G = {primary['fitness']:g}", "",
                   "Medians over each method's runs (inf: more than half never reached it).", "",
                   *_markdown(goal), ""]  # fmt: skip
     budgets = budget_table(runs, budgets_of(runs, primary))

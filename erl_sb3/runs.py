@@ -24,7 +24,7 @@ DQN_KEYS = [
 ]  # fmt: skip
 #: Train keys a resumed run may change: how far and how it runs, not what it is. (A different
 #: ``threads`` could change reductions, so it is not one: a run resumes exactly.)
-RESUME_KEYS = {"resume", "generations", "max_seconds", "stop_at_g", "progress", "log_interval", "checkpoint_every", "checkpoint",
+RESUME_KEYS = {"resume", "generations", "max_seconds", "stop_at_fitness", "progress", "log_interval", "checkpoint_every", "checkpoint",
                "device", "print_config"}  # fmt: skip
 
 
@@ -96,33 +96,17 @@ def make_model(
     argument (the RL-only baseline sets its exploration, train frequency and ``train_trunk`` there)."""
     d = cfg["dqn"]
     check_dqn(d)
+    # decentralized only where set: a joint-observation zip's policy_kwargs stay as they were
     kwargs = dict(
-        learning_rate=d["learning_rate"],
-        buffer_size=d["buffer_size"],
-        batch_size=d["batch_size"],
-        gradient_steps=d["gradient_steps"],
-        gamma=d["gamma"],
-        tau=d["tau"],
-        target_update_interval=d["target_update_interval"],
-        max_grad_norm=d["max_grad_norm"],
-        loss=d["loss"],
-        train_trunk=d["train_trunk"],
-        double_q=d["double_q"],
-        replay_ratio=d["replay_ratio"],
-        compile=d["compile"],
-        learning_starts=0,
-        exploration_initial_eps=0.0,
-        exploration_final_eps=0.0,
-        policy_kwargs={
-            "net_arch": list(d["net_arch"]),
-            "head_arch": list(d["head_arch"]),
-            "heading": d["heading"],
-            "dueling": d["dueling"],
-            **({"decentralized": True} if d["decentralized"] else {}),
-        },
-        seed=cfg["seed"],
-        device=device,
-    )  # fmt: skip  (decentralized only where set: a joint-observation zip's policy_kwargs stay as they were)
+        learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
+        gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"],
+        target_update_interval=d["target_update_interval"], max_grad_norm=d["max_grad_norm"], loss=d["loss"],
+        train_trunk=d["train_trunk"], double_q=d["double_q"], replay_ratio=d["replay_ratio"], compile=d["compile"],
+        learning_starts=0, exploration_initial_eps=0.0, exploration_final_eps=0.0,
+        policy_kwargs={"net_arch": list(d["net_arch"]), "head_arch": list(d["head_arch"]), "heading": d["heading"],
+                       "dueling": d["dueling"], **({"decentralized": True} if d["decentralized"] else {})},
+        seed=cfg["seed"], device=device,
+    )  # fmt: skip
     env = env if env is not None else domain.make_env(reward)
     model = MultiHeadDQN("MlpPolicy", env, **{**kwargs, **extra})
     tag_model(model, domain)  # saved in every zip, so a policy knows its domain

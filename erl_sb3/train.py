@@ -26,8 +26,10 @@ from stable_baselines3.common.utils import set_random_seed
 
 from erl_sb3.config import (
     GROUPS,
+    KEY_ALIASES,
     PRESETS,
     ConfigError,
+    canonical,
     check_integer,
     check_keys,
     compose,
@@ -145,7 +147,7 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
               f"nothing to do (give generations= above {ckpt['generation']} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
     spent = None if ckpt is None else budget_spent(ckpt["wall_time"], float(ckpt["best_scores"][0]),
-                                                   cfg["max_seconds"], cfg["stop_at_g"])  # fmt: skip
+                                                   cfg["max_seconds"], cfg["stop_at_fitness"])  # fmt: skip
     if spent is not None:
         reached = (
             f"{ckpt['wall_time']:.0f} s"
@@ -207,7 +209,7 @@ def _train_merl(cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None,
         merl.restore(ckpt)
     stop = StopOnSignal()
     files = CheckpointCallback(run_dir, cfg["checkpoint_every"], cfg["seed"], cfg["checkpoint"], stop)
-    budget = StopAtBudget(cfg["max_seconds"], cfg["stop_at_g"])
+    budget = StopAtBudget(cfg["max_seconds"], cfg["stop_at_fitness"])
     callbacks = [
         MetricsCallback(run_dir, hparams=dotted_items(cfg)),
         CallbackList(callback),
@@ -245,7 +247,7 @@ def parse_cli(argv: Sequence[str]) -> dict[str, Any]:
         if not saved.exists():
             raise ConfigError(f"resume={cfg['resume']!r}: no config.yaml there, so it is not a run directory")
         resumed = _with_new_keys(_moved_keys(yaml.safe_load(saved.read_text())))
-        given = {item.split("=", 1)[0].lstrip("+~") for item in argv}
+        given = {canonical(item.split("=", 1)[0].lstrip("+~")) for item in argv}
         changeable = given & RESUME_KEYS
         if any(item.startswith("config=") for item in argv):
             given = set(cfg) | set(resumed)  # a whole config given: every key must match
@@ -285,6 +287,9 @@ def _moved_keys(run: dict[str, Any]) -> dict[str, Any]:
     """A saved run config with the keys that have moved since put where they are now."""
     if "ea" in run:
         run["ea"], run["merl"] = moved_to_merl(run["ea"], run.get("merl"))
+    for old, new in KEY_ALIASES.items():
+        if old in run:
+            run[new] = run.pop(old)
     return run
 
 

@@ -60,6 +60,25 @@ def assert_as_recorded(path, recorded):
     assert rows == want
 
 
+#: Arms of plan_default, plan_scale and scale at today's train defaults (population cut to 200),
+#: recorded in tests/data/regression/domains/ with commit dfd004a, before MOP-BS moved behind the
+#: domain protocol: the move changed no number, generation by generation.
+DOMAIN_RUNS = {
+    "ea_only": ["reward=none", "ea.init=default", "dqn.heading=false"],
+    "plan_default_best": ["learner=plan", "reward=none"],
+    "plan_scale_best": ["scenario=scale", "learner=plan", "reward=none"],
+    "scale_merl_l2": ["scenario=scale", "reward=l2"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(DOMAIN_RUNS))
+def test_mopbs_behind_the_domain_protocol_gives_the_numbers_recorded_before_it(tmp_path, name):
+    line = ["generations=3", "seed=2", "ea.population_size=200", "ea.elites=10", "threads=1", "progress=false",
+            "log_interval=0", "checkpoint_every=3", *DOMAIN_RUNS[name], f"runs_dir={tmp_path}", f"name={name}"]  # fmt: skip
+    assert main(line) == 0
+    assert_as_recorded(tmp_path / name / "metrics.csv", DATA / "regression" / "domains" / f"{name}.csv")
+
+
 @pytest.mark.parametrize("name", sorted(RECORDED_RUNS))
 def test_cli_metrics_equal_those_recorded_before_the_change(tmp_path, name):
     assert main([*RECORDED, *RECORDED_RUNS[name], f"runs_dir={tmp_path}", f"name={name}"]) == 0

@@ -20,7 +20,7 @@ from erl_sb3.stats import (
     probability_of_improvement,
     probability_of_improvement_ci,
 )
-from erl_sb3.utils.io import g_at_seconds, g_at_steps, read_metrics, steps_to_reach
+from erl_sb3.utils.io import fitness_at_seconds, fitness_at_steps, read_metrics, steps_to_reach
 
 X = np.array([4.0, 6.0, 5.0, 5.0, 7.0, 6.0])
 Y = np.array([3.0, 4.0, 4.0, 2.0, 5.0, 5.0])
@@ -68,31 +68,42 @@ def rows(env_steps, best):
 
 def test_g_at_steps_is_the_best_so_far_within_the_budget():
     r = rows([100, 250, 400], [2.0, 4.0, 3.0])
-    assert math.isnan(g_at_steps(r, 99))  # nothing finished within 99 steps
-    assert [g_at_steps(r, s) for s in (100, 249, 250, 399, 400, 10_000)] == [2.0, 2.0, 4.0, 4.0, 4.0, 4.0]
+    assert math.isnan(fitness_at_steps(r, 99))  # nothing finished within 99 steps
+    assert [fitness_at_steps(r, s) for s in (100, 249, 250, 399, 400, 10_000)] == [
+        2.0,
+        2.0,
+        4.0,
+        4.0,
+        4.0,
+        4.0,
+    ]
     grid = step_grid_curves({0: r, 1: rows([50, 300], [1.0, 5.0])}, np.array([100.0, 300.0, 500.0]))
     assert grid.tolist() == [[2.0, 4.0, 4.0], [1.0, 5.0, 5.0]]
 
 
 def test_g_at_seconds_counts_wall_time_as_g_at_steps_counts_env_steps():
     r = [{"wall_time": str(t), "env_steps": "1", "best_fitness": str(b)} for t, b in ((0.5, 2.0), (1.5, 4.0))]
-    assert math.isnan(g_at_seconds(r, 0.4)) and [g_at_seconds(r, s) for s in (0.5, 1.4, 300)] == [
+    assert math.isnan(fitness_at_seconds(r, 0.4)) and [fitness_at_seconds(r, s) for s in (0.5, 1.4, 300)] == [
         2.0,
         2.0,
         4.0,
     ]
     primary = check_primary(
-        load_experiment(["experiment=budget", "primary={metric: g_at_seconds, seconds: 300}"])
+        load_experiment(["experiment=budget", "primary={metric: fitness_at_seconds, seconds: 300}"])
     )
     assert primary["seconds"] == 300 and primary["steps"] is None
 
 
 def test_seconds_to_g_is_the_wall_time_a_run_first_reached_the_goal():
     r = [{"wall_time": str(t), "env_steps": "1", "best_fitness": str(b)} for t, b in ((0.5, 2.0), (1.5, 8.0))]
-    assert [run_metric(r, "seconds_to_g", g) for g in (2, 5, 8)] == [0.5, 1.5, 1.5]
-    assert run_metric(r, "seconds_to_g", 9) == math.inf  # never reached
+    assert [run_metric(r, "seconds_to_fitness", g) for g in (2, 5, 8)] == [0.5, 1.5, 1.5]
+    assert run_metric(r, "seconds_to_fitness", 9) == math.inf  # never reached
     primary = check_primary(load_experiment(["experiment=plan_default"]))
-    assert (primary["metric"], primary["g"], primary["alternative"]) == ("seconds_to_g", 8, "less")
+    assert (primary["metric"], primary["fitness"], primary["alternative"]) == (
+        "seconds_to_fitness",
+        8,
+        "less",
+    )
     # Lower is better: the probability of improvement counts the faster runs, and never-reached
     # runs tie one another.
     faster, slower = np.array([1.0, 2.0, math.inf]), np.array([3.0, math.inf, math.inf])
@@ -115,16 +126,18 @@ def test_primary_parsing_fills_defaults_and_refuses_bad_values():
     cfg = load_experiment(["experiment=budget"])
     primary = check_primary(cfg)
     assert (
-        primary["metric"] == "g_at_steps" and primary["steps"] == 500000 and primary["test"] == "mannwhitney"
+        primary["metric"] == "fitness_at_steps"
+        and primary["steps"] == 500000
+        and primary["test"] == "mannwhitney"
     )
     short = load_experiment(["experiment=budget", "primary={metric: final}"])
     assert check_primary(short)["methods"] == [m for m in short["methods"] if m != "ea_only"]
     assert check_primary(load_experiment(["experiment=paper"])) is None
     for bad, message in [
         ("primary={metric: auc}", "primary.metric='auc' is invalid"),
-        ("primary={metric: g_at_steps}", "primary.steps=None is invalid"),
+        ("primary={metric: fitness_at_steps}", "primary.steps=None is invalid"),
         ("primary={metric: final, steps: 100}", "primary.steps=100 is invalid"),
-        ("primary={metric: g_at_seconds}", "primary.seconds=None is invalid"),
+        ("primary={metric: fitness_at_seconds}", "primary.seconds=None is invalid"),
         ("primary={metric: final, seconds: 300}", "primary.seconds=300 is invalid"),
         ("primary={metric: final, methods: [ea_only]}", "primary.methods=['ea_only'] is invalid"),
         ("primary={metric: final, alpha: 1.5}", "primary.alpha=1.5 is invalid"),
@@ -158,7 +171,7 @@ def test_report_states_the_pre_registered_test_first(tmp_path):
         write_cell(tmp_path, "merl", seed, [1000, 3000], [2.0, b], ["", "elite" if seed % 2 else "discarded"])
     (tmp_path / "experiment.yaml").write_text(
         "name: fixture\nbaseline: ea_only\nmethods: {ea_only: {}, merl: {}}\n"
-        "primary: {metric: g_at_steps, steps: 2000, test: mannwhitney, alternative: greater, alpha: 0.05}\n"
+        "primary: {metric: fitness_at_steps, steps: 2000, test: mannwhitney, alternative: greater, alpha: 0.05}\n"
     )
     out = report(tmp_path)
     text = (out / "summary.md").read_text()

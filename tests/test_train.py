@@ -436,16 +436,16 @@ def test_stop_at_g_ends_a_run_once_its_best_g_reaches_the_goal(tmp_path, capsys)
     best = [float(r["best_fitness"]) for r in straight]
     goal = max(best[:2])
     reached_at = next(i for i in range(4) if max(best[: i + 1]) >= goal)
-    run_dir = run(tmp_path, "goal", "generations=4", "reward=none", f"stop_at_g={goal}")
+    run_dir = run(tmp_path, "goal", "generations=4", "reward=none", f"stop_at_fitness={goal}")
     assert len(metrics(run_dir)) == reached_at + 1 and (run_dir / "best_policy.zip").exists()
-    assert f"stopped at stop_at_g={goal}" in capsys.readouterr().err
-    assert run_finished(run_dir, 4, stop_at_g=goal) and not run_finished(run_dir, 4)
-    train(parse_cli([f"resume={run_dir}", f"stop_at_g={goal}"]))
+    assert f"stopped at stop_at_fitness={goal}" in capsys.readouterr().err
+    assert run_finished(run_dir, 4, stop_at_fitness=goal) and not run_finished(run_dir, 4)
+    train(parse_cli([f"resume={run_dir}", f"stop_at_fitness={goal}"]))
     assert "nothing to do" in capsys.readouterr().err and len(metrics(run_dir)) == reached_at + 1
-    train(parse_cli([f"resume={run_dir}", "stop_at_g=null"]))
+    train(parse_cli([f"resume={run_dir}", "stop_at_fitness=null"]))
     assert metrics(run_dir) == straight
-    assert main([*TINY, f"runs_dir={tmp_path}", "stop_at_g=0"]) == 2
-    assert "stop_at_g=0 is invalid: expected a G > 0, or null" in capsys.readouterr().err
+    assert main([*TINY, f"runs_dir={tmp_path}", "stop_at_fitness=0"]) == 2
+    assert "stop_at_fitness=0 is invalid: expected a G > 0, or null" in capsys.readouterr().err
 
 
 def test_homing_start_needs_linear_heads_and_says_so(tmp_path, capsys):
@@ -483,3 +483,17 @@ def test_a_run_from_before_a_compiled_path_resumes_eager(section, key):
     assert compose([])[section][key] == "auto" and _with_new_keys(saved)[section][key] is False
     kept = _with_new_keys(compose([f"{section}.{key}=true"]))[section][key]
     assert kept is True  # a saved value stays
+
+
+def test_the_g_named_keys_are_aliases_of_their_domain_neutral_names(tmp_path):
+    from erl_sb3.experiment import check_primary
+
+    assert compose(["stop_at_g=5"])["stop_at_fitness"] == 5 and "stop_at_g" not in compose([])
+    run_dir = run(tmp_path, "old", "generations=1", "stop_at_g=100")
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    saved["stop_at_g"] = saved.pop("stop_at_fitness")  # a run made before the rename
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(saved))
+    assert parse_cli([f"resume={run_dir}", "stop_at_g=200"])["stop_at_fitness"] == 200
+    old = {"metric": "seconds_to_g", "g": 8, "alternative": "less"}
+    primary = check_primary({"primary": old, "methods": {"a": {}, "b": {}}, "baseline": "a"})
+    assert (primary["metric"], primary["fitness"]) == ("seconds_to_fitness", 8)

@@ -2,9 +2,11 @@
 # A scenario= or reward= on the command line wins over the two below.
 scenario: navigation      # configs/vmas/<name>.yaml (BenchMARL's task configs) or any VMAS scenario's name
 reward: env               # VMAS's own per-agent rewards label the learner's transitions
-eval_episodes: 200        # eval_score: the best policy's mean return on 200 episodes of their own (BenchMARL's paper)
+eval_episodes: 200        # eval_score: the generation's champion's mean return on 200 episodes of their own (BenchMARL's paper)
 ea:
-  population_size: 100    # 100 members x 100 steps: 10^4 frames a generation
+  population_size: 50     # 50 members x 4 episodes x 100 steps: 2*10^4 frames a generation
+  episodes: 4             # episodes are drawn per member (VMAS): one alone selects on luck
+  reevaluate: true        # elites meet new episodes too, so no lucky elite stays
   elites: 5
   tournament_size: 3
   init: default           # PyTorch's layer init (homing is MOP-BS's)

@@ -22,7 +22,7 @@ methods:
   merl_l2_persistent: {reward: l2, merl.rl_learner: persistent, merl.rl_slot: worst}
   rl_only: {algorithm: dqn, reward: difference}      # 100 x rl_only.steps_per_generation (1000) = 1e5 env steps
 primary:                  # the pre-registered test: each listed method against the baseline, Holm-corrected
-  metric: g_at_steps      # best G reached within `steps` env steps
+  metric: fitness_at_steps      # best G reached within `steps` env steps
   steps: 500000
   test: mannwhitney
   alternative: greater

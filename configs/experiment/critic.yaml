@@ -17,7 +17,7 @@ methods:
   merl_critic: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}
   merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter}
 primary:                  # the pre-registered test against the baseline, Holm-corrected over both
-  metric: g_at_steps      # best G reached within `steps` env steps
+  metric: fitness_at_steps      # best G reached within `steps` env steps
   steps: 500000
   test: mannwhitney
   alternative: greater

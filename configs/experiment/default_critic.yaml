@@ -17,7 +17,7 @@ methods:
   ea_only: {reward: none}
   merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.005, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter, merl.variation_share: 0.05}
 primary:                  # the pre-registered test against the baseline
-  metric: g_at_steps      # best G reached within `steps` env steps
+  metric: fitness_at_steps      # best G reached within `steps` env steps
   steps: 15000000         # below both arms' 100-generation totals (EA-only: about 1.7e7)
   test: mannwhitney
   alternative: greater

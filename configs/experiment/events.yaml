@@ -16,7 +16,7 @@ methods:
   merl_events: {reward: events}
   merl_events_persistent: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst}
 primary:                  # the pre-registered test: each listed method against the baseline, Holm-corrected
-  metric: g_at_steps      # best G reached within `steps` env steps
+  metric: fitness_at_steps      # best G reached within `steps` env steps
   steps: 500000
   test: mannwhitney
   alternative: greater

@@ -16,7 +16,7 @@ methods:
   ea_only: {reward: none, ea.population_size: 200, ea.elites: 10, generations: 50}  # as in experiment=budget
   merl_events_critic: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1}
 primary:                  # the pre-registered test against the baseline
-  metric: g_at_steps      # best G reached within `steps` env steps
+  metric: fitness_at_steps      # best G reached within `steps` env steps
   steps: 500000
   test: mannwhitney
   alternative: greater

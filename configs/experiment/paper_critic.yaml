@@ -29,7 +29,7 @@ methods:
   merl_critic: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 1, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.train_trunk: true}
   merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 1, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, dqn.train_trunk: true, merl.variation: qfilter}
 primary:                  # the pre-registered test against the baseline, Holm-corrected over the three
-  metric: g_at_steps      # best G within EA-only's whole budget (100 generations: about 4e4 env steps)
+  metric: fitness_at_steps      # best G within EA-only's whole budget (100 generations: about 4e4 env steps)
   steps: 40000
   test: mannwhitney
   alternative: greater

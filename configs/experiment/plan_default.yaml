@@ -13,14 +13,14 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {max_seconds: 300, stop_at_g: 8, threads: 1}
+train: {max_seconds: 300, stop_at_fitness: 8, threads: 1}
 methods:
   ea_only: {reward: none, ea.init: default, dqn.heading: false}   # the first population and heads of the train defaults when this was declared
   best: {learner: plan, reward: none}
   plan_l1: {learner: plan, reward: l1}   # exploratory: the RL half on top of the plan start
 primary:                  # the pre-registered test against the baseline
-  metric: seconds_to_g    # wall seconds until the best G first reaches `g`
-  g: 8
+  metric: seconds_to_fitness    # wall seconds until the best G first reaches `g`
+  fitness: 8
   test: mannwhitney
   alternative: less
   alpha: 0.05

@@ -13,12 +13,12 @@ executor: local
 runs_dir: runs
 progress: true
 baseline: ea_only
-train: {scenario: scale, ea.population_size: 100, ea.elites: 5, max_seconds: 300, stop_at_g: 16, threads: 1, checkpoint_every: 500}
+train: {scenario: scale, ea.population_size: 100, ea.elites: 5, max_seconds: 300, stop_at_fitness: 16, threads: 1, checkpoint_every: 500}
 methods:
   ea_only: {reward: none, ea.init: default, dqn.heading: false}   # the first population and heads of the train defaults when this was declared
   best: {learner: plan, reward: none}
 primary:                  # the pre-registered test against the baseline
-  metric: g_at_seconds    # best G reached within `seconds` of wall time
+  metric: fitness_at_seconds    # best G reached within `seconds` of wall time
   seconds: 300
   test: mannwhitney
   alternative: greater

@@ -19,7 +19,7 @@ methods:
   merl_l2_persistent: {reward: l2, merl.rl_learner: persistent, merl.rl_slot: worst}
   rl_only: {algorithm: dqn, reward: difference}      # 1e5 env steps
 primary:
-  metric: g_at_steps
+  metric: fitness_at_steps
   steps: 500000
   test: mannwhitney
   alternative: greater

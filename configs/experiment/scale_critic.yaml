@@ -19,7 +19,7 @@ methods:
   ea_only_hold: {reward: none, ea.hold_position: 1}  # control (exploratory): one initial member holds position at the base
   merl_critic_qfilter: {generations: 70, reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter}
 primary:                  # the pre-registered test against the baseline
-  metric: g_at_steps      # best G reached within `steps` env steps
+  metric: fitness_at_steps      # best G reached within `steps` env steps
   steps: 500000
   test: mannwhitney
   alternative: greater

@@ -19,7 +19,7 @@ methods:
   merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter}
   merl_critic_fast: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.01, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter, merl.variation_share: 0.1, merl.distill_steps: 10}
 primary:                  # the pre-registered test against the baseline
-  metric: g_at_seconds    # best G reached within `seconds` of wall time
+  metric: fitness_at_seconds    # best G reached within `seconds` of wall time
   seconds: 300
   test: mannwhitney
   alternative: greater

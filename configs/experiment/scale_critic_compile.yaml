@@ -23,7 +23,7 @@ methods:
   merl_critic_qfilter: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter, dqn.compile: auto}
   merl_critic_eager: {reward: events, merl.rl_learner: persistent, merl.rl_slot: worst, merl.rl_explore: 5, dqn.replay_ratio: 0.1, dqn.dueling: true, dqn.double_q: true, dqn.tau: 0.005, dqn.target_update_interval: 1, merl.variation: qfilter, dqn.compile: false}
 primary:                  # the pre-registered test against the baseline
-  metric: g_at_seconds    # best G reached within `seconds` of wall time
+  metric: fitness_at_seconds    # best G reached within `seconds` of wall time
   seconds: 60
   test: mannwhitney
   alternative: greater

@@ -257,17 +257,24 @@ class CheckpointCallback(MERLCallback):
 
 class StopAtBudget(MERLCallback):
     """Stops a run after the generation at which its wall time (a resumed run's earlier parts
-    included) reaches ``max_seconds`` or its best G (the best member ever) reaches ``stop_at_g``;
-    the run ends as after a signal, with its checkpoint and best policy written, and a resume with
-    a larger budget goes on exactly. ``stopped`` names the stop reached (:func:`budget_spent`)."""
+    included) reaches ``max_seconds`` or its best fitness (MOP-BS: G; the best member ever)
+    reaches ``stop_at_fitness`` (``stop_at_g``, its old name, still works); the run ends as after
+    a signal, with its checkpoint and best policy written, and a resume with a larger budget goes
+    on exactly. ``stopped`` names the stop reached (:func:`budget_spent`)."""
 
-    def __init__(self, max_seconds: float | None = None, stop_at_g: float | None = None) -> None:
-        self.max_seconds, self.stop_at_g = max_seconds, stop_at_g
+    def __init__(
+        self,
+        max_seconds: float | None = None,
+        stop_at_fitness: float | None = None,
+        stop_at_g: float | None = None,
+    ) -> None:
+        self.max_seconds = max_seconds
+        self.stop_at_fitness = stop_at_fitness if stop_at_fitness is not None else stop_at_g
         self.stopped: str | None = None
 
     def on_generation_end(self, merl: MERL, row: dict[str, float]) -> bool:
         self.stopped = budget_spent(
-            merl.wall_time, float(merl.best_scores[0]), self.max_seconds, self.stop_at_g
+            merl.wall_time, float(merl.best_scores[0]), self.max_seconds, self.stop_at_fitness
         )
         return self.stopped is None
 

@@ -100,9 +100,10 @@ class MERL:
     :param seed: seeds the EA's generator (episodes, selection, variation); None: the model's seed.
     :param threads: torch's CPU threads for this process, by the command line's rule: ``auto`` (1,
         measured fastest on a shared machine), an integer, or None to leave torch's setting alone.
-    :param eval_episodes: where > 0, every generation's row also holds ``eval_score``: the best
-        policy's mean fitness on this many episodes of their own (drawn from the seed and the
-        generation, so a resumed run repeats them), as BenchMARL evaluates; not counted in ``env_steps``.
+    :param eval_episodes: where > 0, every generation's row also holds ``eval_score``: the
+        generation's champion's mean fitness on this many episodes of their own (drawn from the
+        seed and the generation, so a resumed run repeats them), as BenchMARL evaluates its
+        current policy; counted neither in ``env_steps`` nor in ``wall_time``.
     """
 
     def __init__(
@@ -213,7 +214,8 @@ class MERL:
         stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
                  "median_fitness": float(fitness.median()),
                  **{f"champion_{n}": float(champ_scores[names.index(n)]) for n in self.domain.champion_scores}}  # fmt: skip
-        rl_vector, rl_scores, loss = self.learner_step(self.population[champ])
+        champion = self.population[champ]
+        rl_vector, rl_scores, loss = self.learner_step(champion)
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
             judge=self.migrant_index, vary=self._vary if self.critic_guides() else None, rl_slot=self.config.rl_slot,
@@ -226,16 +228,17 @@ class MERL:
             "generation_seconds": time.perf_counter() - t_gen, "wall_time": self.wall_time,
         }  # fmt: skip
         if self.eval_episodes > 0:
-            row["eval_score"] = self.eval_score()
+            row["eval_score"] = self.eval_score(champion)
         self.num_generations += 1
         return row
 
-    def eval_score(self) -> float:
-        """The best policy's mean fitness on ``eval_episodes`` episodes of the evaluation's own,
-        drawn from the seed and the generation (the run's generators are left alone); its time
+    def eval_score(self, vector: torch.Tensor) -> float:
+        """The mean fitness of ``vector`` (the generation's champion: what the EA holds now, as
+        BenchMARL evaluates its current policy) on ``eval_episodes`` episodes of the evaluation's
+        own, drawn from the seed and the generation (the run's generators are left alone); its time
         counts in no budget (``wall_time`` is taken before it)."""
         generator = torch.Generator().manual_seed(self.seed * 1_000_003 + self.num_generations + 1)
-        ev = self.evaluator.evaluate(self.best_vector[None], self.eval_episodes, generator)
+        ev = self.evaluator.evaluate(vector[None], self.eval_episodes, generator)
         return float(ev.fitness[0])
 
     def evaluate_population(self) -> None:

@@ -109,15 +109,15 @@ def best_so_far(rows: list[dict[str, str]]) -> np.ndarray:
     return np.maximum.accumulate(np.array([float(r["best_fitness"]) for r in rows]))
 
 
-def g_at_steps(rows: list[dict[str, str]], steps: float) -> float:
+def fitness_at_steps(rows: list[dict[str, str]], steps: float) -> float:
     """The best G a run reached within ``steps`` env steps (the best-so-far G of its last row at or
     below that cost); a run that ended before it keeps its final value (it spent less); NaN when its
     first generation already cost more."""
     return g_within(rows, "env_steps", steps)
 
 
-def g_at_seconds(rows: list[dict[str, str]], seconds: float) -> float:
-    """The best G a run reached within ``seconds`` of wall time, as :func:`g_at_steps` counts."""
+def fitness_at_seconds(rows: list[dict[str, str]], seconds: float) -> float:
+    """The best G a run reached within ``seconds`` of wall time, as :func:`fitness_at_steps` counts."""
     return g_within(rows, "wall_time", seconds)
 
 
@@ -136,19 +136,19 @@ def steps_to_reach(rows: list[dict[str, str]], g: float, column: str = "env_step
 
 
 #: The train keys that end a run before its generations are done (:func:`budget_spent`).
-STOPS = ("max_seconds", "stop_at_g")
+STOPS = ("max_seconds", "stop_at_fitness")
 
 
 def budget_spent(
-    wall_time: float, best_g: float, max_seconds: float | None = None, stop_at_g: float | None = None
+    wall_time: float, best_g: float, max_seconds: float | None = None, stop_at_fitness: float | None = None
 ) -> str | None:
     """The stop a run with this wall time (resumed parts included) and best G has reached:
-    ``"max_seconds"`` (its wall-time budget), ``"stop_at_g"`` (its goal) or None. The one rule that
+    ``"max_seconds"`` (its wall-time budget), ``"stop_at_fitness"`` (its goal) or None. The one rule that
     stops a run (``StopAtBudget``), makes its resume a no-op and marks an experiment cell done."""
     if max_seconds is not None and wall_time >= max_seconds:
         return "max_seconds"
-    if stop_at_g is not None and best_g >= stop_at_g:
-        return "stop_at_g"
+    if stop_at_fitness is not None and best_g >= stop_at_fitness:
+        return "stop_at_fitness"
     return None
 
 
