@@ -53,12 +53,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from erl_sb3.domains.mopbs import MOPBSSimulator, kernels, make_scenario
+from erl_sb3.domains.mopbs.envs import MOPBSEnv
+from erl_sb3.domains.mopbs.homing import homing_vector
 from erl_sb3.dqn import MultiAgentReplayBuffer, MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.envs import MOPBSEnv
 from erl_sb3.rewards import make_reward
-from erl_sb3.sim import MOPBSSimulator, kernels, make_scenario
-from erl_sb3.sim.homing import homing_vector
 from erl_sb3.utils.cli import run_cli
 
 
@@ -440,7 +440,7 @@ def bench_profile(
     device: str = "cpu",
 ) -> dict[str, Any]:
     """Milliseconds per step of each part of a collecting evaluation (:data:`EVALUATION_PARTS`), with
-    the simulator's numba kernels and with its torch rules (:func:`erl_sb3.sim.kernels.use`), at each
+    the simulator's numba kernels and with its torch rules (:func:`erl_sb3.domains.mopbs.kernels.use`), at each
     team size."""
     out: dict[str, Any] = {}
     for n in agents:

@@ -19,12 +19,12 @@ import torch
 
 from erl_sb3.config import check_integer, compose, config_help, to_yaml
 from erl_sb3.domains import make_domain, saved_domain
+from erl_sb3.domains.mopbs import MOPBSSimulator, Scenario, make_scenario
+from erl_sb3.domains.mopbs.render import save_trajectory, trajectory_arrays
+from erl_sb3.domains.mopbs.scripted import make_policy, run_policy
 from erl_sb3.dqn.weights import load_policy, zip_settings
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.runs import draw_policy, resolve_device
-from erl_sb3.sim import MOPBSSimulator, Scenario, make_scenario
-from erl_sb3.sim.render import save_trajectory, trajectory_arrays
-from erl_sb3.sim.scripted import make_policy, run_policy
 from erl_sb3.utils.cli import run_cli
 
 

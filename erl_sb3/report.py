@@ -138,7 +138,7 @@ def _write_table(rows: list[dict[str, Any]], out: Path, title: str) -> None:
     atomic_write_bytes(out.with_suffix(".md"), ("\n".join(lines) + "\n").encode())
 
 
-#: How the report names the references (:func:`erl_sb3.sim.scripted.reference_scores`).
+#: How the report names the references (:func:`erl_sb3.domains.mopbs.scripted.reference_scores`).
 REFERENCE_LABELS = {"random": "random walk", "nearest": "nearest-task chain", "relay": "relay chain",
                     "hold": "hold position"}  # fmt: skip
 
@@ -213,9 +213,9 @@ def heldout(
     """Every cell's best policy on ``spec['episodes']`` held-out episodes, beside a random policy:
     the pooled table and histogram, ``heldout_seeds.csv`` (each cell's mean G) and, returned,
     {method: its cells' mean held-out G, in seed order} (the ``heldout`` metric)."""
+    from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
     from erl_sb3.dqn.weights import load_policy
     from erl_sb3.ea import PopulationEvaluator
-    from erl_sb3.sim import MOPBSSimulator, make_scenario
 
     scenario = make_scenario(spec["scenario"])
     sim = MOPBSSimulator(scenario)
@@ -270,7 +270,7 @@ def _histogram(samples: dict[str, np.ndarray], max_g: int, path: Path) -> None:
 
 def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
     """G of a uniform random policy on the same held-out task draws (the same generator stream)."""
-    from erl_sb3.sim.scripted import RandomPolicy, run_policy
+    from erl_sb3.domains.mopbs.scripted import RandomPolicy, run_policy
 
     final, _ = run_policy(sim, RandomPolicy(sim, seed=seed), episodes, seed=seed)
     return sim.global_reward(final).numpy()

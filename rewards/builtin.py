@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from erl_sb3.rewards.base import Param, RewardFunction
 
-from erl_sb3.sim.core import nearest_open_task, nearest_other_agent
+from erl_sb3.domains.mopbs.core import nearest_open_task, nearest_other_agent
 
 
 class NoReward(RewardFunction):

@@ -5,11 +5,11 @@ import pytest
 import torch
 
 from erl_sb3.bench import bench_naive
+from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
+from erl_sb3.domains.mopbs.envs import MOPBSEnv
+from erl_sb3.domains.mopbs.homing import homing_vector
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.envs import MOPBSEnv
-from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.sim.homing import homing_vector
 
 
 def test_homing_policies_survive_the_horizon_and_match_the_naive_loop():

@@ -8,6 +8,8 @@ import torch
 from erl_sb3.rewards import make_reward
 
 from erl_sb3 import MOPBSEnv, MultiHeadDQN
+from erl_sb3.domains.mopbs import MOPBSSimulator, MOPBSState, make_scenario
+from erl_sb3.domains.mopbs.homing import homing_vector
 from erl_sb3.ea import (
     EAConfig,
     PopulationEvaluator,
@@ -19,8 +21,6 @@ from erl_sb3.ea import (
     tournament_select,
 )
 from erl_sb3.merl import MERLConfig, initial_population
-from erl_sb3.sim import MOPBSSimulator, MOPBSState, make_scenario
-from erl_sb3.sim.homing import homing_vector
 
 
 def gen(seed=0):
@@ -84,7 +84,7 @@ def test_head_crossover_takes_each_agents_whole_head_from_one_parent():
 def test_homing_start_plays_random_plans_within_the_tasks_reach():
     """ea.init=homing: every initial member's agents walk to their own random points, all within
     the farthest task's distance of the base, and then stay near them."""
-    from erl_sb3.sim.homing import random_homing
+    from erl_sb3.domains.mopbs.homing import random_homing
 
     scenario = make_scenario("scale")
     env = MOPBSEnv(scenario=scenario)
@@ -271,7 +271,7 @@ def test_the_relay_chain_plan_is_a_linear_q_function_of_position_and_task_flags(
 def test_the_nearest_task_chain_plan_is_a_linear_heading_policy_on_random_scenarios():
     """With each agent's nearest open task observed, tip 2j homing on its own and relay 2j + 1 on
     half of it is a linear heading head: it plays exactly like the scripted plan."""
-    from erl_sb3.sim.scripted import NearestTaskChainPolicy, run_policy
+    from erl_sb3.domains.mopbs.scripted import NearestTaskChainPolicy, run_policy
 
     scenario = make_scenario("random_nearest")
     model = linear_model(scenario, heading=True)
@@ -435,8 +435,8 @@ def test_archive_parents_are_drawn_for_the_configured_share_of_children():
 def test_a_followed_point_makes_the_nearest_task_chain_a_homing_plan():
     """homing_vector(follow=...) on random_nearest: tips follow their own nearest open task, relays
     half of their tip's; the greedy team plays the scripted nearest-task chain, move for move."""
-    from erl_sb3.sim.homing import observed_points
-    from erl_sb3.sim.scripted import NearestTaskChainPolicy, run_policy
+    from erl_sb3.domains.mopbs.homing import observed_points
+    from erl_sb3.domains.mopbs.scripted import NearestTaskChainPolicy, run_policy
 
     scenario = make_scenario("random_nearest")
     model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100,
@@ -455,7 +455,7 @@ def test_a_followed_point_makes_the_nearest_task_chain_a_homing_plan():
 @pytest.mark.parametrize("heading", [True, False])
 def test_the_batched_random_plans_are_homing_vectors_one_by_one(heading):
     """plan_vectors builds every plan at once: the same vectors as homing_vector, plan by plan."""
-    from erl_sb3.sim.homing import observed_points, plan_vectors, random_plans
+    from erl_sb3.domains.mopbs.homing import observed_points, plan_vectors, random_plans
 
     scenario = make_scenario("random_nearest")
     model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100,
@@ -472,7 +472,7 @@ def test_an_evaluation_goes_on_from_a_history_state_as_the_whole_episode_did():
     """From the states of step t of a deterministic rollout (the nearest-task chain, which does
     its tasks after t), the same policy ends where the whole episode ended, in the steps that
     were left; other policies go on from those states too."""
-    from erl_sb3.sim.homing import observed_points
+    from erl_sb3.domains.mopbs.homing import observed_points
 
     scenario = make_scenario("random_nearest")
     model = MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario=scenario), buffer_size=100,

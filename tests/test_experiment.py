@@ -163,9 +163,9 @@ def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test
     with open(out / "heldout_seeds.csv") as f:
         cells = {(r["method"], int(r["seed"])): float(r["mean"]) for r in csv.DictReader(f)}
     assert sorted(cells) == [("ea_only", 0), ("ea_only", 1), ("merl_l1", 0), ("merl_l1", 1)]
+    from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
     from erl_sb3.dqn import MultiHeadDQN
     from erl_sb3.ea import PopulationEvaluator
-    from erl_sb3.sim import MOPBSSimulator, make_scenario
 
     sim = MOPBSSimulator(make_scenario("random"))
     for (method, seed), mean in cells.items():  # each cell alone meets the same held-out episodes

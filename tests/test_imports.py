@@ -100,7 +100,7 @@ def test_the_ea_never_imports_merl_and_utils_are_leaves():
 
 
 #: The domains' own modules: the core reaches a domain only through the protocol and the registry.
-DOMAIN_MODULES = ("erl_sb3.sim", "erl_sb3.envs", "erl_sb3.domains.vmas")
+DOMAIN_MODULES = ("erl_sb3.domains.mopbs", "erl_sb3.domains.vmas", "erl_sb3.sim", "erl_sb3.envs")
 
 
 def test_the_core_imports_no_domain():
@@ -119,13 +119,34 @@ def test_the_moved_modules_still_import_and_say_where_they_went():
 
     import pytest
 
-    from erl_sb3.sim import homing, state_archive
+    from erl_sb3.domains.mopbs import homing, state_archive
     from erl_sb3.utils import imports
 
     imports._warned.clear()
     with pytest.warns(
-        DeprecationWarning, match="erl_sb3.dqn.homing.homing_vector moved to erl_sb3.sim.homing"
+        DeprecationWarning, match="erl_sb3.dqn.homing.homing_vector moved to erl_sb3.domains.mopbs.homing"
     ):
         assert importlib.import_module("erl_sb3.dqn.homing").homing_vector is homing.homing_vector
-    with pytest.warns(DeprecationWarning, match="StateArchive moved to erl_sb3.sim.state_archive"):
+    with pytest.warns(DeprecationWarning, match="StateArchive moved to erl_sb3.domains.mopbs.state_archive"):
         assert importlib.import_module("erl_sb3.ea.archive").StateArchive is state_archive.StateArchive
+
+
+def test_the_old_names_of_mopbs_modules_are_those_modules():
+    import importlib
+
+    for old, new in [
+        ("erl_sb3.sim", "erl_sb3.domains.mopbs"),
+        ("erl_sb3.envs", "erl_sb3.domains.mopbs.envs"),
+    ]:
+        package = importlib.import_module(new)
+        for name in [
+            "",
+            *(f".{p.stem}" for p in Path(package.__file__).parent.glob("*.py") if p.stem != "__init__"),
+        ]:
+            if name:
+                assert importlib.import_module(old + name) is importlib.import_module(new + name), old + name
+    from erl_sb3.envs import MOPBSEnv
+    from erl_sb3.sim import MOPBSSimulator
+
+    assert MOPBSEnv.__module__ == "erl_sb3.domains.mopbs.envs.mopbs_env"
+    assert MOPBSSimulator.__module__ == "erl_sb3.domains.mopbs.core"

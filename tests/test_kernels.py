@@ -8,9 +8,9 @@ import torch
 from erl_sb3.rewards import make_reward
 
 from erl_sb3.bench import _population
+from erl_sb3.domains.mopbs import MOPBSSimulator, MOPBSState, kernels, make_scenario
+from erl_sb3.domains.mopbs.core import distances, nearest_other_agent
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.sim import MOPBSSimulator, MOPBSState, kernels, make_scenario
-from erl_sb3.sim.core import distances, nearest_other_agent
 from erl_sb3.utils.memory import retain_freed_memory
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")

@@ -2,8 +2,8 @@
 
 import csv
 
-from erl_sb3.sim import MOPBSSimulator, make_scenario
-from erl_sb3.sim.scripted import RandomPolicy, run_policy
+from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
+from erl_sb3.domains.mopbs.scripted import RandomPolicy, run_policy
 from erl_sb3.train import parse_cli, train
 
 

@@ -21,7 +21,7 @@ from erl_sb3.rewards import (
 
 import erl_sb3
 from erl_sb3.config import compose
-from erl_sb3.sim import MOPBSSimulator, MOPBSState, make_scenario
+from erl_sb3.domains.mopbs import MOPBSSimulator, MOPBSState, make_scenario
 from erl_sb3.utils.config_files import config_dir
 
 pytestmark = pytest.mark.filterwarnings("ignore:every task lies within comm_range")
@@ -133,7 +133,7 @@ def test_team_events_sums_to_g_when_one_mover_makes_each_event_and_pays_nothing_
     """Over an episode the agents' rewards sum to G - N for the relay chains (each task done by one
     tip, no loss), where the relays' own moves never decide an event (0 each); the nearest-task
     chains' tips reach their tasks together, an event no single move makes: they get 0."""
-    from erl_sb3.sim.scripted import NearestTaskChainPolicy, RelayChainPolicy, run_policy
+    from erl_sb3.domains.mopbs.scripted import NearestTaskChainPolicy, RelayChainPolicy, run_policy
 
     reward = make_reward("team_events")
     for scenario, policy, expected in (("paper", RelayChainPolicy, None), ("scale", RelayChainPolicy, None),

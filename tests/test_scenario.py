@@ -4,7 +4,7 @@ import dataclasses
 
 import pytest
 
-from erl_sb3.sim import make_scenario
+from erl_sb3.domains.mopbs import make_scenario
 from erl_sb3.utils.config_files import config_options
 
 

@@ -8,8 +8,8 @@ import pytest
 import torch
 
 import erl_sb3
-from erl_sb3.sim import MOPBSSimulator, MOPBSState, kernels, make_scenario
-from erl_sb3.sim.scripted import RandomPolicy, RelayChainPolicy, run_policy
+from erl_sb3.domains.mopbs import MOPBSSimulator, MOPBSState, kernels, make_scenario
+from erl_sb3.domains.mopbs.scripted import RandomPolicy, RelayChainPolicy, run_policy
 
 E, NE, N, W, S = 0, 1, 2, 4, 6
 
@@ -255,7 +255,7 @@ def test_sorted_random_tasks_are_the_same_draws_numbered_by_bearing():
 
 
 def test_trajectory_png(tmp_path):
-    from erl_sb3.sim.render import save_trajectory
+    from erl_sb3.domains.mopbs.render import save_trajectory
 
     env = gym.make("erl_sb3/MOPBS-v0", render_mode="rgb_array").unwrapped
     env.reset(seed=0)
@@ -280,7 +280,7 @@ def test_pettingzoo_parallel_api():
     pytest.importorskip("pettingzoo")
     from pettingzoo.test import parallel_api_test
 
-    from erl_sb3.envs.pettingzoo_env import parallel_env
+    from erl_sb3.domains.mopbs.envs.pettingzoo_env import parallel_env
 
     parallel_api_test(parallel_env(reward="l2"), num_cycles=150)
     env = parallel_env()
@@ -298,7 +298,7 @@ def test_pettingzoo_render_test_passes():
     from pettingzoo.test import render_test
     from pettingzoo.utils.conversions import parallel_to_aec
 
-    from erl_sb3.envs.pettingzoo_env import parallel_env
+    from erl_sb3.domains.mopbs.envs.pettingzoo_env import parallel_env
 
     render_test(lambda render_mode=None: parallel_to_aec(parallel_env(render_mode=render_mode)))
 
@@ -329,7 +329,7 @@ def test_cuda_matches_cpu():
 
 
 def test_flood_fill_matches_a_breadth_first_search_on_random_swarms():
-    from erl_sb3.sim.core import reachable
+    from erl_sb3.domains.mopbs.core import reachable
 
     gen = torch.Generator().manual_seed(0)
     for n in (1, 2, 5, 16):

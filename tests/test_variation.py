@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from erl_sb3 import MERL, MOPBSEnv, MultiHeadDQN, make_scenario
+from erl_sb3.domains.mopbs import MOPBSSimulator
 from erl_sb3.ea import EAConfig, PopulationEvaluator
 from erl_sb3.merl import MERLConfig, initial_population
 from erl_sb3.merl.distill import DistillConfig, _linear_gradient, distill, greedy_actions, margin_loss
@@ -18,7 +19,6 @@ from erl_sb3.merl.variation import (
     make_variation,
     offspring_improvement,
 )
-from erl_sb3.sim import MOPBSSimulator
 
 
 def setup(seed=0):

@@ -17,7 +17,7 @@ from erl_sb3.dqn.stacked import StackedQ
 from erl_sb3.ea import EAConfig, PopulationEvaluator
 from erl_sb3.evaluate import main as evaluate_main
 from erl_sb3.merl import MERL
-from erl_sb3.train import main, parse_cli, train
+from erl_sb3.train import build, main, parse_cli, train
 
 vmas = pytest.importorskip("vmas")
 
@@ -217,6 +217,10 @@ def test_the_sparse_team_measure_can_be_the_fitness():
     config = {**scenario_config("navigation"), "horizon": 30, "agent_radius": 0.1}
     sparse = make_domain({"domain": "vmas", "scenario": {**config, "fitness": "success"}})
     assert sparse.score_names == ("success", "return") and sparse.champion_scores == ("return",)
+    assert make_domain(sparse.spec()).score_names == sparse.score_names  # what a run and its env rebuild
+    assert sparse.make_env().domain.score_names == sparse.score_names
+    cfg = compose(["domain=vmas", "scenario.fitness=success", "ea.population_size=4", "ea.elites=1"])
+    assert build(cfg).domain.score_names == ("success", "return")  # from the command line
     dense = make_domain({"domain": "vmas", "scenario": config})
     model = model_on(dense)
     pop = torch.randn(4, StackedQ(model.q_net).dim) * 0.3
@@ -229,3 +233,10 @@ def test_the_sparse_team_measure_can_be_the_fitness():
     assert torch.equal(final.succeeded, ~final.alive.any(-1))
     with pytest.raises(DomainError, match="scenario.fitness='success' is invalid"):
         make_domain({"domain": "vmas", "scenario": {**scenario_config("sampling"), "fitness": "success"}})
+
+
+def test_the_references_are_the_random_walk_and_the_hold_position_control():
+    domain = navigation()
+    refs = domain.references(episodes=8)
+    assert set(refs) == {"random", "hold"} and refs == domain.references(episodes=8)  # seeded
+    assert refs["hold"] == 0.0  # standing still: no progress, no collision, no goal

@@ -1,2 +1,2 @@
-# domain=mopbs: the MOP-BS simulator (erl_sb3.sim). configs/train.yaml's defaults are its own.
+# domain=mopbs: the MOP-BS simulator (erl_sb3.domains.mopbs). configs/train.yaml's defaults are its own.
 {}

@@ -1,6 +1,6 @@
 """Domains: the simulators MERL runs on, behind one protocol (:class:`~erl_sb3.domains.base.Domain`).
 
-``mopbs`` (:mod:`erl_sb3.sim`, the default) and ``vmas`` (:mod:`erl_sb3.domains.vmas`, the extra
+``mopbs`` (:mod:`erl_sb3.domains.mopbs`, the default) and ``vmas`` (:mod:`erl_sb3.domains.vmas`, the extra
 ``vmas``) are built in; :func:`make_domain` builds one from its name or saved :meth:`spec`. The
 registry names each domain's class as ``module:Class`` and imports it only when asked, so that
 the core (``ea/``, ``dqn/``, ``merl/``) depends on the protocol alone. A user's domain joins with
@@ -17,7 +17,7 @@ from typing import Any
 from erl_sb3.domains.base import Domain, DomainError, check_score_use
 
 #: The built-in domains: name -> ``module:Class``, imported when asked for.
-DOMAINS = {"mopbs": "erl_sb3.sim.domain:MOPBSDomain", "vmas": "erl_sb3.domains.vmas:VMASDomain"}
+DOMAINS = {"mopbs": "erl_sb3.domains.mopbs.domain:MOPBSDomain", "vmas": "erl_sb3.domains.vmas:VMASDomain"}
 #: The entry-point group a package registers its own domains in (name = "module:Class").
 GROUP = "erl_sb3.domains"
 _registered: dict[str, type[Domain]] = {}
@@ -54,7 +54,7 @@ def domain_class(name: str) -> type[Domain]:
 def make_domain(spec: Domain | Mapping[str, Any] | Any, device: str | Any = "cpu") -> Domain:
     """A domain from ``spec``: a domain (as it is), a mapping ``{"domain": name, **its settings}`` as
     :meth:`Domain.spec` writes it, or anything else MOP-BS takes as a scenario (a name, a mapping
-    of its keys, a :class:`~erl_sb3.sim.Scenario`)."""
+    of its keys, a :class:`~erl_sb3.domains.mopbs.Scenario`)."""
     if isinstance(spec, Domain):
         return spec
     if isinstance(spec, Mapping) and "domain" in spec:

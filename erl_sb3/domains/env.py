@@ -4,7 +4,7 @@ is built on, and the env its RL-only baseline (``algorithm=dqn``) learns on.
 It steps the domain through the protocol with a batch of one. The reward is the reward plugin's
 per-agent rewards summed (``info["agent_rewards"]`` holds them, ``info["alive"]`` and
 ``info["prev_alive"]`` the agents that act after and before the step, as in
-:class:`~erl_sb3.envs.MOPBSEnv`); the episode terminates once no agent acts and is truncated at
+:class:`~erl_sb3.domains.mopbs.envs.MOPBSEnv`); the episode terminates once no agent acts and is truncated at
 the domain's horizon.
 """
 

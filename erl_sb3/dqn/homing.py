@@ -1,4 +1,4 @@
-"""Moved to :mod:`erl_sb3.sim.homing` (MOP-BS's own): this name keeps old imports working."""
+"""Moved to :mod:`erl_sb3.domains.mopbs.homing` (MOP-BS's own): this name keeps old imports working."""
 
 from typing import Any
 
@@ -6,4 +6,4 @@ from erl_sb3.utils.imports import moved
 
 
 def __getattr__(name: str) -> Any:
-    return moved(__name__, "erl_sb3.sim.homing", name)
+    return moved(__name__, "erl_sb3.domains.mopbs.homing", name)

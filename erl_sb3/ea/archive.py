@@ -86,7 +86,7 @@ def cells(done_tasks: torch.Tensor, alive: torch.Tensor) -> np.ndarray:
 
 
 def __getattr__(name: str) -> Any:
-    """``StateArchive`` moved to :mod:`erl_sb3.sim.state_archive` (MOP-BS's own)."""
+    """``StateArchive`` moved to :mod:`erl_sb3.domains.mopbs.state_archive` (MOP-BS's own)."""
     if name == "StateArchive":
-        return moved(__name__, "erl_sb3.sim.state_archive", name)
+        return moved(__name__, "erl_sb3.domains.mopbs.state_archive", name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

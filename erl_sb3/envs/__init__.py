@@ -1,7 +1,5 @@
-"""Gymnasium and PettingZoo envs over the one simulator core."""
+"""The MOP-BS envs' old name: they are :mod:`erl_sb3.domains.mopbs.envs` now. ``erl_sb3.envs``'s names
+and modules (``erl_sb3.envs.mopbs_env``, ...) are those of that folder."""
 
-from erl_sb3.envs.mopbs_env import MOPBSEnv, observation_space
-from erl_sb3.envs.sb3_vec_env import MOPBSVecEnv
-from erl_sb3.envs.vector_env import MOPBSVectorEnv
-
-__all__ = ["MOPBSEnv", "MOPBSVecEnv", "MOPBSVectorEnv", "observation_space"]
+from erl_sb3.domains.mopbs.envs import *  # noqa: F403
+from erl_sb3.domains.mopbs.envs import __all__  # noqa: F401

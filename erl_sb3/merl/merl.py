@@ -539,7 +539,7 @@ def _domain_and_reward(model: MultiHeadDQN, env: Any, device: Any) -> tuple[Doma
 
 def _trainable(domain: Domain, device: Any) -> Domain:
     """A built-in domain rebuilt from its spec on ``device``, with what the trainer builds from it
-    (MOP-BS's :class:`~erl_sb3.sim.domain.MOPBSDomain` for its bare simulator); a user's domain as
+    (MOP-BS's :class:`~erl_sb3.domains.mopbs.domain.MOPBSDomain` for its bare simulator); a user's domain as
     it is given."""
     return make_domain(domain.spec(), device=device) if domain.name in DOMAINS else domain
 

@@ -1,16 +1,5 @@
-"""The batched MOP-BS simulator and its scenarios."""
+"""The MOP-BS simulator's old name: it is the ``mopbs`` domain's folder, :mod:`erl_sb3.domains.mopbs`,
+now. ``erl_sb3.sim``'s names and modules (``erl_sb3.sim.core``, ...) are those of that folder."""
 
-from erl_sb3.sim.core import N_ACTIONS, MOPBSSimulator, MOPBSState, distances, reachable
-from erl_sb3.sim.scenario import Current, RandomTasks, Scenario, make_scenario
-
-__all__ = [
-    "N_ACTIONS",
-    "Current",
-    "MOPBSSimulator",
-    "MOPBSState",
-    "RandomTasks",
-    "Scenario",
-    "make_scenario",
-    "reachable",
-    "distances",
-]
+from erl_sb3.domains.mopbs import *  # noqa: F403
+from erl_sb3.domains.mopbs import __all__  # noqa: F401

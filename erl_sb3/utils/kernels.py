@@ -2,7 +2,7 @@
 
 Whether compiled CPU kernels run (:func:`runs`) is one switch for the whole package:
 ``ERL_SB3_KERNELS`` (``numba`` or ``torch``) and :func:`use`. The MOP-BS simulator's kernels
-(:mod:`erl_sb3.sim.kernels`) and the population evaluator's greedy actions both ask it.
+(:mod:`erl_sb3.domains.mopbs.kernels`) and the population evaluator's greedy actions both ask it.
 """
 
 from __future__ import annotations

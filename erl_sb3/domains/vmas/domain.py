@@ -231,6 +231,23 @@ class VMASDomain(Domain):
                    "terminated": final.succeeded.float()}  # fmt: skip
         return torch.stack([columns[n] for n in self.score_names], 1)
 
+    def references(self, episodes: int = 200, seed: int = 0) -> dict[str, float]:
+        """The random walk (uniform actions) and the hold-position control (action 0, VMAS's
+        no-op) on ``episodes`` episodes: their mean fitness, for the report's reference lines."""
+        generator = torch.Generator().manual_seed(seed)
+        drawn = self.draw(episodes, generator)
+        policies = {
+            "random": lambda s: torch.randint(self.n_actions, s.alive.shape, generator=generator),
+            "hold": lambda s: torch.zeros(s.alive.shape, dtype=torch.long),
+        }
+        out = {}
+        for name, act in policies.items():
+            history = [self.start(drawn, 1)]
+            while not self.truncated(history[-1]) and bool(history[-1].alive.any()):
+                history.append(self.step(history[-1], act(history[-1]).to(self.device)))
+            out[name] = float(self.scores(history, torch.stack([h.alive for h in history]))[:, 0].mean())
+        return out
+
     def save_picture(self, path: Any, history: list[VMASState], row: int = 0) -> Any:
         from erl_sb3.domains.vmas.render import save_episode
 
@@ -242,10 +259,8 @@ class VMASDomain(Domain):
         return DomainEnv(VMASDomain(self.spec()["scenario"], self.device), reward)  # its own environments
 
     def spec(self) -> dict[str, Any]:
-        return {
-            "domain": self.name,
-            "scenario": {"name": self.scenario, "horizon": self.horizon, **self.kwargs},
-        }
+        scenario = {"name": self.scenario, "horizon": self.horizon, "fitness": self.fitness, **self.kwargs}
+        return {"domain": self.name, "scenario": scenario}
 
 
 def _positions(env: Any) -> tuple[torch.Tensor, torch.Tensor]:

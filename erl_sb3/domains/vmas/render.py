@@ -11,7 +11,7 @@ import torch
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 
-from erl_sb3.sim.render import AGENT_COLOURS
+from erl_sb3.domains.mopbs.render import AGENT_COLOURS
 from erl_sb3.utils.io import atomic_save_figure
 
 

@@ -1,0 +1,139 @@
+"""Hand-written reference policies: the scripted relay-chain plan and a uniform random policy.
+
+They set the scale of the results: random scores G ~ 4 on the paper scenario, the
+relay chains score the full 8.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from erl_sb3.domains.mopbs.core import N_ACTIONS, MOPBSSimulator, MOPBSState, nearest_open_task
+from erl_sb3.domains.mopbs.scenario import Scenario
+
+
+def greedy_actions(sim: MOPBSSimulator, pos: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """(B, N) the action whose move brings each agent closest to its target (B, N, 2)."""
+    after = pos.unsqueeze(-2) + sim.moves  # (B, N, 8, 2)
+    return (after - targets.unsqueeze(-2)).square().sum(-1).argmin(-1)
+
+
+class RelayChainPolicy:
+    """Pairs of agents form two-hop chains: a relay holds a point between two neighbouring tasks
+    at ``relay_radius`` from the base, the tip visits its pair's tasks in turn.
+
+    Works for an even number of agents with the tasks sorted by bearing and split evenly between
+    the pairs (the paper scenario: two pairs, two tasks each).
+    """
+
+    def __init__(self, sim: MOPBSSimulator, relay_radius: float = 15000.0) -> None:
+        if sim.n_agents % 2 or sim.n_tasks % (sim.n_agents // 2):
+            raise ValueError(
+                f"RelayChainPolicy needs an even n_agents dividing the tasks into pairs' shares, "
+                f"got n_agents={sim.n_agents}, n_tasks={sim.n_tasks}"
+            )
+        self.sim = sim
+        self.relay_radius = relay_radius
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        sim, b = self.sim, state.batch_size
+        pairs = sim.n_agents // 2
+        rel = state.tasks - sim.base
+        order = torch.atan2(rel[..., 1], rel[..., 0]).argsort(-1, descending=True)  # (B, K)
+        share = order.view(b, pairs, -1)  # task indices of each pair, by bearing
+        share_pos = torch.gather(state.tasks, 1, share.flatten(1).unsqueeze(-1).expand(-1, -1, 2)).view(
+            b, pairs, -1, 2
+        )
+        share_done = torch.gather(state.done_tasks, 1, share.flatten(1)).view(b, pairs, -1)
+        # Tip target: the first open task of its share (the last one once all are done).
+        first_open = torch.where(share_done.all(-1), share_done.shape[-1] - 1, (~share_done).int().argmax(-1))
+        tip_target = torch.gather(share_pos, 2, first_open[..., None, None].expand(-1, -1, 1, 2)).squeeze(2)
+        mid = share_pos.mean(2) - sim.base
+        relay_target = sim.base + self.relay_radius * mid / mid.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        targets = torch.stack([tip_target, relay_target], 2).view(b, sim.n_agents, 2)
+        return greedy_actions(sim, state.pos, targets)
+
+
+class NearestTaskChainPolicy:
+    """Pairs (tip 2j, relay 2j + 1): the tip homes on its nearest incomplete task, the relay on the
+    point half-way from the base to the tip's target. Needs no task order, so it plays any random
+    scenario; with ``obs_nearest_task`` observed it is a linear heading policy."""
+
+    def __init__(self, sim: MOPBSSimulator) -> None:
+        if sim.n_agents % 2:
+            raise ValueError(f"NearestTaskChainPolicy needs an even n_agents, got {sim.n_agents}")
+        self.sim = sim
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        # Once every task is done the target is the base: the pairs go home.
+        _, target = nearest_open_task(state.pos, state.tasks, state.done_tasks, self.sim.base)
+        tips = target[:, 0::2]
+        relays = self.sim.base + 0.5 * (tips - self.sim.base)
+        targets = torch.stack([tips, relays], 2).flatten(1, 2)
+        return greedy_actions(self.sim, state.pos, targets)
+
+
+class RandomPolicy:
+    """Uniform random joint actions from a seeded generator."""
+
+    def __init__(self, sim: MOPBSSimulator, seed: int = 0) -> None:
+        self.sim = sim
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        a = torch.randint(N_ACTIONS, (state.batch_size, self.sim.n_agents), generator=self.generator)
+        return a.to(self.sim.device)
+
+
+def run_policy(
+    sim: MOPBSSimulator, policy, batch_size: int, seed: int = 0
+) -> tuple[MOPBSState, list[MOPBSState]]:
+    """Roll ``policy(state) -> actions`` for a whole episode; returns the final state and history."""
+    state = sim.reset(batch_size, seed=seed)
+    history = [state]
+    while not sim.truncated(state) and not bool(sim.terminated(state).all()):
+        state = sim.step(state, policy(state))
+        history.append(state)
+    return state, history
+
+
+#: The hand-written policies by short name (``scripted:<name>`` for ``python -m erl_sb3.evaluate``).
+POLICIES = {"random": RandomPolicy, "nearest": NearestTaskChainPolicy, "relay": RelayChainPolicy}
+
+
+def make_policy(name: str, sim: MOPBSSimulator, seed: int = 0):  # noqa: ANN201 (one of three classes)
+    """The policy ``name`` of :data:`POLICIES` for ``sim`` (the random walk seeded with ``seed``);
+    a ValueError where it cannot play the scenario (the relay chain needs pairs sharing the tasks)."""
+    if name not in POLICIES:
+        raise ValueError(
+            f"scripted:{name} is invalid: choose one of {', '.join(f'scripted:{n}' for n in POLICIES)}"
+        )
+    return RandomPolicy(sim, seed=seed) if name == "random" else POLICIES[name](sim)
+
+
+def reference_scores(scenario: Scenario, episodes: int = 200, seed: int = 0) -> dict[str, float]:
+    """The references every result stands beside: the mean G of each hand-written policy that can
+    play ``scenario`` over ``episodes`` episodes, and ``hold``, the hold-position control (every
+    agent kept at the base: G = n_agents, no task)."""
+    sim = MOPBSSimulator(scenario)
+    out = {}
+    for name in POLICIES:
+        try:
+            policy = make_policy(name, sim, seed)
+        except ValueError:
+            continue
+        final, _ = run_policy(sim, policy, episodes, seed=seed)
+        out[name] = float(sim.global_reward(final).float().mean())
+    return {**out, "hold": float(scenario.n_agents)}
+
+
+__all__ = [
+    "POLICIES",
+    "NearestTaskChainPolicy",
+    "RandomPolicy",
+    "RelayChainPolicy",
+    "greedy_actions",
+    "make_policy",
+    "reference_scores",
+    "run_policy",
+]
