@@ -5,6 +5,7 @@ import csv
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from erl_sb3.rewards import make_reward
@@ -240,3 +241,16 @@ def test_the_references_are_the_random_walk_and_the_hold_position_control():
     refs = domain.references(episodes=8)
     assert set(refs) == {"random", "hold"} and refs == domain.references(episodes=8)  # seeded
     assert refs["hold"] == 0.0  # standing still: no progress, no collision, no goal
+
+
+def test_a_study_tunes_merl_on_vmas(tmp_path):
+    from optuna.trial import TrialState
+
+    from erl_sb3.tune import run_study
+
+    args = [*TINY, "generations=2", f"runs_dir={tmp_path}", "study=v", "n_trials=2", "seeds=[0]", "space=rl",
+            "pruner=none"]  # fmt: skip
+    study = run_study(args)
+    complete = [t for t in study.trials if t.state == TrialState.COMPLETE]
+    assert len(complete) == 2 and all(t.params for t in complete)
+    assert all(np.isfinite(t.value) for t in complete)  # the best return a trial reached
