@@ -254,3 +254,13 @@ def test_a_study_tunes_merl_on_vmas(tmp_path):
     complete = [t for t in study.trials if t.state == TrialState.COMPLETE]
     assert len(complete) == 2 and all(t.params for t in complete)
     assert all(np.isfinite(t.value) for t in complete)  # the best return a trial reached
+
+
+def test_merl_load_keeps_the_evaluation_episodes(tmp_path):
+    domain = navigation()
+    merl = MERL(model_on(domain), domain, ea=EAConfig(population_size=4, elites=1, tournament_size=2),
+                reward="env", seed=0, eval_episodes=3)  # fmt: skip
+    merl.learn(1)
+    merl.save(tmp_path)
+    again = MERL.load(tmp_path)
+    assert again.eval_episodes == 3 and again.generation()["eval_score"] == merl.generation()["eval_score"]

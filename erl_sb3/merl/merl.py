@@ -214,7 +214,7 @@ class MERL:
         stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
                  "median_fitness": float(fitness.median()),
                  **{f"champion_{n}": float(champ_scores[names.index(n)]) for n in self.domain.champion_scores}}  # fmt: skip
-        champion = self.population[champ]
+        champion = self.population[champ].clone()  # next_generation may write over the population
         rl_vector, rl_scores, loss = self.learner_step(champion)
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
@@ -426,7 +426,7 @@ class MERL:
             "settings": {**self._domain_settings(), "ea": dataclasses.asdict(self.ea),
                          "merl": dataclasses.asdict(self.config),
                          "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
-                         "variation": plugin_state(self.variation)},
+                         "variation": plugin_state(self.variation), "eval_episodes": self.eval_episodes},
         }  # fmt: skip
         return write_checkpoint(state, Path(run_dir) / CHECKPOINT)
 
@@ -456,9 +456,9 @@ class MERL:
         domain = make_domain(saved_domain(settings), device="cpu")
         env = domain.make_env(plugins["reward"])
         model = load_policy(bytes(ckpt["model"].numpy()), env=env, device=device)  # restore() resets the RNGs
-        merl = cls(
-            model, saved_domain(settings), ea, config, seed=settings["seed"], threads=threads, **plugins
-        )
+        eval_episodes = settings.get("eval_episodes", 0)
+        merl = cls(model, saved_domain(settings), ea, config, seed=settings["seed"], threads=threads,
+                   eval_episodes=eval_episodes, **plugins)  # fmt: skip
         merl.restore(ckpt)
         return merl
 
