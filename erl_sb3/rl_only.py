@@ -23,7 +23,7 @@ from stable_baselines3.common.utils import set_random_seed
 from erl_sb3.domains import Domain
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.ea import PopulationEvaluator
-from erl_sb3.merl.callbacks import metrics_columns
+from erl_sb3.merl.callbacks import champion_columns, metrics_columns
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.runs import draw_policy, make_domain_of, make_model, resolve_device, save_policy
 from erl_sb3.utils.io import MetricsCSV
@@ -58,7 +58,7 @@ class GenerationCallback(BaseCallback):
         now = time.perf_counter()
         row = {
             "generation": gen, "best_fitness": self.best_fitness, "mean_fitness": g, "median_fitness": g,
-            "rl_fitness": g, "rl_fate": "", **{f"champion_{n}": float(ev.score(n)[0]) for n in self.evaluator.sim.champion_scores},
+            "rl_fitness": g, "rl_fate": "", **champion_columns(self.evaluator.sim, ev.scores[0]),
             "dqn_loss": loss, "buffer_size": self.model.replay_buffer.n_transitions, "env_steps": self.num_timesteps,
             "generation_seconds": now - self.t_gen, "wall_time": now - self.t0,
         }  # fmt: skip

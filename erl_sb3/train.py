@@ -331,15 +331,10 @@ def validate(cfg: dict[str, Any]) -> None:
     domain = make_domain_of(cfg)
     reward = make_reward(cfg["reward"])
     try:
-        check_domain_use(domain, EAConfig(**cfg["ea"]), merl, reward)
+        dqn = cfg["dqn"]
+        check_domain_use(domain, EAConfig(**cfg["ea"]), merl, reward, dqn["heading"], dqn["decentralized"])
     except ValueError as e:
         raise ConfigError(str(e)) from None
-    if cfg["dqn"]["heading"] and domain.n_actions != 8:
-        raise ConfigError(f"dqn.heading=true needs MOP-BS's 8 compass moves; the {domain.name} domain has "
-                          f"{domain.n_actions} actions (set dqn.heading=false)")  # fmt: skip
-    if cfg["dqn"]["decentralized"] and domain.obs_size is None:
-        raise ConfigError(f"dqn.decentralized=true needs each agent's own observation; the {domain.name} domain "
-                          "gives one joint observation (set dqn.decentralized=false)")  # fmt: skip
     resolve_device(cfg["device"])
     if cfg["checkpoint"] not in CHECKPOINT_POLICIES:
         choices = "; ".join(f"{k}: {v}" for k, v in CHECKPOINT_POLICIES.items())

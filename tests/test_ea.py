@@ -386,13 +386,14 @@ def test_sharded_evaluation_on_a_two_node_ray_cluster_equals_the_local_one(
 
 
 def test_the_archive_keeps_the_fittest_member_per_cell_and_lends_them_uniformly():
+    from erl_sb3.domains.mopbs.state_archive import archive_dims, measures
     from erl_sb3.ea import EliteArchive
 
-    archive = EliteArchive(solution_dim=3, n_tasks=2, n_agents=2)  # 4 task subsets x 3 alive counts
+    archive = EliteArchive(solution_dim=3, dims=archive_dims(2, 2))  # 4 task subsets x 3 alive counts
     done = torch.tensor([[1, 0], [1, 0], [0, 1], [1, 1]], dtype=torch.bool)
     alive = torch.tensor([[1, 1], [1, 1], [1, 0], [0, 0]], dtype=torch.bool)
     final = MOPBSState(torch.zeros(4, 2, 2), alive, done, torch.zeros(4, 2, 2), 10)
-    cells = archive.measures(final, 4, 1)
+    cells = measures(final, 4, 1)
     assert cells.tolist() == [[1.5, 2.5], [1.5, 2.5], [2.5, 1.5], [3.5, 0.5]]  # bitmask, alive
     vectors = torch.arange(12, dtype=torch.float32).view(4, 3)
     archive.add(vectors, torch.tensor([1.0, 3.0, 2.0, 0.5]), cells)
@@ -403,17 +404,17 @@ def test_the_archive_keeps_the_fittest_member_per_cell_and_lends_them_uniformly(
     counts = {f: int((fitness == f).sum()) for f in (3.0, 2.0, 0.5)}
     assert all(900 < c < 1100 for c in counts.values())  # uniform over cells, not fitness
     assert torch.equal(drawn[fitness == 3.0][0], vectors[1])
-    again = EliteArchive(solution_dim=3, n_tasks=2, n_agents=2)
+    again = EliteArchive(solution_dim=3, dims=archive_dims(2, 2))
     again.load_state_dict(state)
     assert all(torch.equal(again.state_dict()[k], v) for k, v in state.items())
     with pytest.raises(ValueError, match="at most 16 tasks"):
-        EliteArchive(solution_dim=3, n_tasks=17, n_agents=2)
+        EliteArchive(solution_dim=3, dims=archive_dims(17, 2))
 
 
 def test_archive_parents_are_drawn_for_the_configured_share_of_children():
     from erl_sb3.ea import EliteArchive, breed
 
-    archive = EliteArchive(solution_dim=4, n_tasks=1, n_agents=1)
+    archive = EliteArchive(solution_dim=4, dims=(2, 2))  # one task, one agent
     stone = torch.full((1, 4), 7.0)
     archive.add(stone, torch.tensor([0.0]), torch.tensor([[1.5, 1.5]]).numpy())
     pop, fitness = torch.zeros(10, 4), torch.arange(10.0)

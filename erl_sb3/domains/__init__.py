@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from importlib.metadata import entry_points
 from typing import Any
 
-from erl_sb3.domains.base import Domain, DomainError, check_score_use
+from erl_sb3.domains.base import Domain, DomainError
 
 #: The built-in domains: name -> ``module:Class``, imported when asked for.
 DOMAINS = {"mopbs": "erl_sb3.domains.mopbs.domain:MOPBSDomain", "vmas": "erl_sb3.domains.vmas:VMASDomain"}
@@ -75,12 +75,17 @@ def saved_domain(settings: Mapping[str, Any]) -> dict[str, Any] | None:
     return None
 
 
+def domain_record(domain: Domain, legacy_key: str) -> dict[str, Any]:
+    """What a saved file records of ``domain``, the writing side of :func:`saved_domain`:
+    ``domain_spec``, and MOP-BS's scenario also under ``legacy_key``, where erl_sb3 before domains
+    reads it (``mopbs_scenario`` in a zip, ``scenario`` in a checkpoint's settings)."""
+    spec = domain.spec()
+    return {"domain_spec": spec, **({legacy_key: spec["scenario"]} if domain.name == "mopbs" else {})}
+
+
 def tag_model(model: Any, domain: Domain) -> None:
-    """Record ``domain``'s spec on ``model``, so that every zip it saves knows its domain (MOP-BS's
-    scenario also under ``mopbs_scenario``, which erl_sb3 before domains reads)."""
-    model.domain_spec = domain.spec()
-    if "scenario" in model.domain_spec and domain.name == "mopbs":
-        model.mopbs_scenario = model.domain_spec["scenario"]
+    """Record ``domain`` on ``model``, so that every zip it saves knows its domain."""
+    model.__dict__.update(domain_record(domain, "mopbs_scenario"))
 
 
 __all__ = [
@@ -89,8 +94,8 @@ __all__ = [
     "Domain",
     "DomainError",
     "available_domains",
-    "check_score_use",
     "domain_class",
+    "domain_record",
     "make_domain",
     "register_domain",
     "saved_domain",

@@ -88,6 +88,20 @@ class Domain(ABC):
         """The horizon is reached: one bool for a batch in lock-step, (B,) for per-episode times."""
         return state.t >= self.horizon
 
+    def all_truncated(self, state: Any) -> bool:
+        """Whether every episode has reached the horizon (a batch in lock-step has one flag)."""
+        flags = self.truncated(state)
+        return flags if isinstance(flags, bool) else bool(flags.all())
+
+    def rollout(self, state: Any, policy: Any) -> list[Any]:
+        """The states from ``state`` on, each step's actions ``policy(state)`` (B, N), until every
+        episode has ended or the horizon: what the scripted references play."""
+        history = [state]
+        while not self.all_truncated(state) and bool(self.alive(state).any()):
+            state = self.step(state, policy(state))
+            history.append(state)
+        return history
+
     @abstractmethod
     def scores(self, history: list[Any], alive_t: torch.Tensor) -> torch.Tensor:
         """(B, len(score_names)) each episode's scores from its rollout's states ``history`` and
@@ -96,7 +110,7 @@ class Domain(ABC):
     def hold(self, new: Any, old: Any, active: torch.Tensor) -> Any:
         """``new`` for the (B,) ``active`` episodes and ``old`` for the others: episodes at their own
         times, those past their horizon held. Only a domain whose states are values has it."""
-        raise DomainError(f"the {self.name} domain has no episodes at their own times")
+        raise self.unsupported("episodes at their own times", "its states are not values")
 
     # --- what a learner and the commands build from it -------------------------------------------
     def make_env(self, reward: Any = None) -> gym.Env:
@@ -138,7 +152,7 @@ class Domain(ABC):
     def env_rewards(self, state: Any) -> torch.Tensor:
         """(B, N) the per-agent rewards the simulator itself gave for the step into ``state``
         (``reward=env``)."""
-        raise DomainError(f"the {self.name} domain gives no rewards of its own: choose a reward plugin")
+        raise self.unsupported("reward=env", "it gives no rewards of its own: choose a reward plugin")
 
     # --- options that belong to one domain -------------------------------------------------------
     def unsupported(self, option: str, why: str = "") -> DomainError:
@@ -154,19 +168,14 @@ class Domain(ABC):
         raise self.unsupported("ea.hold_position")
 
     def archive_cells(self, final: Any, k: int, episodes: int) -> Any:
-        """(k, 2) each policy's cell of the MAP-Elites archive (``ea.archive_share``)."""
+        """(k, len(archive_dims())) each policy's cell of the MAP-Elites archive, at bin centres,
+        from the final ``state`` of its first episode (``ea.archive_share``)."""
         raise self.unsupported("ea.archive_share")
 
     def state_archive(self) -> Any:
         """Go-Explore's archive of states (``merl.rl_restart_from=states``)."""
         raise self.unsupported("merl.rl_restart_from=states")
 
-    def archive_shape(self) -> tuple[int, int]:
-        """The MAP-Elites archive's (done-task count, agent count), for ``ea.archive_share``."""
+    def archive_dims(self) -> tuple[int, ...]:
+        """The MAP-Elites archive's grid: the cells along each measure (``ea.archive_share``)."""
         raise self.unsupported("ea.archive_share")
-
-
-def check_score_use(domain: Domain, reach_bonus: float) -> None:
-    """Refuse ``ea.reach_bonus`` on a domain whose scores have no reach."""
-    if reach_bonus and "reach" not in domain.score_names:
-        raise domain.unsupported(f"ea.reach_bonus={reach_bonus}", "it has no reach score (set it to 0)")

@@ -2,7 +2,8 @@
 is built on, and the env its RL-only baseline (``algorithm=dqn``) learns on.
 
 It steps the domain through the protocol with a batch of one. The reward is the reward plugin's
-per-agent rewards summed (``info["agent_rewards"]`` holds them, ``info["alive"]`` and
+team reward (:meth:`~erl_sb3.rewards.base.RewardFunction.team_reward`: by default its per-agent
+rewards summed; ``info["agent_rewards"]`` holds those, ``info["alive"]`` and
 ``info["prev_alive"]`` the agents that act after and before the step, as in
 :class:`~erl_sb3.domains.mopbs.envs.MOPBSEnv`); the episode terminates once no agent acts and is truncated at
 the domain's horizon.
@@ -55,7 +56,8 @@ class DomainEnv(gym.Env):
             "alive": alive[0].cpu().numpy(),
             "prev_alive": self.domain.alive(prev)[0].cpu().numpy(),
         }
-        return self._obs(), float(agent_rewards.sum()), terminated, truncated, info
+        reward = float(self.reward_fn.team_reward(self.domain, prev, self.state, agent_rewards)[0])
+        return self._obs(), reward, terminated, truncated, info
 
     def _obs(self) -> np.ndarray:
         return self.domain.observe(self.state)[0].to(torch.float32).cpu().numpy()

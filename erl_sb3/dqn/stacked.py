@@ -137,7 +137,7 @@ class StackedQ:
         trunk, heads = layers
         k, b = obs.shape[:2]
         n = len(self.net.heads)
-        if getattr(self.net, "decentralized", False):  # each agent's own observation, one trunk
+        if self.net.decentralized:  # each agent's own observation, one trunk
             latent = self._apply(trunk, obs.reshape(k, b * n, -1)).view(k, b, n, -1)
             if self.fused_heads:  # head i on agent i's latent: one product per (network, agent)
                 (w, bias), *rest = heads[0]

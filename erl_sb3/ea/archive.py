@@ -1,5 +1,6 @@
-"""A MAP-Elites archive of stepping stones: the fittest member seen in each cell of (which tasks
-were done, how many agents stayed alive), on pyribs' ``GridArchive``.
+"""A MAP-Elites archive of stepping stones: the fittest member seen in each cell of a grid of a
+domain's behaviour measures, on pyribs' ``GridArchive`` (MOP-BS's cells: which tasks were done,
+how many agents stayed alive; :mod:`erl_sb3.domains.mopbs.state_archive`).
 
 Selection keeps only the fittest; a member that completed tasks 2 and 5 but lost two robots is
 discarded as soon as a safer member scores more. The archive keeps it in its own cell, and
@@ -10,6 +11,7 @@ agents' policies from each).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -17,39 +19,26 @@ import torch
 
 from erl_sb3.utils.imports import moved
 
-#: The most tasks the done-task bitmask covers (2^16 cells per agent count).
-MAX_TASKS = 16
-
 
 class EliteArchive:
-    """The best member (by selection fitness) per (done-task bitmask, agents alive) cell of a
-    scenario with ``n_tasks`` tasks and ``n_agents`` agents, over vectors of ``solution_dim``."""
+    """The best member (by selection fitness) per cell of a grid of integer measures, ``dims[i]``
+    cells along measure i (a domain's :meth:`~erl_sb3.domains.base.Domain.archive_dims`), over
+    vectors of ``solution_dim``. A cell's measures are given at its bin centre (integer + 0.5)."""
 
     option = "ea.archive_share > 0"  #: the setting that makes one, for messages
 
-    def __init__(self, solution_dim: int, n_tasks: int, n_agents: int) -> None:
+    def __init__(self, solution_dim: int, dims: Sequence[int]) -> None:
         try:
             from ribs.archives import GridArchive
         except ImportError as e:
             raise ImportError(f"{self.option} needs pyribs: pip install 'erl-sb3[qd]'") from e
-        if n_tasks > MAX_TASKS:
-            raise ValueError(
-                f"{self.option} needs at most {MAX_TASKS} tasks (a cell per done-task subset), got {n_tasks}"
-            )
         self.grid = GridArchive(
-            solution_dim=solution_dim, dims=[2**n_tasks, n_agents + 1], ranges=[(0, 2**n_tasks), (0, n_agents + 1)],
+            solution_dim=solution_dim, dims=list(dims), ranges=[(0, d) for d in dims],
             solution_dtype=np.float32, objective_dtype=np.float64, measures_dtype=np.float64,
         )  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.grid)
-
-    @staticmethod
-    def measures(final: Any, k: int, episodes: int) -> np.ndarray:
-        """(k, 2) each policy's cell, from the final state of its first episode (rows are
-        policy-major): the done tasks as a bitmask and the agents alive, at bin centres."""
-        first = slice(None, k * episodes, episodes)
-        return cells(final.done_tasks[first], final.alive[first])
 
     def add(self, vectors: torch.Tensor, fitness: torch.Tensor, measures: np.ndarray) -> None:
         """Offer ``vectors`` (k, D) with their selection ``fitness`` (k,) at their cells."""
@@ -77,16 +66,9 @@ class EliteArchive:
             self.grid.add(state["solution"].numpy(), state["objective"].numpy(), state["measures"].numpy())
 
 
-def cells(done_tasks: torch.Tensor, alive: torch.Tensor) -> np.ndarray:
-    """(R, 2) the cells of R episode states, (R, K) done tasks and (R, N) alive flags: the done
-    tasks as a bitmask and the agents alive, at bin centres."""
-    done = done_tasks.cpu().long()
-    bits = (done << torch.arange(done.shape[1])).sum(1)
-    return torch.stack([bits, alive.cpu().sum(1)], 1).double().numpy() + 0.5
-
-
 def __getattr__(name: str) -> Any:
-    """``StateArchive`` moved to :mod:`erl_sb3.domains.mopbs.state_archive` (MOP-BS's own)."""
-    if name == "StateArchive":
+    """MOP-BS's ``StateArchive``, its cells and their task limit moved to
+    :mod:`erl_sb3.domains.mopbs.state_archive`."""
+    if name in ("StateArchive", "cells", "MAX_TASKS"):
         return moved(__name__, "erl_sb3.domains.mopbs.state_archive", name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -102,15 +102,11 @@ class PopulationEvaluator:
             torch.compile(self._greedy_steps, dynamic=False) if compile and domain.compilable else None
         )
         self.q = StackedQ(q_net)
-        if self.q.dim and q_net.observation_space.shape != (domain.obs_dim,):
+        if q_net.observation_space.shape != (domain.obs_dim,):
             raise ValueError(
                 f"the network reads observations of shape {q_net.observation_space.shape}, the "
                 f"{domain.name} domain gives ({domain.obs_dim},)"
             )
-
-    @property
-    def domain(self) -> Domain:
-        return self.sim
 
     def draw(self, episodes: int, generator: torch.Generator) -> Any:
         """What ``episodes`` new episodes start from (:meth:`Domain.draw`), for ``start=``."""
@@ -133,7 +129,7 @@ class PopulationEvaluator:
         history, obs, actions_t = [state], [sim.observe(state)], []
         explores = bool((torch.as_tensor(epsilon) > 0).any())
         per_row = isinstance(state.t, torch.Tensor)  # episodes at their own times: each stops at its horizon
-        while not _all(sim.truncated(state)) and bool(sim.alive(state).any()):
+        while not sim.all_truncated(state) and bool(sim.alive(state).any()):
             actions = self._act(layers, obs[-1], k, episodes)
             if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
@@ -291,11 +287,6 @@ class PopulationEvaluator:
             history[-1],
             history if keep_history else None,
         )
-
-
-def _all(flags: bool | torch.Tensor) -> bool:
-    """One bool of a batch's flags: a batch in lock-step has one already."""
-    return flags if isinstance(flags, bool) else bool(flags.all())
 
 
 def _per_row(epsilon: float | torch.Tensor, k: int, episodes: int) -> float | torch.Tensor:

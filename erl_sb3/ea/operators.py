@@ -183,8 +183,14 @@ def breed(
     return children, torch.cat([first, second])
 
 
+#: The scores' column that ``ea.reach_bonus`` reads: a domain with a reach puts it there (MOP-BS's
+#: G, tasks, alive, reach); :func:`erl_sb3.merl.merl.check_domain_use` refuses the bonus elsewhere.
+REACH_COLUMN = 3
+
+
 def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
-    """(k,) what selection ranks: mean G (column 0), plus ``reach_bonus`` times the reach (column 3).
+    """(k,) what selection ranks: the mean fitness (column 0; MOP-BS: G), plus ``reach_bonus`` times
+    the reach (column :data:`REACH_COLUMN`).
 
     The bonus is below 1, so it never outranks a whole point of G on one episode; it orders members
     of equal G by how far towards the tasks they got while connected, a gradient across the G
@@ -192,7 +198,7 @@ def selection_fitness(scores: torch.Tensor, cfg: EAConfig) -> torch.Tensor:
     """
     if cfg.reach_bonus == 0.0:
         return scores[:, 0]
-    return scores[:, 0] + cfg.reach_bonus * scores[:, 3]
+    return scores[:, 0] + cfg.reach_bonus * scores[:, REACH_COLUMN]
 
 
 def elite_indices(fitness: torch.Tensor, n: int) -> torch.Tensor:

@@ -64,10 +64,6 @@ class RayEvaluator(PopulationEvaluator):
         self, sim: Domain, q_net: nn.Module, reward: RewardFunction | None = None, actors: int = 2
     ) -> None:
         super().__init__(sim, q_net, reward)
-        if not sim.compilable:  # its states are values, so that a shard starts the episodes sent
-            raise sim.unsupported(
-                "ea.evaluator=ray", "its simulator keeps its own state; use ea.evaluator=local"
-            )
         ray = connect("ea.evaluator=ray")
         remote = ray.remote(num_cpus=1)(Shard)
         net = copy.deepcopy(q_net).cpu()

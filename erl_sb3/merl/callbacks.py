@@ -23,6 +23,8 @@ from erl_sb3.utils.io import MetricsCSV, budget_spent
 from erl_sb3.utils.signals import StopSignals
 
 if TYPE_CHECKING:
+    import torch
+
     from erl_sb3.merl.protocol import MERLRun as MERL
 
 
@@ -38,6 +40,12 @@ def metrics_columns(champion: Sequence[str] = ("tasks", "alive"), evaluated: boo
     :data:`METRICS`), with ``eval_score`` where the best policy is evaluated every generation."""
     head, tail = METRICS[: METRICS.index("champion_tasks")], METRICS[METRICS.index("champion_alive") + 1 :]
     return [*head, *(f"champion_{n}" for n in champion), *tail, *(["eval_score"] if evaluated else [])]
+
+
+def champion_columns(domain: Any, scores: torch.Tensor) -> dict[str, float]:
+    """The ``champion_<name>`` columns of a row from a champion's scores (M,), in the domain's
+    ``score_names``, for its ``champion_scores``."""
+    return {f"champion_{n}": float(scores[domain.score_names.index(n)]) for n in domain.champion_scores}
 
 
 class MERLCallback:

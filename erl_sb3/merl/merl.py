@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from erl_sb3.domains import DOMAINS, Domain, check_score_use, make_domain, saved_domain, tag_model
+from erl_sb3.domains import DOMAINS, Domain, DomainError, domain_record, make_domain, saved_domain, tag_model
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
@@ -34,8 +34,15 @@ from erl_sb3.ea import (
     selection_fitness,
 )
 from erl_sb3.ea.archive import EliteArchive
+from erl_sb3.ea.operators import REACH_COLUMN
 from erl_sb3.ea.sharded import make_evaluator
-from erl_sb3.merl.callbacks import CallbackList, LogTableCallback, MERLCallback, ProgressBarCallback
+from erl_sb3.merl.callbacks import (
+    CallbackList,
+    LogTableCallback,
+    MERLCallback,
+    ProgressBarCallback,
+    champion_columns,
+)
 from erl_sb3.merl.checkpoint import (
     CHECKPOINT,
     CHECKPOINT_FORMAT,
@@ -127,7 +134,10 @@ class MERL:
         self.device = model.device
         self.domain, env_reward = _domain_and_reward(model, env, self.device)
         self.reward: RewardFunction = make_reward(reward) if reward is not None else env_reward
-        check_domain_use(self.domain, self.ea, self.config, self.reward)
+        # (a heading network refuses other than 8 actions itself)
+        check_domain_use(
+            self.domain, self.ea, self.config, self.reward, decentralized=model.q_net.decentralized
+        )
         self.learner: Learner = make_learner(learner if learner is not None else self.config.rl_learner)
         self.variation: Variation | None = make_variation(
             variation if variation is not None else self.config.variation
@@ -136,11 +146,11 @@ class MERL:
         self.distillation = distill_config(self.config)
         self.seed = seed if seed is not None else (model.seed or 0)
         tag_model(model, self.domain)  # saved in every zip, so a policy knows its domain
-        self.sim = self.domain  # the name the learners and callbacks know it by
+        self.sim = self.domain  # its name before domains
         self.evaluator = make_evaluator(self.ea, self.domain, model.q_net, self.reward)
         self.rows = row_ids(model.q_net, self.ea.crossover)
         self.archive = (
-            EliteArchive(len(self.rows), *self.domain.archive_shape()) if self.ea.archive_share > 0 else None
+            EliteArchive(len(self.rows), self.domain.archive_dims()) if self.ea.archive_share > 0 else None
         )
         self.state_archive = self.domain.state_archive() if self.config.rl_restart_from == "states" else None
         self.generator = torch.Generator().manual_seed(self.seed)
@@ -210,11 +220,10 @@ class MERL:
         self.evaluate_population()
         champ = self.champion()
         fitness, champ_scores = self.scores[:, 0], self.scores[champ]
-        names = self.domain.score_names
         stats = {"best_fitness": float(fitness.max()), "mean_fitness": float(fitness.mean()),
                  "median_fitness": float(fitness.median()),
-                 **{f"champion_{n}": float(champ_scores[names.index(n)]) for n in self.domain.champion_scores}}  # fmt: skip
-        champion = self.population[champ].clone()  # next_generation may write over the population
+                 **champion_columns(self.domain, champ_scores)}  # fmt: skip
+        champion = self.population[champ]
         rl_vector, rl_scores, loss = self.learner_step(champion)
         self.population, self.scores, fate, self.migrant_index = next_generation(
             self.population, self.scores, rl_vector, rl_scores, self.ea, self.rows, self.generator,
@@ -289,7 +298,7 @@ class MERL:
         self.env_steps += best.env_steps
         assert best.history is not None
         if self.state_archive is not None:
-            self.state_archive.add_states(best.history, self.sim.horizon)
+            self.state_archive.add_states(best.history, self.domain.horizon)
             if not len(self.state_archive):
                 return
             start = self.state_archive.draw(self.ea.episodes, self.generator)
@@ -304,7 +313,7 @@ class MERL:
                                      keep_history=self.state_archive is not None)  # fmt: skip
         self.env_steps += ev.env_steps
         if self.state_archive is not None and ev.history is not None:
-            self.state_archive.add_states(ev.history, self.sim.horizon)
+            self.state_archive.add_states(ev.history, self.domain.horizon)
         if ev.transitions is not None:
             self.store(ev.transitions)
 
@@ -381,15 +390,6 @@ class MERL:
         migrated = g >= 0 and self.reward.dense and self.config.rl_every > 0 and g % self.config.rl_every == 0
         return self.ea.elites if migrated and self.config.rl_slot == "child" else None
 
-    def _domain_settings(self) -> dict[str, Any]:
-        """The checkpoint's record of the domain: its spec, and MOP-BS's scenario where erl_sb3
-        before domains reads it."""
-        spec = self.domain.spec()
-        return {
-            "domain_spec": spec,
-            **({"scenario": spec["scenario"]} if self.domain.name == "mopbs" else {}),
-        }
-
     def _offer_best(self, vector: torch.Tensor, scores: torch.Tensor) -> None:
         both = selection_fitness(torch.stack([scores, self.best_scores]), self.ea)
         if bool(both[0] > both[1]):
@@ -423,7 +423,7 @@ class MERL:
             "migrant_index": self.migrant_index,
             "archive": self.archive.state_dict() if self.archive is not None else None,
             "state_archive": self.state_archive.state_dict() if self.state_archive is not None else None,
-            "settings": {**self._domain_settings(), "ea": dataclasses.asdict(self.ea),
+            "settings": {**domain_record(self.domain, "scenario"), "ea": dataclasses.asdict(self.ea),
                          "merl": dataclasses.asdict(self.config),
                          "reward": plugin_state(self.reward), "learner": plugin_state(self.learner), "seed": self.seed,
                          "variation": plugin_state(self.variation), "eval_episodes": self.eval_episodes},
@@ -544,27 +544,41 @@ def _trainable(domain: Domain, device: Any) -> Domain:
     return make_domain(domain.spec(), device=device) if domain.name in DOMAINS else domain
 
 
-def check_domain_use(domain: Domain, ea: EAConfig, config: MERLConfig, reward: RewardFunction) -> None:
+def check_domain_use(
+    domain: Domain, ea: EAConfig, config: MERLConfig, reward: RewardFunction,
+    heading: bool = False, decentralized: bool = False,
+) -> None:  # fmt: skip
     """Refuse, naming the option and the domain, what belongs to another domain: MOP-BS's reach
-    bonus, random-plan start, hold-position control and archives (a domain that does not override
-    their methods), restarts from a rollout's states and Ray shards (a simulator that keeps its own
-    state), and a reward written for other domains."""
+    bonus (a reach where selection reads it), random-plan start, hold-position control, archives
+    (a domain that does not override their methods) and heading heads (its 8 compass moves);
+    restarts from a rollout's states and Ray shards (a simulator that keeps its own state);
+    decentralized heads on a joint observation; and a reward written for other domains."""
     own = type(domain)
     needs = [
         (ea.init != "default", "initial_population", f"ea.init={ea.init}"),
         (ea.hold_position > 0, "hold_position", "ea.hold_position"),
-        (ea.archive_share > 0, "archive_shape", "ea.archive_share"),
+        (ea.archive_share > 0, "archive_dims", "ea.archive_share"),
         (config.rl_restart_from == "states" and config.rl_restarts > 0, "state_archive", "merl.rl_restart_from=states"),
     ]  # fmt: skip
     for asked, method, option in needs:
         if asked and getattr(own, method) is getattr(Domain, method):
             raise domain.unsupported(option)
-    if not domain.compilable and (config.rl_restarts > 0 or ea.evaluator == "ray"):
-        option = "merl.rl_restarts" if config.rl_restarts > 0 else "ea.evaluator=ray"
+    if not domain.compilable and config.rl_restarts > 0:
         raise domain.unsupported(
-            option, "its simulator keeps its own state, so no rollout goes on from a copy of one"
+            "merl.rl_restarts", "its simulator keeps its own state, so no rollout goes on from a copy of one"
         )
-    check_score_use(domain, ea.reach_bonus)
+    if not domain.compilable and ea.evaluator == "ray":  # a shard starts the episodes sent from their state
+        raise domain.unsupported(
+            "ea.evaluator=ray", "its episodes start inside its simulator, not from a state sent to a shard"
+        )
+    if ea.reach_bonus and domain.score_names[REACH_COLUMN : REACH_COLUMN + 1] != ("reach",):
+        raise domain.unsupported(f"ea.reach_bonus={ea.reach_bonus}", "it has no reach score (set it to 0)")
+    if heading and domain.n_actions != 8:
+        raise DomainError(f"dqn.heading=true needs MOP-BS's 8 compass moves; the {domain.name} domain has "
+                          f"{domain.n_actions} actions (set dqn.heading=false)")  # fmt: skip
+    if decentralized and domain.obs_size is None:
+        raise DomainError(f"dqn.decentralized=true needs each agent's own observation; the {domain.name} domain "
+                          "gives one joint observation (set dqn.decentralized=false)")  # fmt: skip
     check_reward_use(reward, domain)
 
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib
+import pkgutil
+import sys
 import warnings
 from typing import Any
 
@@ -58,3 +60,13 @@ def moved(old: str, new: str, name: str) -> Any:
         _warned.add(old)
         warnings.warn(f"{old}.{name} moved to {new}: import it from there", DeprecationWarning, stacklevel=3)
     return getattr(importlib.import_module(new), name)
+
+
+def alias_package(old: str, new: str) -> None:
+    """Make the package ``old`` (called from its ``__init__``: an old name) give ``new``'s modules,
+    the same module objects: ``import old.x`` is ``import new.x``."""
+    package = importlib.import_module(new)
+    for info in pkgutil.iter_modules(package.__path__):
+        module = importlib.import_module(f"{new}.{info.name}")
+        sys.modules[f"{old}.{info.name}"] = module
+        setattr(sys.modules[old], info.name, module)

@@ -16,8 +16,7 @@ from erl_sb3.domains.mopbs.envs import MOPBSEnv
 from erl_sb3.domains.mopbs.homing import HomingError, homing_vector, observed_points, random_homing
 from erl_sb3.domains.mopbs.render import save_trajectory, trajectory_arrays
 from erl_sb3.domains.mopbs.scripted import reference_scores
-from erl_sb3.domains.mopbs.state_archive import StateArchive
-from erl_sb3.ea.archive import EliteArchive
+from erl_sb3.domains.mopbs.state_archive import StateArchive, archive_dims, measures
 
 
 class MOPBSDomain(MOPBSSimulator):
@@ -50,10 +49,10 @@ class MOPBSDomain(MOPBSSimulator):
         return homing_vector(model, torch.zeros(self.n_agents, 2))
 
     def archive_cells(self, final: MOPBSState, k: int, episodes: int) -> Any:
-        return EliteArchive.measures(final, k, episodes)
+        return measures(final, k, episodes)
 
-    def archive_shape(self) -> tuple[int, int]:
-        return self.n_tasks, self.n_agents
+    def archive_dims(self) -> tuple[int, int]:
+        return archive_dims(self.n_tasks, self.n_agents)
 
     def state_archive(self) -> Any:
         return StateArchive(self.n_tasks, self.n_agents)

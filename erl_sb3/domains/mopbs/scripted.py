@@ -89,12 +89,8 @@ def run_policy(
     sim: MOPBSSimulator, policy, batch_size: int, seed: int = 0
 ) -> tuple[MOPBSState, list[MOPBSState]]:
     """Roll ``policy(state) -> actions`` for a whole episode; returns the final state and history."""
-    state = sim.reset(batch_size, seed=seed)
-    history = [state]
-    while not sim.truncated(state) and not bool(sim.terminated(state).all()):
-        state = sim.step(state, policy(state))
-        history.append(state)
-    return state, history
+    history = sim.rollout(sim.reset(batch_size, seed=seed), policy)
+    return history[-1], history
 
 
 #: The hand-written policies by short name (``scripted:<name>`` for ``python -m erl_sb3.evaluate``).

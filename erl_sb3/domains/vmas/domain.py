@@ -227,9 +227,8 @@ class VMASDomain(Domain):
 
     def scores(self, history: list[VMASState], alive_t: torch.Tensor) -> torch.Tensor:
         final = history[-1]
-        columns = {"return": final.returns.mean(-1), "success": final.succeeded.float(),
-                   "terminated": final.succeeded.float()}  # fmt: skip
-        return torch.stack([columns[n] for n in self.score_names], 1)
+        returns, succeeded = final.returns.mean(-1), final.succeeded.float()  # success, or terminated
+        return torch.stack([returns, succeeded] if self.fitness == "return" else [succeeded, returns], 1)
 
     def references(self, episodes: int = 200, seed: int = 0) -> dict[str, float]:
         """The random walk (uniform actions) and the hold-position control (action 0, VMAS's
@@ -242,9 +241,7 @@ class VMASDomain(Domain):
         }
         out = {}
         for name, act in policies.items():
-            history = [self.start(drawn, 1)]
-            while not self.truncated(history[-1]) and bool(history[-1].alive.any()):
-                history.append(self.step(history[-1], act(history[-1]).to(self.device)))
+            history = self.rollout(self.start(drawn, 1), lambda s, act=act: act(s).to(self.device))
             out[name] = float(self.scores(history, torch.stack([h.alive for h in history]))[:, 0].mean())
         return out
 
