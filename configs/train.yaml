@@ -3,7 +3,7 @@ domain: mopbs         # the simulator: mopbs (these defaults are its own) or vma
 reward: l1
 scenario: paper_flags   # the paper scenario, task completion flags observed (scenario=paper: the paper's observation)
 learner: null         # a preset of the ea/merl/dqn keys below, set before key=value overrides: plan (configs/learner/plan.yaml: random plans as the first population, the best measured method, which these defaults already are), plan_random (plan sized for random task positions: 200 members x 50 episodes), critic (configs/learner/critic.yaml, the best measured hybrid; with reward=events) or null (these values)
-algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only) or dqn (the RL-only baseline)
+algorithm: merl       # merl (EA + heads-only DQN; reward=none: EA-only), dqn (the RL-only baseline), or a BenchMARL peer on domain=vmas: mappo, ippo, qmix, vdn, iql, masac, isac (peer: below; pip install 'erl-sb3[peers]')
 seed: 0
 generations: 100
 max_seconds: null     # wall seconds (resumed parts included) after which the run stops as a signal stops it: checkpoint and best policy written, resume= with more goes on
@@ -85,3 +85,7 @@ rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium
   gradient_steps: 1
   exploration_fraction: 0.3
   exploration_final_eps: 0.05
+peer:                       # algorithm=<a BenchMARL learner>: BenchMARL's own base configs, changed only where erl_sb3.peers.benchmarl says (recorded in the run's peer.yaml)
+  frames_per_batch: null    # frames collected an iteration (null: BenchMARL's, 6000)
+  max_frames: null          # frames before the run ends (null: BenchMARL's, 3*10^6); max_seconds and generations (iterations) stop it too
+  eval_every: 1             # iterations between evaluations on eval_episodes episodes (a metrics row each)

@@ -3,7 +3,8 @@
 config -> objects (:func:`build`: a :class:`MultiHeadDQN`, an :class:`EAConfig`, a learner, a
 :class:`MERL`) -> ``MERL.learn`` with the run directory's callbacks (metrics and TensorBoard,
 checkpoints and the best policy, the stop on SIGINT/SIGTERM). ``reward=none`` runs EA-only;
-``algorithm=dqn`` the RL-only baseline.
+``algorithm=dqn`` the RL-only baseline; ``algorithm=mappo`` (or another of BenchMARL's learners,
+:data:`erl_sb3.peers.PEERS`) a peer on VMAS, run by BenchMARL (:mod:`erl_sb3.peers.benchmarl`).
 
 Every key is documented in configs/train.yaml; ``print_config=true`` prints the resolved config.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import errno
 import importlib.util
+import math
 import re
 import shutil
 import sys
@@ -53,6 +55,7 @@ from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import make_learner
 from erl_sb3.merl.merl import check_domain_use
 from erl_sb3.merl.variation import check_archive_use, make_variation
+from erl_sb3.peers import PEERS, check_peer, peer_checkpoint, train_peer
 from erl_sb3.rewards import make_reward
 from erl_sb3.rl_only import RL_ONLY_KEYS, train_dqn
 from erl_sb3.runs import (
@@ -64,7 +67,7 @@ from erl_sb3.runs import (
 )
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.errors import ReportedError
-from erl_sb3.utils.io import STOPS, atomic_write_bytes, budget_spent, run_lock
+from erl_sb3.utils.io import STOPS, atomic_write_bytes, budget_spent, read_metrics, run_lock
 from erl_sb3.utils.threads import resolve_threads
 
 
@@ -103,6 +106,12 @@ def resume_checkpoint(cfg: dict[str, Any]) -> dict[str, Any] | None:
     """The checkpoint a ``resume=`` run continues from, read and checked before anything is written;
     None for a new run. A run directory without one is refused: resuming would start it over."""
     if not cfg.get("resume"):
+        return None
+    if cfg["algorithm"] in PEERS:
+        if peer_checkpoint(Path(cfg["resume"])) is None:
+            raise FileNotFoundError(
+                f"resume={cfg['resume']}: this peer run has no BenchMARL checkpoint to go on from"
+            )
         return None
     path = Path(cfg["resume"]) / CHECKPOINT
     if not path.exists():
@@ -146,14 +155,10 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
         print(f"{run_dir} has run {ckpt['generation']} generations and generations={cfg['generations']}: "
               f"nothing to do (give generations= above {ckpt['generation']} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
-    spent = None if ckpt is None else budget_spent(ckpt["wall_time"], float(ckpt["best_scores"][0]),
-                                                   cfg["max_seconds"], cfg["stop_at_fitness"])  # fmt: skip
+    wall, best = _spent_so_far(cfg, run_dir, ckpt)
+    spent = None if wall is None else budget_spent(wall, best, cfg["max_seconds"], cfg["stop_at_fitness"])
     if spent is not None:
-        reached = (
-            f"{ckpt['wall_time']:.0f} s"
-            if spent == "max_seconds"
-            else f"G = {float(ckpt['best_scores'][0]):g}"
-        )
+        reached = f"{wall:.0f} s" if spent == "max_seconds" else f"fitness {best:g}"
         print(f"{run_dir} has reached {reached} and {spent}={cfg[spent]}: nothing to do (give {spent}= above "
               f"{cfg[spent]} to go on)", file=sys.stderr)  # fmt: skip
         return run_dir
@@ -164,6 +169,8 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
             atomic_write_bytes(run_dir / "config.yaml", to_yaml(cfg).encode())
             if cfg["algorithm"] == "dqn":
                 return train_dqn(cfg, run_dir)
+            if cfg["algorithm"] in PEERS:
+                return _train_peer(cfg, run_dir)
             return _train_merl(cfg, run_dir, ckpt, callback)
     except BaseException as e:
         storage = isinstance(e, OSError) and (e.errno in STORAGE_ERRNOS or not run_dir.exists())
@@ -173,6 +180,25 @@ def train(cfg: dict[str, Any], callback: MERLCallback | Any = None) -> Path:
         if error is not None:
             raise error from e
         raise
+
+
+def _spent_so_far(
+    cfg: dict[str, Any], run_dir: Path, ckpt: dict[str, Any] | None
+) -> tuple[float | None, float]:
+    """A resumed run's wall time and best fitness so far (None for a new run): its checkpoint's, or
+    a peer's last metrics row."""
+    if ckpt is not None:
+        return ckpt["wall_time"], float(ckpt["best_scores"][0])
+    rows = read_metrics(run_dir / "metrics.csv") if cfg.get("resume") and cfg["algorithm"] in PEERS else []
+    return (float(rows[-1]["wall_time"]), float(rows[-1]["best_fitness"])) if rows else (None, -math.inf)
+
+
+def _train_peer(cfg: dict[str, Any], run_dir: Path) -> Path:
+    run_dir, signum = train_peer(cfg, run_dir)
+    if signum is not None:
+        rows = read_metrics(run_dir / "metrics.csv")
+        raise TrainingStopped(run_dir, int(rows[-1]["generation"]) if rows else -1, signum)
+    return run_dir
 
 
 #: OS errors that the machine, not the run, caused: a full disk or quota, a read-only or failing one.
@@ -321,10 +347,11 @@ def validate(cfg: dict[str, Any]) -> None:
         check_archive_use(make_variation(cfg["merl"]["variation"]), merl, cfg["ea"]["archive_share"])
     except ValueError as e:
         raise ConfigError(str(e)) from None
-    if cfg["algorithm"] not in ("merl", "dqn"):
-        raise ConfigError(
-            f"algorithm={cfg['algorithm']!r} is invalid: choose 'merl' or 'dqn' (the RL-only baseline)"
-        )
+    if cfg["algorithm"] not in ("merl", "dqn", *PEERS):
+        raise ConfigError(f"algorithm={cfg['algorithm']!r} is invalid: choose 'merl', 'dqn' (the RL-only "
+                          f"baseline) or a BenchMARL peer on domain=vmas ({', '.join(PEERS)})")  # fmt: skip
+    if cfg["algorithm"] in PEERS:
+        check_peer(cfg)
     if cfg["algorithm"] == "dqn" and cfg.get("resume"):
         raise ConfigError("an RL-only (algorithm=dqn) run cannot resume: rerun it")
     check_keys("rl_only", cfg["rl_only"], RL_ONLY_KEYS)
@@ -354,8 +381,6 @@ def validate(cfg: dict[str, Any]) -> None:
             isinstance(value, bool) or not isinstance(value, int | float) or not value > 0
         ):
             raise ConfigError(f"{key}={value!r} is invalid: expected {what}, or null")
-        if value is not None and cfg["algorithm"] == "dqn":
-            raise ConfigError(f"{key} is for algorithm=merl runs; the RL-only baseline counts env steps")
 
 
 def _parse(argv: list[str]) -> dict[str, Any]:

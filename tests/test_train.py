@@ -239,6 +239,17 @@ def test_rl_only_baseline_writes_a_run_directory(tmp_path, capsys):
     assert "cannot resume" in capsys.readouterr().err
 
 
+def test_the_rl_only_baseline_stops_at_its_wall_time_budget_without_its_evaluations(tmp_path):
+    args = ["algorithm=dqn", "reward=difference", "generations=3", "rl_only.steps_per_generation=100",
+            "rl_only.learning_starts=50", "eval_episodes=20"]  # fmt: skip
+    run_dir = run(tmp_path, "rl", *args, "max_seconds=1e-6")
+    (row,) = metrics(run_dir)  # the first generation spent it
+    assert row["env_steps"] == "100" and (run_dir / "best_policy.zip").exists()
+    with open(run_dir / "metrics.csv", newline="") as f:
+        (timed,) = list(csv.DictReader(f))
+    assert float(timed["wall_time"]) < float(timed["generation_seconds"])  # the evaluation is left out
+
+
 def test_evaluate_cli_on_a_run_and_on_another_scenario(tmp_path, capsys):
     from erl_sb3.evaluate import main as evaluate
 
