@@ -35,6 +35,7 @@ from erl_sb3.config import (
     set_key,
     to_yaml,
 )
+from erl_sb3.peers import PEER_RECORD, peer_checkpoint
 from erl_sb3.runs import RESUME_KEYS
 from erl_sb3.stats import ALTERNATIVES
 from erl_sb3.utils.cli import run_cli
@@ -45,7 +46,7 @@ from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.threads import resolve_threads
 
 EXPERIMENT_KEYS = ["name", "seeds", "generations", "workers", "executor", "runs_dir", "train", "methods",
-                   "baseline", "evaluate", "progress", "primary", "retrain"]  # fmt: skip
+                   "baseline", "evaluate", "progress", "primary", "secondary", "retrain"]  # fmt: skip
 #: Train keys that may differ between a cell's run and a rerun of its experiment: what a resume may
 #: change, and where and with how many threads a cell runs.
 RUN_ONLY_KEYS = RESUME_KEYS | {"name", "runs_dir", "threads"}
@@ -86,6 +87,7 @@ def load_experiment(argv: Sequence[str]) -> dict[str, Any]:
     if cfg["baseline"] not in cfg["methods"]:
         raise ConfigError(f"baseline={cfg['baseline']!r} is not one of the methods {sorted(cfg['methods'])}")
     check_primary(cfg)
+    check_secondary(cfg)
     return cfg
 
 
@@ -96,32 +98,66 @@ PRIMARY_METRICS = (
     "fitness_at_seconds",
     "seconds_to_fitness",
     "heldout",
+    "eval_final",
+    "eval_at_steps",
+    "eval_at_seconds",
 )
 #: The metrics' and the goal's old names, still taken for the new, domain-neutral ones.
 METRIC_ALIASES = {"g_at_steps": "fitness_at_steps", "g_at_seconds": "fitness_at_seconds",
                   "seconds_to_g": "seconds_to_fitness", "g": "fitness"}  # fmt: skip
 PRIMARY_TESTS = ("mannwhitney", "welch")
-#: The primary test's budget keys: {key: (the metric it goes with, its unit, how a summary says it)}.
-BUDGETS = {"steps": ("fitness_at_steps", "env steps", "at {:.3g} env steps"),
-           "seconds": ("fitness_at_seconds", "wall seconds", "within {:.3g} wall seconds"),
-           "fitness": ("seconds_to_fitness", "fitness to reach", "to fitness {:g} (inf: never reached)")}  # fmt: skip
+#: The tests' budget keys: {key: (the metrics it goes with, its unit, how a summary says it)}.
+BUDGETS = {"steps": (("fitness_at_steps", "eval_at_steps"), "env steps", "at {:.3g} env steps"),
+           "seconds": (("fitness_at_seconds", "eval_at_seconds"), "wall seconds", "within {:.3g} wall seconds"),
+           "fitness": (("seconds_to_fitness",), "fitness to reach", "to fitness {:g} (inf: never reached)")}  # fmt: skip
+#: ``steps: final`` in a test: the median final env steps of its baseline's runs (equal frames).
+FINAL_STEPS = "final"
+
+
+def budget_key(metric: str) -> str | None:
+    """The budget key that goes with a test's metric (``steps``, ``seconds``, ``fitness``), or None."""
+    return next((key for key, (metrics, *_) in BUDGETS.items() if metric in metrics), None)
 
 
 def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
     """The experiment's pre-registered test with its defaults filled in, or None; a bad key or value
     is a ConfigError naming what is valid. ``methods`` defaults to every method but the baseline."""
     primary = cfg.get("primary")
-    if primary is None:
-        return None
-    if not isinstance(primary, dict):
-        raise ConfigError(f"primary={primary!r} is invalid: give a mapping {{metric, test, ...}} or null")
-    primary = {
-        METRIC_ALIASES.get(k, k): METRIC_ALIASES.get(v, v) if k == "metric" else v for k, v in primary.items()
+    return None if primary is None else check_test(cfg, primary, "primary", cfg["baseline"])
+
+
+def check_secondary(cfg: dict[str, Any]) -> list[dict[str, Any]]:
+    """The experiment's declared secondary tests, each as :func:`check_test` fills it in; each may
+    name its own ``baseline`` (the experiment's by default)."""
+    tests = cfg.get("secondary") or []
+    if not isinstance(tests, list):
+        raise ConfigError(f"secondary={tests!r} is invalid: give a list of tests, each as primary is")
+    checked = []
+    for i, test in enumerate(tests):
+        if not isinstance(test, dict):
+            raise ConfigError(f"secondary[{i}]={test!r} is invalid: give a mapping {{metric, baseline, ...}}")
+        baseline = test.get("baseline", cfg["baseline"])
+        if baseline not in cfg["methods"]:
+            raise ConfigError(
+                f"secondary[{i}].baseline={baseline!r} is not one of the methods {sorted(cfg['methods'])}"
+            )
+        rest = {k: v for k, v in test.items() if k != "baseline"}
+        checked.append({**check_test(cfg, rest, f"secondary[{i}]", baseline), "baseline": baseline})
+    return checked
+
+
+def check_test(cfg: dict[str, Any], test: Any, where: str, baseline: str) -> dict[str, Any]:
+    """A declared test (``primary`` or one of ``secondary``) against ``baseline``, with its defaults
+    filled in; a bad key or value is a ConfigError naming ``where`` and what is valid."""
+    if not isinstance(test, dict):
+        raise ConfigError(f"{where}={test!r} is invalid: give a mapping {{metric, test, ...}} or null")
+    test = {
+        METRIC_ALIASES.get(k, k): METRIC_ALIASES.get(v, v) if k == "metric" else v for k, v in test.items()
     }
-    check_keys("primary", primary, ["metric", *BUDGETS, "test", "alternative", "alpha", "methods"])
-    others = [m for m in cfg["methods"] if m != cfg["baseline"]]
+    check_keys(where, test, ["metric", *BUDGETS, "test", "alternative", "alpha", "methods"])
+    others = [m for m in cfg["methods"] if m != baseline]
     p = {**dict.fromkeys(BUDGETS), "test": "mannwhitney", "alternative": "greater", "alpha": 0.05, "methods": others,
-         **primary}  # fmt: skip
+         **test}  # fmt: skip
     checks = [
         ("metric", p.get("metric") in PRIMARY_METRICS, f"choose from {list(PRIMARY_METRICS)}"),
         ("test", p["test"] in PRIMARY_TESTS, f"choose from {list(PRIMARY_TESTS)}"),
@@ -130,17 +166,21 @@ def check_primary(cfg: dict[str, Any]) -> dict[str, Any] | None:
         ("methods", isinstance(p["methods"], list) and p["methods"] and set(p["methods"]) <= set(others),
          f"a non-empty list of methods other than the baseline: {others}"),
     ]  # fmt: skip
-    for key, (metric, unit, _) in BUDGETS.items():  # each budget goes with its metric, and only with it
+    for key, (metrics, unit, _) in BUDGETS.items():  # each budget goes with its metrics, and only with them
         value = p[key]
-        checks.append((key, (p["metric"] != metric) == (value is None) and (value is None or (
-            isinstance(value, int | float) and not isinstance(value, bool) and value > 0)),
-            f"a positive number of {unit} with metric={metric}, and only then"))  # fmt: skip
+        number = isinstance(value, int | float) and not isinstance(value, bool) and value > 0
+        final = key == "steps" and value == FINAL_STEPS
+        valid = f"a positive number of {unit} with metric in {list(metrics)}, and only then"
+        if key == "steps":
+            valid += f" ({FINAL_STEPS!r}: the median final env steps of the baseline's runs)"
+        checks.append((key, (p["metric"] not in metrics) == (value is None) and (value is None or number or final),
+                       valid))  # fmt: skip
     for key, ok, valid in checks:
         if not ok:
-            raise ConfigError(f"primary.{key}={p.get(key)!r} is invalid: {valid}")
+            raise ConfigError(f"{where}.{key}={p.get(key)!r} is invalid: {valid}")
     if p["metric"] == "heldout" and not cfg.get("evaluate"):
         raise ConfigError(
-            "primary.metric='heldout' needs the held-out episodes it is measured on: "
+            f"{where}.metric='heldout' needs the held-out episodes it is measured on: "
             "evaluate={scenario: ..., episodes: ..., seed: ...}"
         )
     return p
@@ -182,7 +222,8 @@ def _cell_settings(cfg: dict[str, Any], method: str) -> dict[str, Any]:
 
 
 def make_cells(cfg: dict[str, Any]) -> list[Cell]:
-    """Every (method, seed) cell with its full list of train overrides; each is validated now."""
+    """Every (method, seed) cell with its full list of train overrides, seed-major; each is
+    validated now."""
     from erl_sb3.train import validate
 
     root = Path(cfg["runs_dir"]) / cfg["name"]
@@ -202,7 +243,10 @@ def make_cells(cfg: dict[str, Any]) -> list[Cell]:
             check_threads(cfg, method, composed["threads"])
             stops = {key: composed[key] for key in STOPS}
             cells.append(Cell(method, seed, args, str(run_dir), generations, **stops))
-    return cells
+    # Seed by seed, every method of a seed before the next: what else runs on the machine meanwhile
+    # falls on every method alike, and an experiment stopped midway has whole seeds.
+    order = {seed: i for i, seed in enumerate(seeds_of(cfg))}
+    return sorted(cells, key=lambda c: order[c.seed])
 
 
 def check_threads(cfg: dict[str, Any], method: str, threads: Any) -> None:
@@ -229,10 +273,13 @@ def _yaml_value(value: Any) -> str:
 def run_finished(
     run_dir: Path, generations: int, max_seconds: float | None = None, stop_at_fitness: float | None = None
 ) -> bool:
-    """Whether a run wrote its best policy and all ``generations`` rows, spent its ``max_seconds``
-    of wall time, or reached its goal ``stop_at_fitness``."""
+    """Whether a run wrote its best policy (a peer: its record, ``peer.yaml``) and all
+    ``generations`` rows, spent its ``max_seconds`` of wall time, or reached its goal
+    ``stop_at_fitness``."""
     metrics = run_dir / "metrics.csv"
-    if not (metrics.exists() and (run_dir / "best_policy.zip").exists()):
+    if not (
+        metrics.exists() and ((run_dir / "best_policy.zip").exists() or (run_dir / PEER_RECORD).exists())
+    ):
         return False
     rows = read_metrics(metrics)
     if len(rows) >= generations:
@@ -290,15 +337,20 @@ def check_cells(cfg: dict[str, Any], cells: list[Cell]) -> list[Cell]:
     return list(changed)
 
 
+def resumable(run_dir: Path) -> bool:
+    """Whether a stopped run has a checkpoint to go on from: MERL's, or a BenchMARL peer's."""
+    from erl_sb3.merl.checkpoint import CHECKPOINT
+
+    return (run_dir / CHECKPOINT).exists() or peer_checkpoint(run_dir) is not None
+
+
 def plan_cell(cell: Cell) -> str:
     """What running the cell will do: ``skipped`` (done), ``resumed`` (stopped, with a checkpoint)
     or ``ran`` (from the start: new, or stopped before its first checkpoint, or RL-only)."""
-    from erl_sb3.merl.checkpoint import CHECKPOINT
-
     status = cell_status(cell)
     if status == "done":
         return "skipped"
-    return "resumed" if status == "stopped" and (Path(cell.run_dir) / CHECKPOINT).exists() else "ran"
+    return "resumed" if status == "stopped" and resumable(Path(cell.run_dir)) else "ran"
 
 
 def run_cell(cell: Cell) -> tuple[str, int, str]:
@@ -374,12 +426,10 @@ def cell_result(cell: Cell, exitcode: int | None, planned: str, told: bool) -> s
     (:data:`STOPPED_EXIT`) or, once ``told`` to stop, died of the driver's SIGTERM while it was
     starting up (before its handler was in place): ``stopped`` if it has a checkpoint to resume,
     else ``stopped_early``; anything else ``failed``."""
-    from erl_sb3.merl.checkpoint import CHECKPOINT
-
     if exitcode == 0:
         return planned
     if exitcode == STOPPED_EXIT or (told and exitcode == -signal.SIGTERM):
-        return "stopped" if (Path(cell.run_dir) / CHECKPOINT).exists() else "stopped_early"
+        return "stopped" if resumable(Path(cell.run_dir)) else "stopped_early"
     return "failed"
 
 

@@ -55,6 +55,7 @@ from erl_sb3.utils.io import (
     atomic_write_bytes,
     best_so_far,
     curve_score,
+    eval_within,
     fitness_at_seconds,
     fitness_at_steps,
     g_within,
@@ -161,17 +162,24 @@ def _reference_lines(ax: Any, references: dict[str, float]) -> None:
         ax.axhline(g, color="0.45", lw=0.9, ls=(0, (1 + i, 2)), label=f"{REFERENCE_LABELS[name]} ({g:.2f})")
 
 
-def reference_table(runs: Runs, references: dict[str, float]) -> list[dict[str, Any]]:
-    """Each method's mean final best G as a share of the best scripted score (the hold control is a
-    control, not a plan), beside each reference."""
+def reference_table(
+    runs: Runs, references: dict[str, float], values: dict[str, np.ndarray] | None = None
+) -> list[dict[str, Any]]:
+    """Each method's mean final best G (or its mean of ``values``, a test's scores) as a share of
+    the best scripted score (the hold control is a control, not a plan), beside each reference; no
+    share where the best scripted score is not above 0 (a return, on VMAS)."""
     best = max((g for name, g in references.items() if name != "hold"), default=float("nan"))
-    finals = per_seed(runs, "final")
+    values = per_seed(runs, "final") if values is None else values
+
+    def share(g: float) -> float:
+        return g / best if best > 0 else float("nan")
+
     rows = [
-        {"policy": REFERENCE_LABELS[n], "mean_G": g, "share_of_best_scripted": g / best}
+        {"policy": REFERENCE_LABELS[n], "mean_G": g, "share_of_best_scripted": share(g)}
         for n, g in references.items()
     ]
-    return rows + [{"policy": m, "mean_G": float(x.mean()), "share_of_best_scripted": float(x.mean()) / best}
-                   for m, x in finals.items()]  # fmt: skip
+    return rows + [{"policy": m, "mean_G": float(x.mean()), "share_of_best_scripted": share(float(x.mean()))}
+                   for m, x in values.items()]  # fmt: skip
 
 
 def plot_curves(
@@ -280,7 +288,12 @@ def run_metric(rows: list[dict[str, str]], metric: str, steps: float | None = No
     """One run's score: ``final`` best G, ``curve_mean`` (mean of the best-so-far curve over the
     generations), ``fitness_at_steps`` (the best G within ``steps`` env steps), ``fitness_at_seconds`` (within
     ``steps`` wall seconds) or ``seconds_to_fitness`` (the wall seconds to reach G = ``steps``; inf if
-    never: lower is better)."""
+    never: lower is better); ``eval_final``, ``eval_at_steps`` and ``eval_at_seconds``: the evaluated
+    return (``eval_score``) of the last row, or of the last row within the budget."""
+    if metric == "eval_final":
+        return eval_within(rows, "env_steps", float("inf"))
+    if metric in ("eval_at_steps", "eval_at_seconds"):
+        return eval_within(rows, "env_steps" if metric == "eval_at_steps" else "wall_time", steps)
     if metric == "fitness_at_steps":
         return fitness_at_steps(rows, steps)
     if metric == "fitness_at_seconds":
@@ -302,11 +315,13 @@ def final_env_steps(rows: list[dict[str, str]]) -> float:
 
 
 def step_grid_curves(
-    seeds: dict[int, list[dict[str, str]]], grid: np.ndarray, column: str = "env_steps"
+    seeds: dict[int, list[dict[str, str]]], grid: np.ndarray, column: str = "env_steps", score: str = "best"
 ) -> np.ndarray:
     """(seeds, len(grid)) best G within each grid budget of ``column`` (env steps, or the
-    ``wall_time`` seconds), every seed on the same grid."""
-    return np.array([[g_within(rows, column, b) for b in grid] for _, rows in sorted(seeds.items())])
+    ``wall_time`` seconds), every seed on the same grid; with ``score="eval"`` the evaluated return
+    there instead (:func:`eval_within`)."""
+    within = eval_within if score == "eval" else g_within
+    return np.array([[within(rows, column, b) for b in grid] for _, rows in sorted(seeds.items())])
 
 
 def bootstrap_mean_band(values: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -318,10 +333,16 @@ def bootstrap_mean_band(values: np.ndarray, seed: int = 0) -> tuple[np.ndarray, 
 
 
 def plot_step_curves(
-    runs: Runs, out: Path, title: str, references: dict[str, float] | None = None, column: str = "env_steps"
+    runs: Runs,
+    out: Path,
+    title: str,
+    references: dict[str, float] | None = None,
+    column: str = "env_steps",
+    score: str = "best",
 ) -> None:
-    """Best G against env steps (or, with ``column="wall_time"``, wall seconds): each seed (thin),
-    the mean over seeds and its bootstrap 95% band. A method's grid spans the costs from its
+    """Best G (with ``score="eval"``: the evaluated return) against env steps (or, with
+    ``column="wall_time"``, wall seconds): each seed (thin), the mean over seeds and its bootstrap
+    95% band. A method's grid spans the costs from its
     costliest first generation, where every seed has a result, to its longest run's end; a run that
     ended sooner (its goal reached, its generations done) keeps its final G, as the budget metrics
     count it, so every point averages every seed."""
@@ -331,13 +352,13 @@ def plot_step_curves(
         start = max(float(r[0][column]) for r in seeds.values())
         end = max(float(r[-1][column]) for r in seeds.values())
         grid = np.linspace(start, max(start, end), GRID_POINTS)
-        values = step_grid_curves(seeds, grid, column)
+        values = step_grid_curves(seeds, grid, column, score)
         (line,) = ax.plot(grid, values.mean(0), label=f"{method} (n={len(values)})")
         ax.plot(grid, values.T, color=line.get_color(), alpha=0.15, lw=0.7)
         if len(values) > 1:
             ax.fill_between(grid, *bootstrap_mean_band(values), color=line.get_color(), alpha=0.2)
     ax.set_xlabel({"env_steps": "env steps", "wall_time": "wall seconds"}[column])
-    ax.set_ylabel("best G (mean, 95% bootstrap CI)")
+    ax.set_ylabel(f"{'eval return' if score == 'eval' else 'best G'} (mean, 95% bootstrap CI)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -449,32 +470,52 @@ def _markdown(rows: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def _primary_section(
+def test_budget(runs: Runs, test: dict[str, Any], baseline: str) -> float | None:
+    """A declared test's budget: its ``steps``, ``seconds`` or ``fitness``; ``steps: final`` is the
+    median final env steps of the baseline's runs (equal frames)."""
+    from erl_sb3.experiment import FINAL_STEPS, budget_key
+
+    key = budget_key(test["metric"])
+    budget = test[key] if key else None
+    if budget == FINAL_STEPS:
+        budget = float(np.median([final_env_steps(r) for r in runs.get(baseline, {}).values()] or [np.nan]))
+    return budget
+
+
+def _test_section(
     runs: Runs,
-    primary: dict[str, Any],
+    test: dict[str, Any],
     baseline: str,
     heldout_values: dict[str, np.ndarray] | None,
     out: Path,
+    title: str,
+    name: str,
 ) -> list[str]:
-    """The summary's pre-registered test: what was declared, then its table (also ``primary.csv``)."""
-    from erl_sb3.experiment import BUDGETS
+    """A declared test's part of the summary: what was declared, then its table (also ``<name>.csv``).
+    With ``steps: final`` the methods are scored at the baseline's median final env steps, and the
+    baseline at its runs' ends."""
+    from erl_sb3.experiment import BUDGETS, FINAL_STEPS, budget_key
 
-    key = next((key for key, (metric, *_) in BUDGETS.items() if metric == primary["metric"]), None)
-    budget = primary[key] if key else None
-    values = heldout_values if primary["metric"] == "heldout" else per_seed(runs, primary["metric"], budget)
-    missing = [m for m in [baseline, *primary["methods"]] if m not in (values or {})]
-    lines = ["## Pre-registered test", "",
-              f"Declared in the experiment config before the runs: {primary['metric']}"
-              + (" " + BUDGETS[key][2].format(budget) if key else "")
-              + f", one {primary['test']} test per method ({primary['alternative']}) against {baseline}, "
-              f"Holm-corrected over {len(primary['methods'])} comparisons, alpha {primary['alpha']}.", ""]  # fmt: skip
+    key = budget_key(test["metric"])
+    budget = test_budget(runs, test, baseline)
+    values = heldout_values if test["metric"] == "heldout" else per_seed(runs, test["metric"], budget)
+    if test.get("steps") == FINAL_STEPS and baseline in values:  # the baseline at its own end
+        values[baseline] = per_seed(runs, "eval_final" if test["metric"] == "eval_at_steps" else "final")[
+            baseline
+        ]
+    missing = [m for m in [baseline, *test["methods"]] if m not in (values or {})]
+    lines = [f"## {title}", "",
+             f"Declared in the experiment config before the runs: {test['metric']}"
+             + (" " + BUDGETS[key][2].format(budget) if key else "")
+             + f", one {test['test']} test per method ({test['alternative']}) against {baseline}, "
+             f"Holm-corrected over {len(test['methods'])} comparisons, alpha {test['alpha']}.", ""]  # fmt: skip
     if missing:
         lines += [f"Not computed: no runs of {missing}.", ""]
     else:
-        rows = comparison_table(values, baseline, primary["methods"], primary["test"], primary["alternative"])
+        rows = comparison_table(values, baseline, test["methods"], test["test"], test["alternative"])
         for r in rows:
-            r["significant"] = bool(r["p_holm"] < primary["alpha"])
-        _write_table(rows, out / "primary", "pre-registered test")
+            r["significant"] = bool(r["p_holm"] < test["alpha"])
+        _write_table(rows, out / name, title)
         lines += [*_markdown(rows), ""]
     return lines
 
@@ -486,15 +527,20 @@ def _exploratory_section(
     heldout_values: dict[str, np.ndarray] | None,
     out: Path,
 ) -> list[str]:
-    """The summary's exploratory comparisons against the baseline: final best G, and the mean
-    held-out G where the held-out test is not the pre-registered one (also as CSV)."""
+    """The summary's exploratory comparisons against the baseline: final best G (the pre-registered
+    test's evaluated return, at its budget, where that is what it tests), and the mean held-out G
+    where the held-out test is not the pre-registered one (also as CSV)."""
     others = [m for m in runs if m != baseline]
+    metric, budget, what = "final", None, "Final best G"
+    if primary is not None and primary["metric"].startswith("eval_"):
+        metric, budget, what = primary["metric"], test_budget(runs, primary, baseline), "The evaluated return"
+        what += f" ({metric}" + (f" {budget:.3g})" if budget is not None else ")")
     lines = ["## Exploratory comparisons (not pre-registered)", "",
-              f"Final best G against {baseline}: two-sided Mann-Whitney U, Holm-corrected over these "
+              f"{what} against {baseline}: two-sided Mann-Whitney U, Holm-corrected over these "
               "comparisons; P(X > Y) is the probability of improvement with a 95% bootstrap CI; the CI on "
               "the mean difference is Welch's.", ""]  # fmt: skip
     if baseline in runs and others:
-        rows = comparison_table(per_seed(runs, "final"), baseline, others, "mannwhitney", "two-sided")
+        rows = comparison_table(per_seed(runs, metric, budget), baseline, others, "mannwhitney", "two-sided")
         _write_table(rows, out / "comparisons", "exploratory comparisons")
         lines += [*_markdown(rows), ""]
     held_others = [m for m in (heldout_values or {}) if m != baseline]
@@ -517,7 +563,7 @@ def summary(
     comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV.
     ``heldout_values`` are the cells' mean held-out G (:func:`heldout`), which ``metric=heldout`` tests
     and which are otherwise compared as exploratory."""
-    from erl_sb3.experiment import check_primary
+    from erl_sb3.experiment import check_primary, check_secondary
 
     baseline = cfg.get("baseline", "ea_only")
     primary = check_primary(cfg) if cfg.get("methods") else None
@@ -531,14 +577,23 @@ def summary(
         lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
     references = cfg.get("references") or {}
     if references:
-        rows = reference_table(runs, references)
-        _write_table(rows, out / "references", "final best G beside the hand-written references")
+        what, values = "Mean final best G", None
+        if primary is not None and primary["metric"].startswith("eval_"):  # the test's score, evaluated
+            what = f"Mean {primary['metric']}" + (
+                f" {b:.3g}" if (b := test_budget(runs, primary, baseline)) else ""
+            )
+            values = per_seed(runs, primary["metric"], test_budget(runs, primary, baseline))
+        rows = reference_table(runs, references, values)
+        _write_table(rows, out / "references", "scores beside the hand-written references")
         lines += ["## Beside the hand-written references", "",
-                  "Mean final best G of each method and of each scripted policy (200 episodes of the baseline's "
-                  "scenario), as a share of the best scripted plan; the hold-position control keeps every robot at "
-                  "the base.", "", *_markdown(rows), ""]  # fmt: skip
+                  f"{what} of each method, and the mean score of each scripted policy (200 episodes of the "
+                  "baseline's scenario), as a share of the best scripted plan; the hold-position control keeps every "
+                  "agent where it starts (MOP-BS: every robot at the base).", "", *_markdown(rows), ""]  # fmt: skip
     if primary is not None:
-        lines += _primary_section(runs, primary, baseline, heldout_values, out)
+        lines += _test_section(runs, primary, baseline, heldout_values, out, "Pre-registered test", "primary")
+    for i, test in enumerate(check_secondary(cfg) if cfg.get("methods") else []):
+        lines += _test_section(runs, test, test["baseline"], heldout_values, out,
+                               f"Declared secondary test {i + 1}", f"secondary_{i + 1}")  # fmt: skip
     lines += _exploratory_section(runs, baseline, primary, heldout_values, out)
     if primary is not None and primary["metric"] == "seconds_to_fitness":
         goal = reach_table(runs, primary["fitness"])
@@ -600,6 +655,11 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps", references)
     plot_step_curves(runs, out / "wall_time_curves.png", f"{name}: best G against wall seconds", references,
                      column="wall_time")  # fmt: skip
+    if all(r.get("eval_score") for seeds in runs.values() for rows in seeds.values() for r in rows):
+        for column, file, axis in (("env_steps", "eval_env_step_curves", "env steps"),
+                                   ("wall_time", "eval_wall_time_curves", "wall seconds")):  # fmt: skip
+            plot_step_curves(runs, out / f"{file}.png", f"{name}: evaluated return against {axis}", references,
+                             column=column, score="eval")  # fmt: skip
     heldout_values = heldout(exp_dir, curves, cfg["evaluate"], out) if cfg.get("evaluate") else None
     summary(runs, cfg, out, heldout_values)
     _write_table(

@@ -246,6 +246,23 @@ def _driver(tmp_path, *extra):
                             stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
 
 
+@pytest.fixture
+def start_driver(tmp_path):
+    """Starts :func:`_driver`s; whatever still runs when the test ends, a failed one too, is killed
+    with its cells (the driver's whole process group)."""
+    started = []
+
+    def start(*extra):
+        started.append(_driver(tmp_path, *extra))
+        return started[-1]
+
+    yield start
+    for driver in started:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+            driver.communicate()
+
+
 def _wait_for_rows(root, cells, rows, timeout=240):
     deadline = time.time() + timeout
     while time.time() < deadline:
@@ -266,14 +283,16 @@ def _alive(pid):
     return Path(f"/proc/{pid}").exists() and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
 
 
-CELLS = ["ea_only/seed_0", "ea_only/seed_1", "merl_l1/seed_0", "merl_l1/seed_1"]
+CELLS = ["ea_only/seed_0", "merl_l1/seed_0", "ea_only/seed_1", "merl_l1/seed_1"]  # seed-major
 
 
 @pytest.mark.parametrize(("how", "status"), [("ctrl-c", 130), ("sigterm", 143)])
 @pytest.mark.slow
-def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(tmp_path, how, status):
+def test_a_stopped_experiment_checkpoints_every_cell_and_leaves_no_process(
+    tmp_path, start_driver, how, status
+):
     root = tmp_path / "paper"
-    driver = _driver(tmp_path)
+    driver = start_driver()
     _wait_for_rows(root, CELLS[:2], 2)  # two cells run at a time: the first two
     pids = [int((root / c / ".lock").read_text()) for c in CELLS[:2]]
     t0 = time.time()
@@ -316,9 +335,9 @@ def test_a_cell_the_driver_stops_is_stopped_with_or_without_a_checkpoint_and_oth
 
 
 @pytest.mark.slow
-def test_cells_die_with_a_killed_driver(tmp_path):
+def test_cells_die_with_a_killed_driver(tmp_path, start_driver):
     root = tmp_path / "paper"
-    driver = _driver(tmp_path)
+    driver = start_driver()
     _wait_for_rows(root, CELLS[:2], 2)
     pids = [int((root / c / ".lock").read_text()) for c in CELLS[:2]]
     driver.kill()

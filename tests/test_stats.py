@@ -231,3 +231,74 @@ def test_a_heldout_primary_test_runs_on_the_held_out_means_not_on_training(tmp_p
     with open(out / "heldout_comparisons.csv") as f:
         (row,) = list(csv.DictReader(f))
     assert float(row["p"]) == pytest.approx(stats.mannwhitneyu(held["merl"], held["ea_only"]).pvalue)
+
+
+def test_the_eval_metrics_read_the_last_evaluation_within_the_budget_not_the_best():
+    r = [{"wall_time": str(t), "env_steps": str(s), "best_fitness": str(b), "eval_score": str(e)}
+         for t, s, b, e in ((10, 100, 1.0, 0.5), (20, 200, 2.0, 0.9), (30, 300, 2.0, 0.2))]  # fmt: skip
+    assert run_metric(r, "eval_final") == 0.2  # the policy at the end, though 0.9 was evaluated before
+    assert [run_metric(r, "eval_at_seconds", s) for s in (15, 25, 300)] == [0.5, 0.9, 0.2]
+    assert run_metric(r, "eval_at_steps", 250) == 0.9
+    assert math.isnan(run_metric(r, "eval_at_seconds", 5))  # its first evaluation came later
+
+
+def write_eval_cell(root, method, seed, env_steps, evals):
+    d = root / method / f"seed_{seed}"
+    d.mkdir(parents=True)
+    with open(d / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(
+            f, fieldnames=["generation", "best_fitness", "env_steps", "wall_time", "eval_score"]
+        )
+        w.writeheader()
+        for g, (s, e) in enumerate(zip(env_steps, evals, strict=True)):
+            w.writerow(
+                {
+                    "generation": g,
+                    "best_fitness": e,
+                    "env_steps": s,
+                    "wall_time": 100 * (g + 1),
+                    "eval_score": e,
+                }
+            )
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_secondary_tests_have_their_own_baseline_and_equal_frames_is_the_baselines_median(tmp_path):
+    for seed in range(5):
+        write_eval_cell(tmp_path, "peer", seed, [1000, 2000 + seed], [0.1, 0.5])  # median final frames 2002
+        write_eval_cell(tmp_path, "best", seed, [1000, 2002, 50000], [0.0, 0.3, 0.9])
+        write_eval_cell(tmp_path, "ea_only", seed, [20000, 40000, 60000], [0.0, 0.1, 0.2])
+    (tmp_path / "experiment.yaml").write_text(
+        "name: fixture\nbaseline: peer\nmethods: {ea_only: {}, best: {}, peer: {}}\n"
+        "primary: {metric: eval_at_seconds, seconds: 300, methods: [best]}\n"
+        "secondary:\n  - {metric: eval_at_seconds, seconds: 300, baseline: ea_only, methods: [best]}\n"
+        "  - {metric: eval_at_steps, steps: final, methods: [best]}\n"
+    )
+    out = report(tmp_path)
+    text = (out / "summary.md").read_text()
+    assert "at 2e+03 env steps" in text  # steps: final is the peer's median final frames
+    read = {
+        name: list(csv.DictReader(open(out / f"{name}.csv")))
+        for name in ("primary", "secondary_1", "secondary_2")
+    }
+    assert [float(read[n][0]["mean"]) for n in read] == [0.9, 0.9, 0.3]
+    assert float(read["secondary_1"][0]["baseline_mean"]) == 0.2  # ea_only, its own baseline
+    assert float(read["secondary_2"][0]["baseline_mean"]) == 0.5
+    assert read["primary"][0]["significant"] == "True"
+    assert (out / "eval_wall_time_curves.png").read_bytes()[:4] == b"\x89PNG"
+    comparisons = list(csv.DictReader(open(out / "comparisons.csv")))
+    assert {r["method"]: float(r["mean"]) for r in comparisons} == {
+        "ea_only": 0.2,
+        "best": 0.9,
+    }  # eval, not best G
+
+
+def test_a_secondary_test_is_checked_as_the_primary_is():
+    for bad, message in [
+        ("+secondary=[{metric: eval_at_steps, baseline: nobody}]", "secondary[0].baseline='nobody'"),
+        ("+secondary=[{metric: eval_at_steps}]", "secondary[0].steps=None is invalid"),
+        ("+secondary=[{metric: final, steps: final}]", "secondary[0].steps='final' is invalid"),
+        ("+secondary={metric: final}", "give a list of tests"),
+    ]:
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            load_experiment(["experiment=budget", bad])

@@ -128,6 +128,14 @@ def g_within(rows: list[dict[str, str]], column: str, budget: float) -> float:
     return float(best_so_far(rows)[i - 1]) if i > 0 else float("nan")
 
 
+def eval_within(rows: list[dict[str, str]], column: str, budget: float) -> float:
+    """The ``eval_score`` of the last row whose cumulative ``column`` is at most ``budget``: the
+    evaluated return of the policy a run had then, not the best so far (NaN where none)."""
+    spent = np.array([float(r[column]) for r in rows])
+    i = int(np.searchsorted(spent, budget, side="right"))
+    return float(rows[i - 1].get("eval_score") or "nan") if i > 0 else float("nan")
+
+
 def steps_to_reach(rows: list[dict[str, str]], g: float, column: str = "env_steps") -> float:
     """The env steps (or another cumulative ``column``: ``wall_time``) at which a run's best G
     first reached ``g`` (inf if it never did)."""
