@@ -345,9 +345,13 @@ def plot_step_curves(
     95% band. A method's grid spans the costs from its
     costliest first generation, where every seed has a result, to its longest run's end; a run that
     ended sooner (its goal reached, its generations done) keeps its final G, as the budget metrics
-    count it, so every point averages every seed."""
+    count it, so every point averages every seed. Where the methods' costs differ by more than 20×
+    (a peer's frames beside MERL's), the cost axis is logarithmic."""
     fig, ax = pyplot().subplots(figsize=(7, 4.5), dpi=110)
     _reference_lines(ax, references or {})
+    ends = [max(float(r[-1][column]) for r in seeds.values()) for seeds in runs.values()]
+    if min(ends) > 0 and max(ends) > 20 * min(ends):
+        ax.set_xscale("log")
     for method, seeds in runs.items():
         start = max(float(r[0][column]) for r in seeds.values())
         end = max(float(r[-1][column]) for r in seeds.values())

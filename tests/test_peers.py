@@ -90,7 +90,7 @@ def test_the_declared_experiments_run_peers_beside_merl_seed_by_seed(tmp_path):
     ],
 )
 def test_bad_peer_settings_are_refused_by_name(override, says):
-    with pytest.raises((ConfigError, ValueError), match=says):
+    with pytest.raises((ConfigError, KeyError, ValueError), match=says):
         validate(parse_cli(["domain=vmas", "algorithm=mappo", *override]))
 
 

@@ -277,16 +277,13 @@ def test_secondary_tests_have_their_own_baseline_and_equal_frames_is_the_baselin
     out = report(tmp_path)
     text = (out / "summary.md").read_text()
     assert "at 2e+03 env steps" in text  # steps: final is the peer's median final frames
-    read = {
-        name: list(csv.DictReader(open(out / f"{name}.csv")))
-        for name in ("primary", "secondary_1", "secondary_2")
-    }
+    read = {name: read_metrics(out / f"{name}.csv") for name in ("primary", "secondary_1", "secondary_2")}
     assert [float(read[n][0]["mean"]) for n in read] == [0.9, 0.9, 0.3]
     assert float(read["secondary_1"][0]["baseline_mean"]) == 0.2  # ea_only, its own baseline
     assert float(read["secondary_2"][0]["baseline_mean"]) == 0.5
     assert read["primary"][0]["significant"] == "True"
     assert (out / "eval_wall_time_curves.png").read_bytes()[:4] == b"\x89PNG"
-    comparisons = list(csv.DictReader(open(out / "comparisons.csv")))
+    comparisons = read_metrics(out / "comparisons.csv")
     assert {r["method"]: float(r["mean"]) for r in comparisons} == {
         "ea_only": 0.2,
         "best": 0.9,
