@@ -165,9 +165,9 @@ def _reference_lines(ax: Any, references: dict[str, float]) -> None:
 def reference_table(
     runs: Runs, references: dict[str, float], values: dict[str, np.ndarray] | None = None
 ) -> list[dict[str, Any]]:
-    """Each method's mean final best G (or its mean of ``values``, a test's scores) as a share of
-    the best scripted score (the hold control is a control, not a plan), beside each reference; no
-    share where the best scripted score is not above 0 (a return, on VMAS)."""
+    """Each method's mean final best G (or its mean of ``values``, a test's scores: :func:`headline`)
+    as a share of the best scripted score (the hold control is a control, not a plan), beside each
+    reference; no share where the best scripted score is not above 0 (a return, on VMAS)."""
     best = max((g for name, g in references.items() if name != "hold"), default=float("nan"))
     values = per_seed(runs, "final") if values is None else values
 
@@ -486,6 +486,20 @@ def test_budget(runs: Runs, test: dict[str, Any], baseline: str) -> float | None
     return budget
 
 
+def headline(runs: Runs, primary: dict[str, Any] | None, baseline: str) -> tuple[str, float | None, str]:
+    """The score the references table and the exploratory comparisons use, with its budget and how
+    the summary names it: the final best G, or the pre-registered test's evaluated return at its
+    budget where that is what it tests (a champion's best fitness on its own episodes overstates it)."""
+    if primary is None or not primary["metric"].startswith("eval_"):
+        return "final", None, "final best G"
+    budget = test_budget(runs, primary, baseline)
+    return (
+        primary["metric"],
+        budget,
+        f"evaluated return ({primary['metric']}" + (f" {budget:.3g})" if budget is not None else ")"),
+    )
+
+
 def _test_section(
     runs: Runs,
     test: dict[str, Any],
@@ -535,12 +549,9 @@ def _exploratory_section(
     test's evaluated return, at its budget, where that is what it tests), and the mean held-out G
     where the held-out test is not the pre-registered one (also as CSV)."""
     others = [m for m in runs if m != baseline]
-    metric, budget, what = "final", None, "Final best G"
-    if primary is not None and primary["metric"].startswith("eval_"):
-        metric, budget, what = primary["metric"], test_budget(runs, primary, baseline), "The evaluated return"
-        what += f" ({metric}" + (f" {budget:.3g})" if budget is not None else ")")
+    metric, budget, what = headline(runs, primary, baseline)
     lines = ["## Exploratory comparisons (not pre-registered)", "",
-              f"{what} against {baseline}: two-sided Mann-Whitney U, Holm-corrected over these "
+              f"{what[0].upper()}{what[1:]} against {baseline}: two-sided Mann-Whitney U, Holm-corrected over these "
               "comparisons; P(X > Y) is the probability of improvement with a 95% bootstrap CI; the CI on "
               "the mean difference is Welch's.", ""]  # fmt: skip
     if baseline in runs and others:
@@ -581,16 +592,11 @@ def summary(
         lines += [f"**{len(cfg['unfinished'])} unfinished cells {how}:** {', '.join(cfg['unfinished'])}", ""]
     references = cfg.get("references") or {}
     if references:
-        what, values = "Mean final best G", None
-        if primary is not None and primary["metric"].startswith("eval_"):  # the test's score, evaluated
-            what = f"Mean {primary['metric']}" + (
-                f" {b:.3g}" if (b := test_budget(runs, primary, baseline)) else ""
-            )
-            values = per_seed(runs, primary["metric"], test_budget(runs, primary, baseline))
-        rows = reference_table(runs, references, values)
+        metric, budget, what = headline(runs, primary, baseline)
+        rows = reference_table(runs, references, per_seed(runs, metric, budget))
         _write_table(rows, out / "references", "scores beside the hand-written references")
         lines += ["## Beside the hand-written references", "",
-                  f"{what} of each method, and the mean score of each scripted policy (200 episodes of the "
+                  f"The mean {what} of each method, and the mean score of each scripted policy (200 episodes of the "
                   "baseline's scenario), as a share of the best scripted plan; the hold-position control keeps every "
                   "agent where it starts (MOP-BS: every robot at the base).", "", *_markdown(rows), ""]  # fmt: skip
     if primary is not None:

@@ -20,19 +20,17 @@ STATE = "erl_sb3"  # our counters, kept in BenchMARL's checkpoint
 
 
 def eval_return(experiment: Any, rollouts: list[Any]) -> float:
-    """The evaluation's mean return as BenchMARL logs it (``eval/reward/episode_reward_mean``):
-    each episode cut at its first done, each agent's rewards summed, the mean over the agents, the
-    groups and the episodes."""
+    """The evaluation's mean return as BenchMARL logs it (``eval/reward/episode_reward_mean``),
+    by its logger's own rules for an episode's end and a group's rewards: each episode cut at its
+    first done, each agent's rewards summed, the mean over the agents, the groups and the episodes."""
+    logger = experiment.logger
     per_group = []
     for group in experiment.group_map:
         returns = []
         for td in rollouts:
-            done = td.get(("next", "done")).reshape(td.batch_size[0], -1).any(-1).nonzero()
+            done = logger._get_global_done(td).reshape(td.batch_size[0], -1).any(-1).nonzero()
             td = td[: int(done[0]) + 1] if done.numel() else td
-            reward = td.get(("next", group, "reward"), None)
-            if reward is None:
-                reward = td.get(("next", "reward")).expand(td.get(group).shape).unsqueeze(-1)
-            returns.append(reward.sum(0).mean())
+            returns.append(logger._get_reward(group, td).sum(0).mean())
         per_group.append(torch.stack(returns))
     return float(torch.stack(per_group).mean(0).mean())
 

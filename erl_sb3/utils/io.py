@@ -121,18 +121,21 @@ def fitness_at_seconds(rows: list[dict[str, str]], seconds: float) -> float:
     return g_within(rows, "wall_time", seconds)
 
 
+def rows_within(rows: list[dict[str, str]], column: str, budget: float) -> int:
+    """How many rows (from the first) have a cumulative ``column`` of at most ``budget``."""
+    return int(np.searchsorted(np.array([float(r[column]) for r in rows]), budget, side="right"))
+
+
 def g_within(rows: list[dict[str, str]], column: str, budget: float) -> float:
     """The best-so-far G of the last row whose cumulative ``column`` is at most ``budget``."""
-    spent = np.array([float(r[column]) for r in rows])
-    i = int(np.searchsorted(spent, budget, side="right"))
+    i = rows_within(rows, column, budget)
     return float(best_so_far(rows)[i - 1]) if i > 0 else float("nan")
 
 
 def eval_within(rows: list[dict[str, str]], column: str, budget: float) -> float:
     """The ``eval_score`` of the last row whose cumulative ``column`` is at most ``budget``: the
     evaluated return of the policy a run had then, not the best so far (NaN where none)."""
-    spent = np.array([float(r[column]) for r in rows])
-    i = int(np.searchsorted(spent, budget, side="right"))
+    i = rows_within(rows, column, budget)
     return float(rows[i - 1].get("eval_score") or "nan") if i > 0 else float("nan")
 
 
