@@ -1,10 +1,12 @@
 """The wheel carries configs/, tuning/, the built-in rewards' entry points, its licence and types,
 and, installed outside the repository, runs its console script."""
 
+import os
 import subprocess
 import sys
 import venv
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -36,6 +38,10 @@ def test_wheel_ships_configs_tuning_and_reward_entry_points(wheel):
     assert "[console_scripts]" in entry_points and "erl-sb3 = erl_sb3.__main__:main" in entry_points
     assert "License-Expression: MIT" in metadata and "Classifier: Typing :: Typed" in metadata
     assert "erl_sb3/py.typed" in names and any(n.endswith("licenses/LICENSE") for n in names)
+    root = Path(__file__).parents[1]
+    for folder, _, files in os.walk(root / "erl_sb3"):  # every subpackage, erl_sb3.peers too
+        if "__init__.py" in files:
+            assert f"{Path(folder).relative_to(root).as_posix()}/__init__.py" in names, folder
 
 
 @pytest.mark.slow

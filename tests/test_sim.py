@@ -317,8 +317,10 @@ def test_human_render_draws_a_window_and_returns_none():
 def test_invalid_action_is_rejected():
     env = erl_sb3.MOPBSEnv()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="expected 4 ints"):
+    with pytest.raises(ValueError, match=r"expected \(4,\), ints in \[0, 8\); got \[0, 1, 8, 0\]"):
         env.step([0, 1, 8, 0])
+    with pytest.raises(ValueError, match=r"expected \(4,\), ints in \[0, 8\); got \[0, 1.5, 2, 0\]"):
+        env.step([0, 1.5, 2, 0])
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")

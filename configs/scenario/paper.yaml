@@ -18,3 +18,4 @@ obs_nearest_task: false   # per agent, its nearest incomplete task (the base onc
 obs_time: false
 random_tasks: null
 current: null
+actions: moves            # one of the 8 compass moves per robot and step; heading: an angle in radians (scenario=headings)

@@ -11,7 +11,8 @@ of them); a stateful simulator such as VMAS returns a state that only the next `
 - :meth:`Domain.observe` gives the (B, obs_dim) observation that the heads read: MOP-BS's joint
   one, or, where each agent observes on its own (``obs_size``), the agents' observations side by
   side, agent after agent, which decentralized heads split (each head reads its own agent's);
-- :meth:`Domain.step` takes (B, N) actions (integers below ``n_actions``);
+- :meth:`Domain.step` takes (B, N) actions: integers below ``n_actions``, or, in a
+  :attr:`~Domain.continuous` domain, one heading angle in radians per agent;
 - :meth:`Domain.alive` says which agents still act (B, N); an episode whose agents are all gone
   has ended, and :meth:`Domain.truncated` says when the horizon is reached;
 - :meth:`Domain.scores` gives each episode's ``score_names`` columns at its end, the team fitness
@@ -24,11 +25,14 @@ methods here that the domain overrides; asked of another domain they raise
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
 import gymnasium as gym
+import numpy as np
 import torch
+from gymnasium import spaces
 
 from erl_sb3.utils.errors import ReportedError
 
@@ -54,6 +58,10 @@ class Domain(ABC):
     #: Whether the simulator gives per-agent rewards of its own (:meth:`env_rewards`, ``reward=env``).
     has_env_rewards: ClassVar[bool] = False
 
+    #: Whether an agent's action is a heading angle in radians, a ``Box(-pi, pi)``, instead of an
+    #: integer below ``n_actions`` (MOP-BS's ``actions: heading``).
+    continuous: bool = False
+
     n_agents: int
     n_actions: int
     obs_dim: int  # the observation's width
@@ -78,7 +86,29 @@ class Domain(ABC):
 
     @abstractmethod
     def step(self, state: Any, actions: torch.Tensor) -> Any:
-        """The next state after the (B, N) integer ``actions``."""
+        """The next state after the (B, N) ``actions``: integers, or angles where :attr:`continuous`."""
+
+    def action_space(self, agents: int = 1) -> gym.Space:
+        """The actions of ``agents`` agents side by side: ``MultiDiscrete([n_actions] * agents)``
+        (``Discrete`` for one agent alone, as PettingZoo gives it with ``agents=0``), or for
+        headings ``Box(-pi, pi, (max(agents, 1),))``."""
+        if self.continuous:
+            return spaces.Box(-math.pi, math.pi, (max(agents, 1),), np.float32)
+        return spaces.Discrete(self.n_actions) if agents == 0 else spaces.MultiDiscrete([self.n_actions] * agents)
+
+    def as_actions(self, action: Any, shape: tuple[int, ...]) -> torch.Tensor:
+        """``action`` (of ``shape``) as the tensor that :meth:`step` takes (int64 moves, or float32
+        headings), or a ValueError naming its shape and what is valid. A heading may be any finite
+        angle: only its direction counts."""
+        a = torch.as_tensor(np.asarray(action), device=self.device)
+        if self.continuous:
+            valid, ok = "finite heading angles in radians", a.dtype != torch.bool and bool(a.double().isfinite().all())
+        else:
+            valid = f"ints in [0, {self.n_actions})"
+            ok = bool(((a >= 0) & (a < self.n_actions) & (a == a.round() if a.is_floating_point() else True)).all())
+        if tuple(a.shape) != shape or not ok:
+            raise ValueError(f"actions of shape {tuple(a.shape)} are invalid: expected {shape}, {valid}; got {action!r}")
+        return a.to(torch.float32 if self.continuous else torch.int64)
 
     @abstractmethod
     def alive(self, state: Any) -> torch.Tensor:
@@ -114,8 +144,8 @@ class Domain(ABC):
 
     # --- what a learner and the commands build from it -------------------------------------------
     def make_env(self, reward: Any = None) -> gym.Env:
-        """A Gymnasium env of one episode: observation Box (obs_dim,), MultiDiscrete actions
-        (``n_actions`` per agent); the spaces a :class:`~erl_sb3.dqn.MultiHeadDQN` is built on.
+        """A Gymnasium env of one episode: observation Box (obs_dim,), :meth:`action_space`
+        actions; the spaces a :class:`~erl_sb3.dqn.MultiHeadDQN` is built on.
         :class:`erl_sb3.domains.env.DomainEnv` is one for any domain (a stateful simulator gives
         it its own copy, so that its episodes do not run on the evaluator's)."""
         raise self.unsupported("a Gymnasium env", "its make_env() is not written")

@@ -32,7 +32,7 @@ class DomainEnv(gym.Env):
         self.domain = domain
         self.reward_fn = make_reward(reward)
         self.observation_space = spaces.Box(-np.inf, np.inf, (domain.obs_dim,), np.float32)
-        self.action_space = spaces.MultiDiscrete([domain.n_actions] * domain.n_agents)
+        self.action_space = domain.action_space(domain.n_agents)
         self.state: Any = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -45,7 +45,7 @@ class DomainEnv(gym.Env):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         prev = self.state
-        a = torch.as_tensor(np.asarray(action), device=self.domain.device).reshape(1, -1).long()
+        a = self.domain.as_actions(action, (self.domain.n_agents,)).unsqueeze(0)
         self.state = self.domain.step(prev, a)
         agent_rewards = self.reward_fn(self.domain, prev, a, self.state)
         alive = self.domain.alive(self.state)

@@ -121,6 +121,7 @@ class MOPBSSimulator(Domain):
         if s.current is not None:
             self.drift = torch.tensor(s.current.velocity, **kw)
             self.drift_gradient = torch.tensor(s.current.gradient, **kw) / s.comm_range
+        self.continuous = s.actions == "heading"
         self.n_agents = s.n_agents
         self.n_tasks = s.n_tasks
         self.horizon = s.horizon
@@ -156,12 +157,17 @@ class MOPBSSimulator(Domain):
         return MOPBSState(pos, alive, done, tasks, 0)
 
     def step(self, state: MOPBSState, actions: torch.Tensor) -> MOPBSState:
-        """Advance every episode by one step; ``actions`` is (B, N) integer in [0, 8)."""
+        """Advance every episode by one step; ``actions`` is (B, N): integers in [0, 8), or with
+        ``actions: heading`` angles in radians, each robot moving ``speed`` along its own."""
         s = self.scenario
         # 1. Alive agents move (own action plus the ocean current); dead agents stay.
-        if kernels.runs(state.pos, state.tasks) and s.current is None:
+        if self.continuous:
+            angle = actions.to(self.dtype)
+            delta = s.speed * torch.stack([angle.cos(), angle.sin()], -1)
+        elif kernels.runs(state.pos, state.tasks) and s.current is None:
             return self.settle(state, kernels.move(state.pos, actions, self.moves, state.alive))
-        delta = self.moves[actions.long()]
+        else:
+            delta = self.moves[actions.long()]
         if s.current is not None:
             delta = delta + self.drift + (state.pos - self.base) @ self.drift_gradient.T
         return self.settle(state, state.pos + delta * state.alive.unsqueeze(-1))

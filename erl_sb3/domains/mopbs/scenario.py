@@ -11,6 +11,9 @@ from typing import Any
 
 from erl_sb3.utils.config_files import check_keys, config_path, load_mapping
 
+#: The action spaces a scenario can give its robots (``actions:``).
+ACTIONS = ("moves", "heading")
+
 
 @dataclasses.dataclass(frozen=True)
 class RandomTasks:
@@ -57,6 +60,9 @@ class Scenario:
     obs_time: bool = False
     random_tasks: RandomTasks | None = None
     current: Current | None = None
+    #: ``moves``: one of the 8 compass moves per robot and step; ``heading``: one angle in radians
+    #: per robot, along which it moves ``speed`` (the paper's continuous future work).
+    actions: str = "moves"
 
     @property
     def n_tasks(self) -> int:
@@ -138,6 +144,8 @@ def _validate(s: Scenario) -> None:
         value = getattr(s, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             _fail(key, value, "must be an integer >= 1")
+    if s.actions not in ACTIONS:
+        _fail("actions", s.actions, f"choose one of {', '.join(ACTIONS)}")
     for key in ("obs_task_flags", "obs_task_positions", "obs_nearest_task", "obs_time"):
         if not isinstance(getattr(s, key), bool):
             _fail(key, getattr(s, key), "expected true or false")

@@ -6,6 +6,8 @@ relay chains score the full 8.
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from erl_sb3.domains.mopbs.core import N_ACTIONS, MOPBSSimulator, MOPBSState, nearest_open_task
@@ -13,7 +15,12 @@ from erl_sb3.domains.mopbs.scenario import Scenario
 
 
 def greedy_actions(sim: MOPBSSimulator, pos: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """(B, N) the action whose move brings each agent closest to its target (B, N, 2)."""
+    """(B, N) the action whose move brings each agent closest to its target (B, N, 2): of the 8
+    moves, or with headings (``actions: heading``) the straight line's angle, so that every
+    hand-written plan plays either action space."""
+    if sim.continuous:
+        to = targets - pos
+        return torch.atan2(to[..., 1], to[..., 0])
     after = pos.unsqueeze(-2) + sim.moves  # (B, N, 8, 2)
     return (after - targets.unsqueeze(-2)).square().sum(-1).argmin(-1)
 
@@ -74,14 +81,18 @@ class NearestTaskChainPolicy:
 
 
 class RandomPolicy:
-    """Uniform random joint actions from a seeded generator."""
+    """Uniform random joint actions from a seeded generator: moves, or angles in [-pi, pi)."""
 
     def __init__(self, sim: MOPBSSimulator, seed: int = 0) -> None:
         self.sim = sim
         self.generator = torch.Generator().manual_seed(seed)
 
     def __call__(self, state: MOPBSState) -> torch.Tensor:
-        a = torch.randint(N_ACTIONS, (state.batch_size, self.sim.n_agents), generator=self.generator)
+        shape = (state.batch_size, self.sim.n_agents)
+        if self.sim.continuous:
+            a = (2 * torch.rand(shape, generator=self.generator) - 1) * math.pi
+        else:
+            a = torch.randint(N_ACTIONS, shape, generator=self.generator)
         return a.to(self.sim.device)
 
 

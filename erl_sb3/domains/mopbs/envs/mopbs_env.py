@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from erl_sb3.domains.mopbs.core import N_ACTIONS, MOPBSSimulator, MOPBSState
+from erl_sb3.domains.mopbs.core import MOPBSSimulator, MOPBSState
 from erl_sb3.domains.mopbs.scenario import Scenario, make_scenario
 from erl_sb3.rewards.registry import RewardSpec, make_reward
 
@@ -95,7 +95,9 @@ class MOPBSEnv(gym.Env):
     plus the robots still alive at the end: with 4 robots and 4 tasks (``paper``), at most 8.
 
     **Action Space.** ``MultiDiscrete([8] * N)``: one of 8 moves per robot (E, NE, N, ..., SE),
-    each ``speed`` long, taken by every robot at once.
+    each ``speed`` long, taken by every robot at once. With the scenario's ``actions: heading``,
+    ``Box(-pi, pi, (N,))``: each robot's heading angle in radians (0 east, pi/2 north), along
+    which it moves ``speed``; any finite angle is taken, by its direction.
 
     **Observation Space.** A ``Box`` of ``float32``: for each robot its (x, y) relative to the base
     divided by ``obs_scale``, and its alive flag; then, as the scenario switches them on, the tasks'
@@ -142,7 +144,7 @@ class MOPBSEnv(gym.Env):
         self.reward_fn = make_reward(reward)
         self.render_mode = render_mode
         self.observation_space = observation_space(self.scenario)
-        self.action_space = spaces.MultiDiscrete([N_ACTIONS] * self.scenario.n_agents)
+        self.action_space = self.sim.action_space(self.scenario.n_agents)
         self.state: MOPBSState | None = None
         self._history: list[MOPBSState] = []
         self._task_seed: torch.Generator = torch.Generator()
@@ -164,11 +166,7 @@ class MOPBSEnv(gym.Env):
     def step(self, action):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
-        a = torch.as_tensor(np.asarray(action), device=self.sim.device).reshape(1, -1)
-        if a.shape[1] != self.scenario.n_agents or (a < 0).any() or (a >= N_ACTIONS).any():
-            raise ValueError(
-                f"action {action!r} is invalid: expected {self.scenario.n_agents} ints in [0, {N_ACTIONS})"
-            )
+        a = self.sim.as_actions(action, (self.scenario.n_agents,)).unsqueeze(0)
         prev = self.state
         self.state = self.sim.step(prev, a)
         self._history.append(self.state)

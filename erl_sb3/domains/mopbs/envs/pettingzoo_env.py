@@ -9,7 +9,6 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from erl_sb3.domains.mopbs.core import N_ACTIONS
 from erl_sb3.domains.mopbs.envs.mopbs_env import MOPBSEnv
 
 
@@ -40,8 +39,9 @@ class MOPBSParallelEnv(ParallelEnv):
         return self.env.observation_space
 
     @functools.cache  # noqa: B019
-    def action_space(self, agent: str) -> spaces.Discrete:
-        return spaces.Discrete(N_ACTIONS)
+    def action_space(self, agent: str) -> spaces.Space:
+        """``Discrete(8)``, or with ``actions: heading`` the heading angle, ``Box(-pi, pi, (1,))``."""
+        return self.env.sim.action_space(0)
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         self._obs, _ = self.env.reset(seed=seed, options=options)
@@ -49,8 +49,8 @@ class MOPBSParallelEnv(ParallelEnv):
         return {a: self._obs.copy() for a in self.agents}, {a: {} for a in self.agents}
 
     def step(self, actions: dict[str, int]):
-        # A dead agent does not move, so its slot takes any action (0).
-        joint = np.array([actions.get(a, 0) for a in self.possible_agents], dtype=np.int64)
+        # A dead agent does not move, so its slot takes any action (0); a heading comes as (1,).
+        joint = np.array([np.asarray(actions.get(a, 0)).reshape(()) for a in self.possible_agents])
         self._obs, _, terminated, truncated, info = self.env.step(joint)
         live = self.agents
         rewards = {a: float(info["agent_rewards"][self.possible_agents.index(a)]) for a in live}

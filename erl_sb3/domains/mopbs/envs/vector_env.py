@@ -14,13 +14,12 @@ from typing import Any
 
 import numpy as np
 import torch
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from erl_sb3.config import check_integer
-from erl_sb3.domains.mopbs.core import N_ACTIONS, MOPBSSimulator, MOPBSState
+from erl_sb3.domains.mopbs.core import MOPBSSimulator, MOPBSState
 from erl_sb3.domains.mopbs.envs.mopbs_env import INFO_KEYS, new_episode, observation_space, step_info
 from erl_sb3.domains.mopbs.scenario import Scenario, make_scenario
 from erl_sb3.rewards.registry import RewardSpec, make_reward
@@ -57,7 +56,7 @@ class MOPBSVectorEnv(VectorEnv):
         self.sim = MOPBSSimulator(self.scenario, device=device)
         self.reward_fn = make_reward(reward)
         self.single_observation_space = observation_space(self.scenario)
-        self.single_action_space = spaces.MultiDiscrete([N_ACTIONS] * self.scenario.n_agents)
+        self.single_action_space = self.sim.action_space(self.scenario.n_agents)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.state: MOPBSState | None = None
@@ -86,12 +85,7 @@ class MOPBSVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
-        a = torch.as_tensor(np.asarray(actions), device=self.sim.device)
-        n = self.scenario.n_agents
-        if a.shape != (self.num_envs, n) or (a < 0).any() or (a >= N_ACTIONS).any():
-            raise ValueError(
-                f"actions of shape {tuple(a.shape)} are invalid: expected ({self.num_envs}, {n}) ints in [0, {N_ACTIONS})"
-            )
+        a = self.sim.as_actions(actions, (self.num_envs, self.scenario.n_agents))
         prev = self.state
         state = self.sim.step(prev, a)
         agent_rewards = self.reward_fn(self.sim, prev, a, state)
