@@ -5,7 +5,8 @@ trajectory picture. The domain and scenario default to those the policy was trai
 its zip). A hand-written
 reference policy is scored the same way: ``python -m erl_sb3.evaluate scripted:relay scenario=scale``
 (``scripted:random``, the uniform random walk; ``scripted:nearest``, the nearest-task chain;
-``scripted:relay``, the relay chain; default scenario: paper).
+``scripted:relay``, the relay chain; ``scripted:chain``, relay chains for any N and layout;
+default scenario: paper).
 """
 
 from __future__ import annotations

@@ -141,7 +141,7 @@ def _write_table(rows: list[dict[str, Any]], out: Path, title: str) -> None:
 
 #: How the report names the references (:func:`erl_sb3.domains.mopbs.scripted.reference_scores`).
 REFERENCE_LABELS = {"random": "random walk", "nearest": "nearest-task chain", "relay": "relay chain",
-                    "hold": "hold position"}  # fmt: skip
+                    "chain": "chains for any N", "hold": "hold position"}  # fmt: skip
 
 
 def references_of(exp_dir: Path, runs: Runs, baseline: str) -> dict[str, float]:

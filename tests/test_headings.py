@@ -83,7 +83,9 @@ def test_pettingzoo_gives_each_robot_its_heading_and_passes_the_parallel_api_tes
 
 def test_the_vector_envs_step_headings_as_the_single_env_does():
     n = 3
-    ours = gym.make_vec(erl_sb3.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", scenario="headings")
+    ours = gym.make_vec(
+        erl_sb3.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", scenario="headings"
+    )
     sync = gym.make_vec(erl_sb3.ENV_ID, num_envs=n, vectorization_mode="sync", scenario="headings")
     assert ours.action_space == sync.action_space == gym.spaces.Box(-math.pi, math.pi, (n, 8), np.float32)
     np.testing.assert_array_equal(ours.reset(seed=2)[0], sync.reset(seed=2)[0])
@@ -131,7 +133,9 @@ def test_on_headings_the_straight_chain_has_the_maximum_and_no_plan_of_moves_com
 
 
 def test_a_scenario_refuses_an_unknown_action_space_and_training_refuses_headings():
-    with pytest.raises(ValueError, match=r"scenario\.actions='jump' is invalid: choose one of moves, heading"):
+    with pytest.raises(
+        ValueError, match=r"scenario\.actions='jump' is invalid: choose one of moves, heading"
+    ):
         make_scenario("paper", actions="jump")
     domain = make_domain({"domain": "mopbs", "scenario": make_scenario("headings").to_dict()})
     with pytest.raises(ValueError, match="actions here are continuous headings"):

@@ -359,3 +359,5 @@ def test_the_references_page_script_gives_its_table(doc_blocks, capsys):
     assert scores[("paper", "RelayChainPolicy")] == 8.0 and scores[("scale", "RelayChainPolicy")] == 16.0
     assert scores[("paper", "RandomPolicy")] == pytest.approx(3.95, abs=1e-6)
     assert scores[("random_nearest", "NearestTaskChainPolicy")] == pytest.approx(7.58, abs=1e-6)
+    assert scores[("random_nearest", "ChainPolicy")] == pytest.approx(7.82, abs=1e-6)
+    assert scores[("headings", "ChainPolicy")] == 12.0 and scores[("headings", "RelayChainPolicy")] == 12.0

@@ -94,7 +94,11 @@ class Domain(ABC):
         headings ``Box(-pi, pi, (max(agents, 1),))``."""
         if self.continuous:
             return spaces.Box(-math.pi, math.pi, (max(agents, 1),), np.float32)
-        return spaces.Discrete(self.n_actions) if agents == 0 else spaces.MultiDiscrete([self.n_actions] * agents)
+        return (
+            spaces.Discrete(self.n_actions)
+            if agents == 0
+            else spaces.MultiDiscrete([self.n_actions] * agents)
+        )
 
     def as_actions(self, action: Any, shape: tuple[int, ...]) -> torch.Tensor:
         """``action`` (of ``shape``) as the tensor that :meth:`step` takes (int64 moves, or float32
@@ -102,12 +106,16 @@ class Domain(ABC):
         angle: only its direction counts."""
         a = torch.as_tensor(np.asarray(action), device=self.device)
         if self.continuous:
-            valid, ok = "finite heading angles in radians", a.dtype != torch.bool and bool(a.double().isfinite().all())
+            valid = "finite heading angles in radians"
+            ok = a.dtype != torch.bool and bool(a.double().isfinite().all())
         else:
             valid = f"ints in [0, {self.n_actions})"
-            ok = bool(((a >= 0) & (a < self.n_actions) & (a == a.round() if a.is_floating_point() else True)).all())
+            whole = a == a.round() if a.is_floating_point() else True
+            ok = bool(((a >= 0) & (a < self.n_actions) & whole).all())
         if tuple(a.shape) != shape or not ok:
-            raise ValueError(f"actions of shape {tuple(a.shape)} are invalid: expected {shape}, {valid}; got {action!r}")
+            raise ValueError(
+                f"actions of shape {tuple(a.shape)} are invalid: expected {shape}, {valid}; got {action!r}"
+            )
         return a.to(torch.float32 if self.continuous else torch.int64)
 
     @abstractmethod

@@ -61,6 +61,85 @@ class RelayChainPolicy:
         return greedy_actions(sim, state.pos, targets)
 
 
+def chain_depth(distance: float, sim: MOPBSSimulator) -> int:
+    """The robots a chain to a point ``distance`` from the base needs: ⌈distance / hop⌉, with hops
+    ``comm_range - 3 * speed`` long, the margin that a tip overshooting its target by one step and
+    relays oscillating one step about theirs take up."""
+    return max(1, math.ceil(distance / (sim.scenario.comm_range - 3 * sim.scenario.speed)))
+
+
+def chain_plan(tasks: torch.Tensor, sim: MOPBSSimulator) -> tuple[list[int], list[list[int]]]:
+    """One episode's chains for the K tasks (K, 2): each chain's robots and its tip's route (task
+    indices). Tasks no chain of all N robots reaches are left out. Of the rest, sorted by bearing,
+    the most chains that N robots can build take contiguous shares, each chain as deep as its
+    farthest task needs; a tip visits its share in bearing order, and the robots left over stay
+    at the base."""
+    rel = (tasks - sim.base).double()
+    far = rel.norm(dim=-1).tolist()
+    bearing = torch.atan2(rel[:, 1], rel[:, 0]).tolist()
+    reachable = sorted((i for i in range(len(far)) if chain_depth(far[i], sim) <= sim.n_agents),
+                       key=lambda i: -bearing[i])  # fmt: skip
+    for chains in range(min(len(reachable), sim.n_agents), 0, -1):
+        shares = [
+            reachable[len(reachable) * c // chains : len(reachable) * (c + 1) // chains]
+            for c in range(chains)
+        ]
+        depths = [chain_depth(max(far[i] for i in share), sim) for share in shares]
+        if sum(depths) <= sim.n_agents:
+            return depths, shares
+    return [], []
+
+
+class ChainPolicy:
+    """Relay chains for any N and any layout (:func:`chain_plan`): each chain's relays hold evenly
+    spaced points on the line from the base to their tip, wherever the tip is, so that no hop is
+    longer than ``comm_range``; the tip visits its share of the tasks, then stays at the last."""
+
+    def __init__(self, sim: MOPBSSimulator) -> None:
+        self.sim = sim
+        self._tasks: torch.Tensor | None = None
+
+    def _plan(self, tasks: torch.Tensor) -> None:
+        """Per episode: each robot's tip (B, N), its place along the tip's line (B, N; 0 for a robot
+        at the base, 1 for a tip), each robot's route (B, N, J, task indices, the last repeated)."""
+        b, n = tasks.shape[0], self.sim.n_agents
+        tip = torch.zeros(b, n, dtype=torch.long)
+        place = torch.zeros(b, n, dtype=self.sim.dtype)
+        routes = [[[0] for _ in range(n)] for _ in range(b)]
+        for e in range(b):
+            depths, shares = chain_plan(tasks[e].cpu(), self.sim)
+            start = 0
+            for depth, share in zip(depths, shares, strict=True):
+                robots = range(start, start + depth)
+                tip[e, robots] = start + depth - 1
+                place[e, robots] = torch.arange(1, depth + 1, dtype=self.sim.dtype) / depth
+                for r in robots:
+                    routes[e][r] = share
+                start += depth
+            tip[e, start:] = torch.arange(start, n)
+        longest = max(len(r) for episode in routes for r in episode)
+        padded = [[r + r[-1:] * (longest - len(r)) for r in episode] for episode in routes]
+        device = self.sim.device
+        self._tip, self._place = tip.to(device), place.to(device)
+        self._route = torch.tensor(padded, dtype=torch.long, device=device)  # (B, N, J)
+        self._tasks = tasks
+
+    def __call__(self, state: MOPBSState) -> torch.Tensor:
+        if state.tasks is not self._tasks:
+            self._plan(state.tasks)
+        sim, route = self.sim, self._route
+        b, n, j = route.shape
+        done = state.done_tasks.gather(1, route.flatten(1)).view(b, n, j)
+        step = torch.where(done.all(-1), j - 1, (~done).int().argmax(-1))  # first open stop, else the last
+        task = route.gather(2, step.unsqueeze(-1)).squeeze(-1)  # (B, N)
+        goal = state.tasks.gather(1, task.unsqueeze(-1).expand(-1, -1, 2))
+        tip_pos = state.pos.gather(1, self._tip.unsqueeze(-1).expand(-1, -1, 2))
+        place = self._place.unsqueeze(-1)
+        is_tip = (self._tip == torch.arange(n, device=sim.device)) & (self._place == 1)
+        targets = torch.where(is_tip.unsqueeze(-1), goal, sim.base + place * (tip_pos - sim.base))
+        return greedy_actions(sim, state.pos, targets)
+
+
 class NearestTaskChainPolicy:
     """Pairs (tip 2j, relay 2j + 1): the tip homes on its nearest incomplete task, the relay on the
     point half-way from the base to the tip's target. Needs no task order, so it plays any random
@@ -105,7 +184,12 @@ def run_policy(
 
 
 #: The hand-written policies by short name (``scripted:<name>`` for ``python -m erl_sb3.evaluate``).
-POLICIES = {"random": RandomPolicy, "nearest": NearestTaskChainPolicy, "relay": RelayChainPolicy}
+POLICIES = {
+    "random": RandomPolicy,
+    "nearest": NearestTaskChainPolicy,
+    "relay": RelayChainPolicy,
+    "chain": ChainPolicy,
+}
 
 
 def make_policy(name: str, sim: MOPBSSimulator, seed: int = 0):  # noqa: ANN201 (one of three classes)
@@ -136,9 +220,12 @@ def reference_scores(scenario: Scenario, episodes: int = 200, seed: int = 0) -> 
 
 __all__ = [
     "POLICIES",
+    "ChainPolicy",
     "NearestTaskChainPolicy",
     "RandomPolicy",
     "RelayChainPolicy",
+    "chain_depth",
+    "chain_plan",
     "greedy_actions",
     "make_policy",
     "reference_scores",
