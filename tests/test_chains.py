@@ -22,6 +22,8 @@ def test_the_plan_builds_as_many_chains_as_the_robots_allow_each_as_deep_as_its_
     assert chain_depth(60000.0, far) == 4 and chain_depth(100000.0, far) == 6
     depths, shares = chain_plan(far.fixed_tasks, far)
     assert depths == [4] and shares == [[0, 2]]  # one chain of all four; the unreachable task left out
+    with pytest.raises(ValueError, match="ChainPolicy needs comm_range > 3 \\* speed"):
+        ChainPolicy(MOPBSSimulator(make_scenario("paper", speed=7000.0)))
 
 
 @pytest.mark.filterwarnings("ignore:every task lies within comm_range")

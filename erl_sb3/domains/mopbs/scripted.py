@@ -96,6 +96,12 @@ class ChainPolicy:
     longer than ``comm_range``; the tip visits its share of the tasks, then stays at the last."""
 
     def __init__(self, sim: MOPBSSimulator) -> None:
+        s = sim.scenario
+        if s.comm_range <= 3 * s.speed:
+            raise ValueError(
+                f"ChainPolicy needs comm_range > 3 * speed for its hops' margin, got comm_range={s.comm_range}, "
+                f"speed={s.speed}"
+            )
         self.sim = sim
         self._tasks: torch.Tensor | None = None
 
@@ -107,7 +113,7 @@ class ChainPolicy:
         place = torch.zeros(b, n, dtype=self.sim.dtype)
         routes = [[[0] for _ in range(n)] for _ in range(b)]
         for e in range(b):
-            depths, shares = chain_plan(tasks[e].cpu(), self.sim)
+            depths, shares = chain_plan(tasks[e], self.sim)
             start = 0
             for depth, share in zip(depths, shares, strict=True):
                 robots = range(start, start + depth)
