@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from erl_sb3.rewards import make_reward
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -21,7 +22,6 @@ from erl_sb3.domains.mopbs.scripted import RandomPolicy, make_policy, reference_
 from erl_sb3.ea import EAConfig
 from erl_sb3.merl import MERLConfig
 from erl_sb3.merl.merl import check_domain_use
-from erl_sb3.rewards import make_reward
 from erl_sb3.utils.compass import action_directions
 
 

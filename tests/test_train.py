@@ -285,7 +285,10 @@ def test_evaluate_scores_the_scripted_references(tmp_path, capsys):
     walk = yaml_load(capsys.readouterr().out)
     assert walk["max_G"] == 16.0 and walk["tasks_mean"] == 0.0 and 6.0 <= walk["G_mean"] <= 8.0
     assert evaluate(["scripted:walk"]) == 2
-    assert "choose one of scripted:random, scripted:nearest, scripted:relay, scripted:chain" in capsys.readouterr().err
+    assert (
+        "choose one of scripted:random, scripted:nearest, scripted:relay, scripted:chain"
+        in capsys.readouterr().err
+    )
 
 
 def yaml_load(text):
