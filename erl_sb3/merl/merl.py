@@ -549,15 +549,15 @@ def check_domain_use(
     heading: bool = False, decentralized: bool = False,
 ) -> None:  # fmt: skip
     """Refuse, naming the option and the domain, what belongs to another domain: continuous
-    actions (MOP-BS's headings; MERL's learners are discrete), MOP-BS's reach
+    actions (MERL's learners are discrete), MOP-BS's reach
     bonus (a reach where selection reads it), random-plan start, hold-position control, archives
     (a domain that does not override their methods) and heading heads (its 8 compass moves);
     restarts from a rollout's states and Ray shards (a simulator that keeps its own state);
     decentralized heads on a joint observation; and a reward written for other domains."""
     if domain.continuous:
-        raise DomainError(f"the {domain.name} domain's actions here are continuous headings (its scenario's "
-                          "actions: heading), and MERL's EA and MultiHeadDQN act with discrete moves: "
-                          "use actions: moves, or play the scenario through its Gymnasium env")  # fmt: skip
+        raise DomainError(f"the {domain.name} domain's actions here are continuous headings, and MERL's EA "
+                          "and MultiHeadDQN act with discrete actions: give the domain discrete ones (MOP-BS: "
+                          "a scenario with actions: moves), or play it through its Gymnasium env")  # fmt: skip
     own = type(domain)
     needs = [
         (ea.init != "default", "initial_population", f"ea.init={ea.init}"),
