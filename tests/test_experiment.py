@@ -128,12 +128,16 @@ def test_experiment_end_to_end_skips_finished_and_resumes_stopped(tmp_path):
         "random walk",
         "nearest-task chain",
         "relay chain",
+        "chains for any N",
         "hold position",
         "ea_only",
         "merl_l1",
     ]
     assert float(refs["hold position"]["mean_G"]) == 4.0
-    best = max(float(refs[p]["mean_G"]) for p in ("random walk", "nearest-task chain", "relay chain"))
+    best = max(
+        float(refs[p]["mean_G"])
+        for p in ("random walk", "nearest-task chain", "relay chain", "chains for any N")
+    )
     for method in ("ea_only", "merl_l1"):
         row = refs[method]
         assert float(row["share_of_best_scripted"]) == pytest.approx(float(row["mean_G"]) / best)
