@@ -39,6 +39,7 @@ ea:
   reach_bonus: 0.5          # in [0, 1): selection ranks G + reach_bonus * reach (how close connected agents got to the tasks)
   init: homing              # the first population: homing (random plans: each agent homes on its own random point within the tasks' reach, or follows an observed task; measured best, docs/results_pages/plan.md) or default (PyTorch's layer init)
   hold_position: 0          # a control: this many initial members hold position at the base (every agent connected: G = n_agents)
+  restart_after: 0          # generations without a rise in the best G (the reach tie-break left out) before the population starts over from `init` (the best ever stays the run's best policy); 0: never
   evaluator: local          # local: one batched simulation in this process; ray: greedy evaluations sharded over Ray actors (RAY_ADDRESS, or a `ray start` cluster on this machine), the same G seed for seed
   actors: 2                 # evaluator=ray: actors, one CPU and one simulator each
 merl:                       # how the learner joins the EA, and the critic-guided variation

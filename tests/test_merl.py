@@ -539,3 +539,40 @@ def test_restarts_roll_the_learner_on_from_a_mid_episode_state_and_store_it():
     assert restarts.model.replay_buffer.n_transitions > plain.model.replay_buffer.n_transitions
     buf = restarts.model.replay_buffer
     assert np.isfinite(buf.returns[: buf.pos]).all()
+
+
+def test_a_stalled_population_starts_over_and_the_run_keeps_its_best_and_resumes_exactly(tmp_path):
+    """ea.restart_after: once the best selection fitness has not risen in that many generations
+    the population is a fresh first one (all unscored), the run's best policy and the learner's
+    network stay, and a resumed run repeats the straight one, restart counters and all."""
+    options = {"ea": {"restart_after": 2, "init": "homing"}, "reward": "l2", "learner": "persistent"}
+    straight = Recorder()
+    whole = small_merl(**options)
+    restarted = []
+    best = []
+
+    def watch(merl, row):
+        best.append(float(merl.best_scores[0]))
+        if row["restarts"] > (restarted[-1][1] if restarted else 0):
+            learner = merl.model.parameters_to_vector()
+            restarted.append((row["generation"], row["restarts"], merl.scores[:, 0].isnan().all().item()))
+            assert torch.equal(learner, merl.model.parameters_to_vector())
+
+    whole.learn(12, callback=[straight, watch])
+    assert restarted, "no restart in 12 generations with restart_after=2"
+    assert all(unscored for *_, unscored in restarted)
+    assert best == sorted(best)  # the best ever never drops across restarts
+    assert [r["restarts"] for r in straight.rows] == sorted(r["restarts"] for r in straight.rows)
+    cut = restarted[0][0] + 1  # stop right after a restart: the fresh population is in the checkpoint
+    first, second = Recorder(), Recorder()
+    merl = small_merl(**options).learn(cut, callback=first)
+    merl.save(tmp_path)
+    resumed = MERL.load(tmp_path, device="cpu")
+    assert (resumed.restarts, resumed.stagnant) == (merl.restarts, merl.stagnant)
+    resumed.learn(12 - cut, callback=second)
+    assert repr(rows_of(first.rows + second.rows)) == repr(rows_of(straight.rows))
+
+
+def test_restart_after_must_be_a_count():
+    with pytest.raises(ValueError, match=r"ea.restart_after=-1 .*>= 0"):
+        EAConfig(restart_after=-1)

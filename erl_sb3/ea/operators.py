@@ -46,6 +46,7 @@ class EAConfig:
     reevaluate: bool = False
     init: str = "default"  # the initial population: default (PyTorch's layer init) or homing (random plans)
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
+    restart_after: int = 0  # generations without a rise in the best G before the population starts over (0: never)
     evaluator: str = "local"  # local: one batched simulation; ray: sharded over Ray actors
     actors: int = 2  # evaluator=ray: the actors (one CPU and one simulator each)
 
@@ -71,6 +72,8 @@ class EAConfig:
             bad("evaluator", "must be 'local' (one batched simulation) or 'ray' (sharded over Ray actors)")
         if self.actors < 1:
             bad("actors", "must be >= 1")
+        if self.restart_after < 0:
+            bad("restart_after", "must be >= 0 (generations without a gain before a restart; 0: never)")
         if not 0 <= self.hold_position <= self.population_size:
             bad("hold_position", f"must be in [0, population_size={self.population_size}]")
         for key in (

@@ -35,11 +35,15 @@ METRICS = [
 ]  # fmt: skip
 
 
-def metrics_columns(champion: Sequence[str] = ("tasks", "alive"), evaluated: bool = False) -> list[str]:
+def metrics_columns(
+    champion: Sequence[str] = ("tasks", "alive"), evaluated: bool = False, restarts: bool = False
+) -> list[str]:
     """``metrics.csv``'s columns on a domain whose champion's scores are ``champion`` (MOP-BS's:
-    :data:`METRICS`), with ``eval_score`` where the best policy is evaluated every generation."""
+    :data:`METRICS`), with ``eval_score`` where the best policy is evaluated every generation and
+    ``restarts`` (the population's restarts so far) where the EA restarts (``ea.restart_after``)."""
     head, tail = METRICS[: METRICS.index("champion_tasks")], METRICS[METRICS.index("champion_alive") + 1 :]
-    return [*head, *(f"champion_{n}" for n in champion), *tail, *(["eval_score"] if evaluated else [])]
+    return [*head, *(f"champion_{n}" for n in champion), *tail, *(["eval_score"] if evaluated else []),
+            *(["restarts"] if restarts else [])]  # fmt: skip
 
 
 def champion_columns(domain: Any, scores: torch.Tensor) -> dict[str, float]:
@@ -111,7 +115,7 @@ class MetricsCallback(MERLCallback):
         self.hparams = dict(hparams or {})
 
     def on_training_start(self, merl: MERL) -> None:
-        columns = metrics_columns(merl.domain.champion_scores, merl.eval_episodes > 0)
+        columns = metrics_columns(merl.domain.champion_scores, merl.eval_episodes > 0, merl.ea.restart_after > 0)
         self.metrics = MetricsCSV(self.run_dir / "metrics.csv", columns, keep_before=merl.num_generations)
         merl.model.set_logger(Logger(str(self.run_dir), [TensorBoardOutputFormat(str(self.run_dir / "tb"))]))
         if self.hparams and merl.num_generations == 0:

@@ -164,6 +164,9 @@ class MERL:
         # The latest migrant's index while it waits for its first selection (rl_slot=child).
         self.migrant_index: int | None = None
         self.num_generations = 0  # generations done
+        # ea.restart_after: restarts so far, the best fitness since the last one, and the
+        # generations since it last rose.
+        self.restarts, self.attempt_best, self.stagnant = 0, -math.inf, 0
         self.env_steps = 0  # every simulated episode-step: population and migrant rollouts
         self.new_transitions = 0  # transitions stored since the learner last trained
         self.wall_time = 0.0  # seconds spent in learn(), over every call and resume
@@ -230,6 +233,7 @@ class MERL:
             judge=self.migrant_index, vary=self._vary if self.critic_guides() else None, rl_slot=self.config.rl_slot,
             archive=self.archive,
         )  # fmt: skip
+        self._restart_if_stalled(stats["best_fitness"])
         self.wall_time = time.perf_counter() - self._t0
         row = {
             "generation": self.num_generations, **stats, "rl_fitness": float(rl_scores[0]), "rl_fate": fate,
@@ -238,8 +242,31 @@ class MERL:
         }  # fmt: skip
         if self.eval_episodes > 0:
             row["eval_score"] = self.eval_score(champion)
+        if self.ea.restart_after:
+            row["restarts"] = self.restarts
         self.num_generations += 1
         return row
+
+    def _restart_if_stalled(self, top: float) -> None:
+        """Start the population over from ``ea.init`` once the best fitness ``top`` (MOP-BS: G; the
+        reach tie-break left out, as it creeps on a plateau) of its generations has not risen in
+        ``ea.restart_after`` of them: a search whose time to the maximum is heavy-tailed gets
+        fresh attempts instead of one stalled one. The best member ever stays the run's best
+        policy, the learner keeps its network and data."""
+        if not self.ea.restart_after:
+            return
+        if top > self.attempt_best:
+            self.attempt_best, self.stagnant = top, 0
+            return
+        self.stagnant += 1
+        if self.stagnant < self.ea.restart_after:
+            return
+        learner = self.model.parameters_to_vector()  # a fresh-network start re-initializes the model's layers
+        self.population = self._initial_population(self.ea.population_size).to(self.device)
+        self.model.vector_to_parameters(learner)
+        self.scores = torch.full_like(self.scores, math.nan)
+        self.migrant_index = None
+        self.restarts, self.attempt_best, self.stagnant = self.restarts + 1, -math.inf, 0
 
     def eval_score(self, vector: torch.Tensor) -> float:
         """The mean fitness of ``vector`` (the generation's champion: what the EA holds now, as
@@ -421,6 +448,7 @@ class MERL:
             "model": bytes_tensor(model_zip.getvalue()),
             "replay_buffer": self.model.replay_buffer.state_dict() if replay_buffer else None,
             "migrant_index": self.migrant_index,
+            "restarts": {"count": self.restarts, "attempt_best": self.attempt_best, "stagnant": self.stagnant},
             "archive": self.archive.state_dict() if self.archive is not None else None,
             "state_archive": self.state_archive.state_dict() if self.state_archive is not None else None,
             "settings": {**domain_record(self.domain, "scenario"), "ea": dataclasses.asdict(self.ea),
@@ -486,6 +514,8 @@ class MERL:
         )
         self.migrant_index = ckpt.get("migrant_index", self._format_1_migrant_index())
         self.new_transitions = ckpt.get("new_transitions", 0)
+        restarts = ckpt.get("restarts", {"count": 0, "attempt_best": -math.inf, "stagnant": 0})
+        self.restarts, self.attempt_best, self.stagnant = restarts["count"], restarts["attempt_best"], restarts["stagnant"]
         if self.archive is not None and ckpt.get("archive") is not None:
             self.archive.load_state_dict(ckpt["archive"])
         if self.state_archive is not None and ckpt.get("state_archive") is not None:
