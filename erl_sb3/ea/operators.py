@@ -46,7 +46,7 @@ class EAConfig:
     reevaluate: bool = False
     init: str = "default"  # the initial population: default (PyTorch's layer init) or homing (random plans)
     hold_position: int = 0  # initial members that hold position at the base (a control: G = n_agents at once)
-    restart_after: int = 0  # generations without a rise in the best G before the population starts over (0: never)
+    restart_after: int = 0  # generations without a rise in the best G before a restart (0: never)
     evaluator: str = "local"  # local: one batched simulation; ray: sharded over Ray actors
     actors: int = 2  # evaluator=ray: the actors (one CPU and one simulator each)
 

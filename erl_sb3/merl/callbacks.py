@@ -115,7 +115,9 @@ class MetricsCallback(MERLCallback):
         self.hparams = dict(hparams or {})
 
     def on_training_start(self, merl: MERL) -> None:
-        columns = metrics_columns(merl.domain.champion_scores, merl.eval_episodes > 0, merl.ea.restart_after > 0)
+        columns = metrics_columns(
+            merl.domain.champion_scores, merl.eval_episodes > 0, merl.ea.restart_after > 0
+        )
         self.metrics = MetricsCSV(self.run_dir / "metrics.csv", columns, keep_before=merl.num_generations)
         merl.model.set_logger(Logger(str(self.run_dir), [TensorBoardOutputFormat(str(self.run_dir / "tb"))]))
         if self.hparams and merl.num_generations == 0:

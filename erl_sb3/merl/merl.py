@@ -515,7 +515,11 @@ class MERL:
         self.migrant_index = ckpt.get("migrant_index", self._format_1_migrant_index())
         self.new_transitions = ckpt.get("new_transitions", 0)
         restarts = ckpt.get("restarts", {"count": 0, "attempt_best": -math.inf, "stagnant": 0})
-        self.restarts, self.attempt_best, self.stagnant = restarts["count"], restarts["attempt_best"], restarts["stagnant"]
+        self.restarts, self.attempt_best, self.stagnant = (
+            restarts["count"],
+            restarts["attempt_best"],
+            restarts["stagnant"],
+        )
         if self.archive is not None and ckpt.get("archive") is not None:
             self.archive.load_state_dict(ckpt["archive"])
         if self.state_archive is not None and ckpt.get("state_archive") is not None:
