@@ -144,17 +144,19 @@ REFERENCE_LABELS = {"random": "random walk", "nearest": "nearest-task chain", "r
                     "chain": "chains for any N", "hold": "hold position"}  # fmt: skip
 
 
-def references_of(exp_dir: Path, runs: Runs, baseline: str) -> dict[str, float]:
+def references_of(exp_dir: Path, runs: Runs, baseline: str) -> tuple[dict[str, float], str]:
     """The hand-written references' scores on the domain and scenario the baseline's first cell
-    trained on (its ``config.yaml``; :meth:`Domain.references`); none where no cell has one."""
+    trained on (its ``config.yaml``; :meth:`Domain.references`), and the name of that domain's
+    team fitness (MOP-BS: G); none and ``G`` where no cell has one."""
     from erl_sb3.runs import make_domain_of
 
     for method in sorted(runs, key=lambda m: m != baseline):
         for seed in sorted(runs[method]):
             path = exp_dir / method / f"seed_{seed}" / "config.yaml"
             if path.exists():
-                return make_domain_of(yaml.safe_load(path.read_text())).references()
-    return {}
+                domain = make_domain_of(yaml.safe_load(path.read_text()))
+                return domain.references(), domain.score_names[0]
+    return {}, "G"
 
 
 def _reference_lines(ax: Any, references: dict[str, float]) -> None:
@@ -163,7 +165,7 @@ def _reference_lines(ax: Any, references: dict[str, float]) -> None:
 
 
 def reference_table(
-    runs: Runs, references: dict[str, float], values: dict[str, np.ndarray] | None = None
+    runs: Runs, references: dict[str, float], values: dict[str, np.ndarray] | None = None, score: str = "G"
 ) -> list[dict[str, Any]]:
     """Each method's mean final best G (or its mean of ``values``, a test's scores: :func:`headline`)
     as a share of the best scripted score (the hold control is a control, not a plan), beside each
@@ -174,11 +176,12 @@ def reference_table(
     def share(g: float) -> float:
         return g / best if best > 0 else float("nan")
 
+    mean = f"mean_{score}"  # the domain's team fitness (MOP-BS: G; VMAS: return)
     rows = [
-        {"policy": REFERENCE_LABELS[n], "mean_G": g, "share_of_best_scripted": share(g)}
+        {"policy": REFERENCE_LABELS[n], mean: g, "share_of_best_scripted": share(g)}
         for n, g in references.items()
     ]
-    return rows + [{"policy": m, "mean_G": float(x.mean()), "share_of_best_scripted": share(float(x.mean()))}
+    return rows + [{"policy": m, mean: float(x.mean()), "share_of_best_scripted": share(float(x.mean()))}
                    for m, x in values.items()]  # fmt: skip
 
 
@@ -245,14 +248,21 @@ def heldout(
             per_cell[method] = ev.episode_fitness.mean(1).numpy()
             seed_rows += [{"method": method, "seed": s, "mean": float(g)}
                           for s, g in zip(models, per_cell[method], strict=True)]  # fmt: skip
-    rnd = _random_on_heldout(sim, episodes, seed)
+    scripted = _scripted_on_heldout(sim, episodes, seed)
+    rnd = scripted.pop("random")
     samples["random_policy"] = rnd
+    best = max((float(x.mean()) for x in scripted.values()), default=float("nan"))
+    limit = heldout_bounds(spec, episodes, seed)
     rows = [{"method": m, "episodes": len(x), "mean": float(x.mean()), "std": float(x.std()),
              "q10": float(np.quantile(x, 0.1)), "median": float(np.median(x)), "q90": float(np.quantile(x, 0.9)),
-             "minus_random": float(x.mean() - rnd.mean())} for m, x in samples.items()]  # fmt: skip
-    _write_table(
-        rows, out / "heldout", f"Held-out evaluation on {spec['scenario']} ({episodes} episodes per policy)"
-    )
+             "minus_random": float(x.mean() - rnd.mean()), "share_of_best_scripted": float(x.mean()) / best,
+             **_gap_share(float(x.mean()), float(rnd.mean()), limit)}
+            for m, x in {**samples, **{REFERENCE_LABELS[n]: x for n, x in scripted.items()}}.items()]  # fmt: skip
+    title = f"Held-out evaluation on {spec['scenario']} ({episodes} episodes per policy)"
+    if limit:
+        title += (f"; per-episode limit: upper bound {limit['upper_bound']:.2f}, clairvoyant lower bound "
+                  f"{limit['clairvoyant']:.2f}")  # fmt: skip
+    _write_table(rows, out / "heldout", title)
     _histogram(samples, scenario.max_global_reward, out / "heldout.png")
     if seed_rows:
         _write_table(
@@ -276,12 +286,43 @@ def _histogram(samples: dict[str, np.ndarray], max_g: int, path: Path) -> None:
     atomic_save_figure(fig, path)
 
 
-def _random_on_heldout(sim, episodes: int, seed: int) -> np.ndarray:
-    """G of a uniform random policy on the same held-out task draws (the same generator stream)."""
-    from erl_sb3.domains.mopbs.scripted import RandomPolicy, run_policy
+def _scripted_on_heldout(sim: Any, episodes: int, seed: int) -> dict[str, np.ndarray]:
+    """Each hand-written policy's G (the random walk's first) on the same held-out task draws (the
+    same generator stream); those that cannot play the scenario are left out."""
+    from erl_sb3.domains.mopbs.scripted import POLICIES, make_policy, run_policy
 
-    final, _ = run_policy(sim, RandomPolicy(sim, seed=seed), episodes, seed=seed)
-    return sim.global_reward(final).numpy()
+    out = {}
+    for name in POLICIES:
+        try:
+            policy = make_policy(name, sim, seed)
+        except ValueError:
+            continue
+        final, _ = run_policy(sim, policy, episodes, seed=seed)
+        out[name] = sim.global_reward(final).float().numpy()
+    return out
+
+
+def heldout_bounds(spec: dict[str, Any], episodes: int, seed: int) -> dict[str, float]:
+    """The means of ``spec['bounds']`` (a :mod:`erl_sb3.bounds` directory) where it is given, after
+    checking that they were computed on these held-out episodes; else none."""
+    if not spec.get("bounds"):
+        return {}
+    from erl_sb3.bounds import read_bounds
+
+    record = read_bounds(spec["bounds"])
+    if (record["episodes"], record["seed"]) != (episodes, seed):
+        raise ValueError(
+            f"evaluate.bounds={spec['bounds']} holds bounds on {record['episodes']} episodes of seed "
+            f"{record['seed']}, the held-out evaluation meets {episodes} of seed {seed}: compute them on "
+            f"these (python -m erl_sb3.bounds episodes={episodes} seed={seed} ...)"
+        )
+    return record
+
+
+def _gap_share(g: float, random: float, limit: dict[str, float]) -> dict[str, float]:
+    """Where bounds are given, ``g``'s share of the gap from the random walk to the clairvoyant
+    lower bound (1: as good as the best plan known per episode)."""
+    return {"share_of_gap": (g - random) / (limit["clairvoyant"] - random)} if limit else {}
 
 
 def run_metric(rows: list[dict[str, str]], metric: str, steps: float | None = None) -> float:
@@ -593,7 +634,7 @@ def summary(
     references = cfg.get("references") or {}
     if references:
         metric, budget, what = headline(runs, primary, baseline)
-        rows = reference_table(runs, references, per_seed(runs, metric, budget))
+        rows = reference_table(runs, references, per_seed(runs, metric, budget), cfg.get("score", "G"))
         _write_table(rows, out / "references", "scores beside the hand-written references")
         lines += ["## Beside the hand-written references", "",
                   f"The mean {what} of each method, and the mean score of each scripted policy (200 episodes of the "
@@ -614,8 +655,9 @@ def summary(
                   "Medians over each method's runs (inf: more than half never reached it).", "",
                   *_markdown(goal), ""]  # fmt: skip
     budgets = budget_table(runs, budgets_of(runs, primary))
-    _write_table(budgets, out / "budgets", "best G within each env-step budget")
-    lines += ["## Best G within each env-step budget", "", *_markdown(budgets), ""]
+    score = cfg.get("score", "G")  # the best training fitness: MOP-BS's G, a VMAS task's training return
+    _write_table(budgets, out / "budgets", f"best {score} within each env-step budget")
+    lines += [f"## Best {score} within each env-step budget", "", *_markdown(budgets), ""]
     reach = steps_to_baseline(runs, baseline)
     if reach:
         _write_table(reach, out / "steps_to_baseline", f"env steps to reach {baseline}'s final best G")
@@ -654,12 +696,13 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
     out = exp_dir / "report"
     out.mkdir(exist_ok=True)
     name = cfg.get("name", exp_dir.name)
-    references = references_of(exp_dir, runs, baseline)
+    references, score = references_of(exp_dir, runs, baseline)
     cfg = {
         **cfg,
         "unfinished": unfinished,
         "include_unfinished": include_unfinished,
         "references": references,
+        "score": score,
     }
     plot_curves(curves, out / "training_curves.png", f"{name}: best G per generation", references)
     plot_step_curves(runs, out / "env_step_curves.png", f"{name}: best G against env steps", references)

@@ -144,17 +144,37 @@ def test_experiment_end_to_end_skips_finished_and_resumes_stopped(tmp_path):
     assert "## Beside the hand-written references" in (out / "summary.md").read_text()
 
 
-def test_heldout_evaluation_beside_a_random_policy(tmp_path):
+def test_heldout_evaluation_beside_the_references_and_the_per_episode_limit(tmp_path):
+    """The held-out table holds the random walk and the scripted plans on the same episodes, each
+    row's share of the best of those, and, with ``evaluate.bounds``, its share of the gap from the
+    random walk to the clairvoyant lower bound; bounds of other episodes are refused."""
+    from erl_sb3.bounds import main as bounds
+
+    limit = tmp_path / "bounds"
+    assert bounds(["scenario=random", "episodes=20", "seed=99", "seconds=0", f"out={limit}"]) == 0
     cfg = tiny_experiment(tmp_path, "seeds=1", "methods={ea_only: {reward: none, scenario: random}}",
-                          "evaluate={scenario: random, episodes: 20, seed: 99}")  # fmt: skip
+                          f"evaluate={{scenario: random, episodes: 20, seed: 99, bounds: {limit}}}")  # fmt: skip
     run_experiment(cfg)
     out = report(tmp_path / "paper")
     with open(out / "heldout.csv") as f:
         rows = {r["method"]: r for r in csv.DictReader(f)}
-    assert set(rows) == {"ea_only", "random_policy"}
+    assert set(rows) == {"ea_only", "random_policy", "nearest-task chain", "relay chain", "chains for any N"}
     assert int(rows["ea_only"]["episodes"]) == 20
     assert float(rows["random_policy"]["minus_random"]) == 0.0
+    best = max(float(rows[p]["mean"]) for p in ("nearest-task chain", "relay chain", "chains for any N"))
+    assert float(rows["ea_only"]["share_of_best_scripted"]) == pytest.approx(
+        float(rows["ea_only"]["mean"]) / best
+    )
+    with open(limit / "bounds.csv") as f:
+        clairvoyant = np.mean([float(r["clairvoyant"]) for r in csv.DictReader(f)])
+    assert clairvoyant == pytest.approx(float(rows["chains for any N"]["mean"]))  # no search: the chains' G
+    assert float(rows["random_policy"]["share_of_gap"]) == 0.0
+    assert float(rows["chains for any N"]["share_of_gap"]) == pytest.approx(1.0)
+    assert "clairvoyant lower bound" in (out / "heldout.md").read_text()
     assert (out / "heldout.png").exists()
+    assert bounds(["scenario=random", "episodes=5", "seed=99", "seconds=0", f"out={limit}"]) == 0
+    with pytest.raises(ValueError, match="holds bounds on 5 episodes of seed 99"):
+        report(tmp_path / "paper")
 
 
 def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test(tmp_path):
@@ -196,7 +216,7 @@ def test_heldout_evaluation_of_methods_with_different_networks(tmp_path):
     out = report(tmp_path / "paper")
     with open(out / "heldout.csv") as f:
         rows = {r["method"]: r for r in csv.DictReader(f)}
-    assert set(rows) == {"small", "linear", "random_policy"}
+    assert {"small", "linear", "random_policy"} <= set(rows)
     assert int(rows["small"]["episodes"]) == int(rows["linear"]["episodes"]) == 10
 
 

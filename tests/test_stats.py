@@ -12,7 +12,16 @@ from scipy import stats
 from erl_sb3.config import ConfigError
 from erl_sb3.experiment import check_primary, load_experiment
 from erl_sb3.merl.callbacks import METRICS
-from erl_sb3.report import compare, load_runs, reach_table, report, run_metric, step_grid_curves, summary
+from erl_sb3.report import (
+    compare,
+    load_runs,
+    reach_table,
+    reference_table,
+    report,
+    run_metric,
+    step_grid_curves,
+    summary,
+)
 from erl_sb3.stats import (
     holm,
     mannwhitney_p,
@@ -299,3 +308,9 @@ def test_a_secondary_test_is_checked_as_the_primary_is():
     ]:
         with pytest.raises(ConfigError, match=re.escape(message)):
             load_experiment(["experiment=budget", bad])
+
+
+def test_the_references_table_names_the_domains_team_score_and_shares_only_a_positive_best():
+    rows = reference_table({}, {"random": -0.7, "hold": 0.0}, {"best": np.array([1.0, 2.0])}, score="return")
+    assert [list(r) for r in rows] == [["policy", "mean_return", "share_of_best_scripted"]] * 3
+    assert rows[-1]["mean_return"] == 1.5 and math.isnan(rows[-1]["share_of_best_scripted"])
