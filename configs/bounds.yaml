@@ -6,11 +6,8 @@ seconds: 300               # the clairvoyant search's wall seconds per episode (
 workers: 1                 # episodes searched at once, one process each
 out: bounds                # directory: bounds.csv (one row an episode), summary.md, and the searches' run directories
 search:                    # train overrides of the search that knows the episode's tasks (learner=plan on that one layout)
-  - learner=plan
+  - learner=plan_restarts    # random plans, population 400, restarts: the search that holds on fresh seeds
   - reward=none
-  - ea.population_size=400   # with 20 elites and restarts: the search that holds on fresh seeds (experiment=plan_scale_fresh)
-  - ea.elites=20
-  - ea.restart_after=300
   - threads=1
   - progress=false
   - log_interval=0

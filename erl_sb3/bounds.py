@@ -8,7 +8,7 @@ per episode:
   ``ceil(d / comm_range)`` robots and ``d / speed`` steps);
 * a **clairvoyant lower bound**: the best G of a plan known for that one episode: the better of
   the chains for any N and a search that knows the episode's tasks, run on that one layout for
-  ``seconds`` of one core (``search``: train overrides, by default ``learner=plan``), stopping
+  ``seconds`` of one core (``search``: train overrides, by default ``learner=plan_restarts``), stopping
   early at the upper bound.
 
 ``bounds.csv`` holds one row an episode (with the chains for any N's G beside them), ``summary.md``
@@ -34,7 +34,7 @@ import yaml
 
 from erl_sb3.config import ConfigError, check_integer, compose, config_help, to_yaml
 from erl_sb3.domains.mopbs import MOPBSSimulator, Scenario, make_scenario
-from erl_sb3.domains.mopbs.scripted import ChainPolicy
+from erl_sb3.domains.mopbs.scripted import scripted_scores
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import atomic_write_bytes, best_so_far, read_metrics
 
@@ -60,16 +60,6 @@ def upper_bound(scenario: Scenario, tasks: torch.Tensor) -> torch.Tensor:
     robots = torch.ceil(d / scenario.comm_range).clamp(min=1)
     reachable = (robots <= scenario.n_agents) & (d <= scenario.speed * scenario.horizon)
     return reachable.sum(-1).to(torch.float64) + scenario.n_agents
-
-
-def chain_scores(scenario: Scenario, tasks: torch.Tensor) -> torch.Tensor:
-    """(E,) the chains for any N's G on each episode of ``tasks``."""
-    fixed = [make_scenario(scenario, tasks=t.tolist(), random_tasks=None) for t in tasks]
-    out = []
-    for s in fixed:
-        sim = MOPBSSimulator(s)
-        out.append(float(sim.global_reward(sim.rollout(sim.reset(1), ChainPolicy(sim))[-1])[0]))
-    return torch.tensor(out, dtype=torch.float64)
 
 
 def search_config(cfg: dict[str, Any], tasks: torch.Tensor, episode: int, bound: float) -> dict[str, Any]:
@@ -106,7 +96,8 @@ def bounds(cfg: dict[str, Any]) -> list[dict[str, float]]:
     """Every held-out episode's row of ``bounds.csv`` (written, with ``summary.md``, into ``out``)."""
     scenario = make_scenario(cfg["scenario"])
     tasks = held_out_tasks(scenario, cfg["episodes"], cfg["seed"])
-    upper, chain = upper_bound(scenario, tasks), chain_scores(scenario, tasks)
+    upper = upper_bound(scenario, tasks)
+    chain = scripted_scores(MOPBSSimulator(scenario), cfg["episodes"], cfg["seed"])["chain"]
     found = [(math.nan, 0.0)] * len(tasks)
     if cfg["seconds"] > 0:
         configs = [search_config(cfg, t, i, float(upper[i])) for i, t in enumerate(tasks)]

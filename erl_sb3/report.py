@@ -225,6 +225,7 @@ def heldout(
     the pooled table and histogram, ``heldout_seeds.csv`` (each cell's mean G) and, returned,
     {method: its cells' mean held-out G, in seed order} (the ``heldout`` metric)."""
     from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
+    from erl_sb3.domains.mopbs.scripted import scripted_scores
     from erl_sb3.dqn.weights import load_policy
     from erl_sb3.ea import PopulationEvaluator
 
@@ -248,7 +249,8 @@ def heldout(
             per_cell[method] = ev.episode_fitness.mean(1).numpy()
             seed_rows += [{"method": method, "seed": s, "mean": float(g)}
                           for s, g in zip(models, per_cell[method], strict=True)]  # fmt: skip
-    scripted = _scripted_on_heldout(sim, episodes, seed)
+    # The scripted plans on the same held-out task draws (the same generator stream), the random walk first.
+    scripted = {n: g.numpy() for n, g in scripted_scores(sim, episodes, seed).items()}
     rnd = scripted.pop("random")
     samples["random_policy"] = rnd
     best = max((float(x.mean()) for x in scripted.values()), default=float("nan"))
@@ -284,22 +286,6 @@ def _histogram(samples: dict[str, np.ndarray], max_g: int, path: Path) -> None:
     ax.legend()
     fig.tight_layout()
     atomic_save_figure(fig, path)
-
-
-def _scripted_on_heldout(sim: Any, episodes: int, seed: int) -> dict[str, np.ndarray]:
-    """Each hand-written policy's G (the random walk's first) on the same held-out task draws (the
-    same generator stream); those that cannot play the scenario are left out."""
-    from erl_sb3.domains.mopbs.scripted import POLICIES, make_policy, run_policy
-
-    out = {}
-    for name in POLICIES:
-        try:
-            policy = make_policy(name, sim, seed)
-        except ValueError:
-            continue
-        final, _ = run_policy(sim, policy, episodes, seed=seed)
-        out[name] = sim.global_reward(final).float().numpy()
-    return out
 
 
 def heldout_bounds(spec: dict[str, Any], episodes: int, seed: int) -> dict[str, float]:

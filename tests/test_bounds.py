@@ -8,7 +8,7 @@ import torch
 
 from erl_sb3.bounds import held_out_tasks, main, upper_bound
 from erl_sb3.domains import make_domain
-from erl_sb3.domains.mopbs import make_scenario
+from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
 
 
 def test_the_upper_bound_counts_the_robots_and_the_tasks_a_linked_chain_reaches_in_time():
@@ -25,6 +25,8 @@ def test_the_held_out_episodes_are_those_an_evaluation_with_the_seed_meets():
     tasks = held_out_tasks(s, 3, 1000003)
     drawn = make_domain(s).draw(3, torch.Generator().manual_seed(1000003))
     assert torch.equal(tasks, drawn.tasks.double())
+    # ... and those the scripted plans meet with the same seed (the chains' column of bounds.csv).
+    assert torch.equal(tasks, MOPBSSimulator(s).reset(3, seed=1000003).tasks.double())
     with pytest.raises(ValueError, match="draws its tasks"):
         held_out_tasks(make_scenario("swarm16"), 1, 0)
 

@@ -208,11 +208,9 @@ def make_policy(name: str, sim: MOPBSSimulator, seed: int = 0):  # noqa: ANN201 
     return RandomPolicy(sim, seed=seed) if name == "random" else POLICIES[name](sim)
 
 
-def reference_scores(scenario: Scenario, episodes: int = 200, seed: int = 0) -> dict[str, float]:
-    """The references every result stands beside: the mean G of each hand-written policy that can
-    play ``scenario`` over ``episodes`` episodes, and ``hold``, the hold-position control (every
-    agent kept at the base: G = n_agents, no task)."""
-    sim = MOPBSSimulator(scenario)
+def scripted_scores(sim: MOPBSSimulator, episodes: int, seed: int = 0) -> dict[str, torch.Tensor]:
+    """(E,) each episode's G of every hand-written policy that can play ``sim``'s scenario, on the
+    ``episodes`` episodes that ``seed`` draws (those an evaluation seeded so meets)."""
     out = {}
     for name in POLICIES:
         try:
@@ -220,8 +218,16 @@ def reference_scores(scenario: Scenario, episodes: int = 200, seed: int = 0) -> 
         except ValueError:
             continue
         final, _ = run_policy(sim, policy, episodes, seed=seed)
-        out[name] = float(sim.global_reward(final).float().mean())
-    return {**out, "hold": float(scenario.n_agents)}
+        out[name] = sim.global_reward(final).float().cpu()
+    return out
+
+
+def reference_scores(scenario: Scenario, episodes: int = 200, seed: int = 0) -> dict[str, float]:
+    """The references every result stands beside: the mean G of each hand-written policy that can
+    play ``scenario`` over ``episodes`` episodes, and ``hold``, the hold-position control (every
+    agent kept at the base: G = n_agents, no task)."""
+    means = {n: float(g.mean()) for n, g in scripted_scores(MOPBSSimulator(scenario), episodes, seed).items()}
+    return {**means, "hold": float(scenario.n_agents)}
 
 
 __all__ = [
@@ -235,5 +241,6 @@ __all__ = [
     "greedy_actions",
     "make_policy",
     "reference_scores",
+    "scripted_scores",
     "run_policy",
 ]
