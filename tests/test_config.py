@@ -3,8 +3,10 @@
 import pytest
 
 from erl_sb3.config import ConfigError, compose
+from erl_sb3.ea import EAConfig
+from erl_sb3.merl import MERLConfig
 from erl_sb3.tune import split_overrides
-from erl_sb3.utils.config_files import ConfigKeyError
+from erl_sb3.utils.config_files import ConfigKeyError, config_options
 
 
 def test_numbers_parse_as_yaml_1_2():
@@ -99,6 +101,21 @@ def test_a_learner_preset_sets_its_keys_before_the_overrides():
     assert compose(["learner=critic", "dqn.replay_ratio=0.1"])["dqn"]["replay_ratio"] == 0.1
 
 
+@pytest.mark.parametrize("name", config_options("learner"))
+def test_every_shipped_learner_preset_composes_and_builds_valid_settings(name):
+    """Each preset's keys are valid train keys, and its EA and MERL settings pass their checks."""
+    cfg = compose([f"learner={name}"])
+    EAConfig(**cfg["ea"])
+    MERLConfig(**cfg["merl"])
+    if name == "plan_restarts":  # the search that holds on fresh seeds (experiment=plan_scale_fresh)
+        assert (cfg["ea"]["population_size"], cfg["ea"]["elites"], cfg["ea"]["restart_after"]) == (
+            400,
+            20,
+            300,
+        )
+        assert cfg["ea"]["init"] == "homing" and cfg["dqn"]["heading"] is True
+
+
 def test_a_bad_learner_preset_names_the_option_and_the_key(tmp_path):
     with pytest.raises(ConfigError, match=r"unknown learner 'critc'.*Did you mean \['critic'\]"):
         compose(["learner=critc"])
@@ -113,7 +130,7 @@ def test_a_bad_learner_preset_names_the_option_and_the_key(tmp_path):
         compose([f"learner={tmp_path / 'group.yaml'}"])
     with pytest.raises(
         ConfigError,
-        match=r"learner=3 is invalid: give one of the learner options \['critic', 'plan', 'plan_random'\]",
+        match=r"learner=3 is invalid: give one of the learner options \['critic', 'plan', 'plan_random', 'plan_restarts'\]",
     ):
         compose(["learner=3"])
 
