@@ -84,7 +84,8 @@ def _search(train_cfg: dict[str, Any]) -> tuple[float, float]:
     stops = train_cfg["max_seconds"], train_cfg["stop_at_fitness"]
     if not run_finished(run_dir, train_cfg["generations"], *stops):
         if resumable(run_dir):
-            train_cfg = parse_cli([f"resume={run_dir}", "progress=false", "log_interval=0"])
+            budget = [f"max_seconds={stops[0]}", f"stop_at_fitness={stops[1]}"]  # a larger budget goes on
+            train_cfg = parse_cli([f"resume={run_dir}", *budget, "progress=false", "log_interval=0"])
         else:
             shutil.rmtree(run_dir, ignore_errors=True)
         train(train_cfg)

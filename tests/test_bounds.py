@@ -44,5 +44,11 @@ def test_the_command_writes_a_row_an_episode_and_skips_finished_searches(tmp_pat
     before = metrics.read_bytes()
     assert main(argv) == 0  # finished searches are read, not run again
     assert metrics.read_bytes() == before
+    assert main([*argv[:2], "seconds=4", *argv[3:]]) == 0  # a larger budget resumes them
+    with open(tmp_path / "bounds.csv") as f:
+        assert all(
+            float(r["search_seconds"]) >= 4 or float(r["search"]) == float(r["upper_bound"])
+            for r in csv.DictReader(f)
+        )
     assert main(["scenario=swarm16", f"out={tmp_path}"]) == 2
     assert "draws its tasks" in capsys.readouterr().err
