@@ -18,11 +18,9 @@ resumes them, a finished one is skipped.
 
 from __future__ import annotations
 
-import copy
 import csv
 import io
 import math
-import shutil
 import sys
 from collections.abc import Sequence
 from multiprocessing import get_context
@@ -35,6 +33,7 @@ import yaml
 from erl_sb3.config import ConfigError, check_integer, compose, config_help, to_yaml
 from erl_sb3.domains.mopbs import MOPBSSimulator, Scenario, make_scenario
 from erl_sb3.domains.mopbs.scripted import scripted_scores
+from erl_sb3.experiment import Cell, run_cell
 from erl_sb3.utils.cli import run_cli
 from erl_sb3.utils.io import atomic_write_bytes, best_so_far, read_metrics
 
@@ -62,34 +61,29 @@ def upper_bound(scenario: Scenario, tasks: torch.Tensor) -> torch.Tensor:
     return reachable.sum(-1).to(torch.float64) + scenario.n_agents
 
 
-def search_config(cfg: dict[str, Any], tasks: torch.Tensor, episode: int, bound: float) -> dict[str, Any]:
-    """The train config of the clairvoyant search on one episode: ``cfg['search']`` on the scenario
-    with that episode's tasks fixed, ``seconds`` of wall time, stopping at the upper bound."""
-    overrides = [*cfg["search"], f"max_seconds={cfg['seconds']}", f"stop_at_fitness={bound}",
-                 f"runs_dir={Path(cfg['out']) / 'search'}", f"name=episode_{episode}", "seed=0", "generations=100000000"]  # fmt: skip
-    train_cfg = compose(overrides)
-    scenario = copy.deepcopy(cfg["scenario"])
-    scenario.update(tasks=tasks.tolist(), random_tasks=None)
-    train_cfg["scenario"] = scenario
-    return train_cfg
+def search_cell(cfg: dict[str, Any], tasks: torch.Tensor, episode: int, bound: float) -> Cell:
+    """The clairvoyant search on one episode as an experiment cell (run, resumed or skipped as the
+    experiment runner does): ``cfg['search']`` on that episode's layout (the scenario with its tasks
+    fixed, written to ``out/search/episode_<i>.yaml``), ``seconds`` of wall time, stopping at the
+    upper bound."""
+    root = Path(cfg["out"]) / "search"
+    layout = root / f"episode_{episode}.yaml"
+    atomic_write_bytes(
+        layout, to_yaml({**cfg["scenario"], "tasks": tasks.tolist(), "random_tasks": None}).encode()
+    )
+    generations = 100_000_000  # wall time is the budget
+    overrides = (*cfg["search"], f"scenario={layout}", f"max_seconds={cfg['seconds']}", f"stop_at_fitness={bound}",
+                 "seed=0", f"generations={generations}", f"runs_dir={root}", f"name=episode_{episode}")  # fmt: skip
+    return Cell(
+        "search", episode, overrides, str(root / f"episode_{episode}"), generations, cfg["seconds"], bound
+    )
 
 
-def _search(train_cfg: dict[str, Any]) -> tuple[float, float]:
-    """(best G, wall seconds) of one episode's search: run, resumed from its checkpoint, or as it
-    finished."""
-    from erl_sb3.experiment import resumable, run_finished
-    from erl_sb3.train import parse_cli, train
-
-    run_dir = Path(train_cfg["runs_dir"]) / train_cfg["name"]
-    stops = train_cfg["max_seconds"], train_cfg["stop_at_fitness"]
-    if not run_finished(run_dir, train_cfg["generations"], *stops):
-        if resumable(run_dir):
-            budget = [f"max_seconds={stops[0]}", f"stop_at_fitness={stops[1]}"]  # a larger budget goes on
-            train_cfg = parse_cli([f"resume={run_dir}", *budget, "progress=false", "log_interval=0"])
-        else:
-            shutil.rmtree(run_dir, ignore_errors=True)
-        train(train_cfg)
-    rows = read_metrics(run_dir / "metrics.csv")
+def _search(cell: Cell) -> tuple[float, float]:
+    """(best G, wall seconds) of one episode's search, once :func:`run_cell` has run, resumed or
+    skipped it."""
+    run_cell(cell)
+    rows = read_metrics(Path(cell.run_dir) / "metrics.csv")
     return float(best_so_far(rows)[-1]), float(rows[-1]["wall_time"])
 
 
@@ -98,15 +92,15 @@ def bounds(cfg: dict[str, Any]) -> list[dict[str, float]]:
     scenario = make_scenario(cfg["scenario"])
     tasks = held_out_tasks(scenario, cfg["episodes"], cfg["seed"])
     upper = upper_bound(scenario, tasks)
-    chain = scripted_scores(MOPBSSimulator(scenario), cfg["episodes"], cfg["seed"])["chain"]
+    chain = scripted_scores(MOPBSSimulator(scenario), cfg["episodes"], cfg["seed"], ["chain"])["chain"]
     found = [(math.nan, 0.0)] * len(tasks)
     if cfg["seconds"] > 0:
-        configs = [search_config(cfg, t, i, float(upper[i])) for i, t in enumerate(tasks)]
+        cells = [search_cell(cfg, t, i, float(upper[i])) for i, t in enumerate(tasks)]
         if cfg["workers"] > 1:
             with get_context("spawn").Pool(cfg["workers"], maxtasksperchild=1) as pool:
-                found = pool.map(_search, configs, chunksize=1)
+                found = pool.map(_search, cells, chunksize=1)
         else:
-            found = [_search(c) for c in configs]
+            found = [_search(c) for c in cells]
     rows = [{"episode": i, "upper_bound": float(upper[i]), "clairvoyant": _best(g, float(chain[i])), "search": g,
              "chain": float(chain[i]), "search_seconds": s} for i, (g, s) in enumerate(found)]  # fmt: skip
     write_bounds(Path(cfg["out"]), rows, cfg)

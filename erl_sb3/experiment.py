@@ -361,9 +361,16 @@ def run_cell(cell: Cell) -> tuple[str, int, str]:
     if status == "skipped":
         return cell.method, cell.seed, status
     run_dir = Path(cell.run_dir)
-    if status == "resumed":
+    if status == "resumed":  # with the cell's budget as it stands now: a larger one goes on
+        budget = [f"{key}={_yaml_value(getattr(cell, key))}" for key in STOPS]
         cfg = parse_cli(
-            [f"resume={run_dir}", f"generations={cell.generations}", "progress=false", "log_interval=0"]
+            [
+                f"resume={run_dir}",
+                f"generations={cell.generations}",
+                *budget,
+                "progress=false",
+                "log_interval=0",
+            ]
         )
     else:
         shutil.rmtree(run_dir, ignore_errors=True)

@@ -27,6 +27,7 @@ Reads the cells' ``metrics.csv`` (no training), and writes into ``<experiment>/r
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import sys
 from collections.abc import Sequence
@@ -164,6 +165,11 @@ def _reference_lines(ax: Any, references: dict[str, float]) -> None:
         ax.axhline(g, color="0.45", lw=0.9, ls=(0, (1 + i, 2)), label=f"{REFERENCE_LABELS[name]} ({g:.2f})")
 
 
+def share_of(g: float, best: float) -> float:
+    """``g`` as a share of the best scripted score; none where that is not above 0 (a return, on VMAS)."""
+    return g / best if best > 0 else float("nan")
+
+
 def reference_table(
     runs: Runs, references: dict[str, float], values: dict[str, np.ndarray] | None = None, score: str = "G"
 ) -> list[dict[str, Any]]:
@@ -173,9 +179,7 @@ def reference_table(
     best = max((g for name, g in references.items() if name != "hold"), default=float("nan"))
     values = per_seed(runs, "final") if values is None else values
 
-    def share(g: float) -> float:
-        return g / best if best > 0 else float("nan")
-
+    share = functools.partial(share_of, best=best)
     mean = f"mean_{score}"  # the domain's team fitness (MOP-BS: G; VMAS: return)
     rows = [
         {"policy": REFERENCE_LABELS[n], mean: g, "share_of_best_scripted": share(g)}
@@ -257,7 +261,7 @@ def heldout(
     limit = heldout_bounds(spec, episodes, seed)
     rows = [{"method": m, "episodes": len(x), "mean": float(x.mean()), "std": float(x.std()),
              "q10": float(np.quantile(x, 0.1)), "median": float(np.median(x)), "q90": float(np.quantile(x, 0.9)),
-             "minus_random": float(x.mean() - rnd.mean()), "share_of_best_scripted": float(x.mean()) / best,
+             "minus_random": float(x.mean() - rnd.mean()), "share_of_best_scripted": share_of(float(x.mean()), best),
              **_gap_share(float(x.mean()), float(rnd.mean()), limit)}
             for m, x in {**samples, **{REFERENCE_LABELS[n]: x for n, x in scripted.items()}}.items()]  # fmt: skip
     title = f"Held-out evaluation on {spec['scenario']} ({episodes} episodes per policy)"

@@ -7,6 +7,7 @@ relay chains score the full 8.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 
@@ -208,11 +209,14 @@ def make_policy(name: str, sim: MOPBSSimulator, seed: int = 0):  # noqa: ANN201 
     return RandomPolicy(sim, seed=seed) if name == "random" else POLICIES[name](sim)
 
 
-def scripted_scores(sim: MOPBSSimulator, episodes: int, seed: int = 0) -> dict[str, torch.Tensor]:
-    """(E,) each episode's G of every hand-written policy that can play ``sim``'s scenario, on the
-    ``episodes`` episodes that ``seed`` draws (those an evaluation seeded so meets)."""
+def scripted_scores(
+    sim: MOPBSSimulator, episodes: int, seed: int = 0, names: Sequence[str] = tuple(POLICIES)
+) -> dict[str, torch.Tensor]:
+    """(E,) each episode's G of the hand-written policies ``names`` (every one) that can play
+    ``sim``'s scenario, on the ``episodes`` episodes that ``seed`` draws (those an evaluation
+    seeded so meets)."""
     out = {}
-    for name in POLICIES:
+    for name in names:
         try:
             policy = make_policy(name, sim, seed)
         except ValueError:
