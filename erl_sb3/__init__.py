@@ -6,6 +6,7 @@ from erl_sb3.domains.mopbs import MOPBSSimulator, MOPBSState, Scenario, make_sce
 from erl_sb3.domains.mopbs.envs import MOPBSEnv, MOPBSVecEnv, MOPBSVectorEnv
 from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.merl import MERL
+from erl_sb3.td3 import MultiHeadTD3
 
 __version__ = "0.1.0"
 
@@ -24,6 +25,7 @@ __all__ = [
     "MOPBSVecEnv",
     "MOPBSVectorEnv",
     "MultiHeadDQN",
+    "MultiHeadTD3",
     "MOPBSSimulator",
     "MOPBSState",
     "Scenario",

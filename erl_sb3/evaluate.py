@@ -55,14 +55,14 @@ def evaluate_run(target: str | Path, cfg: dict[str, Any]) -> dict[str, float]:
     domain = make_domain(
         {**own, **({"scenario": cfg["scenario"]} if cfg["scenario"] is not None else {})}, device
     )
-    obs_dim, n_agents = model.observation_space.shape[0], len(model.action_space.nvec)
+    obs_dim, n_agents = model.observation_space.shape[0], model.population_net.n_agents
     if domain.obs_dim != obs_dim or domain.n_agents != n_agents:
         raise ValueError(
             f"the policy at {path} takes {obs_dim} observations for {n_agents} agents; the scenario gives "
             f"{domain.obs_dim} for {domain.n_agents}: pick a scenario with the same agents and observation"
             + (" switches" if domain.name == "mopbs" else "")
         )
-    evaluator = PopulationEvaluator(domain, model.q_net)
+    evaluator = PopulationEvaluator(domain, model.population_net)
     vector = model.parameters_to_vector()[None]
     ev = evaluator.evaluate(vector, cfg["episodes"], torch.Generator().manual_seed(cfg["seed"]))
     means = {name: float(ev.score(name)[0]) for name in domain.champion_scores}

@@ -246,7 +246,7 @@ def heldout(
         models = {s: load_policy(p) for s, p in paths.items() if p.exists()}  # cells with a policy
         if models:
             pop = torch.stack([m.parameters_to_vector() for m in models.values()])
-            ev = PopulationEvaluator(sim, next(iter(models.values())).q_net).evaluate(
+            ev = PopulationEvaluator(sim, next(iter(models.values())).population_net).evaluate(
                 pop, episodes, torch.Generator().manual_seed(seed)
             )
             samples[method] = ev.episode_fitness.numpy().ravel()
@@ -724,7 +724,7 @@ def _draw_best_policies(exp_dir: Path, curves: dict[str, dict[int, np.ndarray]],
         if path is None:
             continue
         model = load_policy(path)
-        evaluator = PopulationEvaluator(make_domain(saved_domain(zip_settings(path))), model.q_net)
+        evaluator = PopulationEvaluator(make_domain(saved_domain(zip_settings(path))), model.population_net)
         draw_policy(evaluator, model.parameters_to_vector(), out / f"trajectory_{method}.png", 0)
 
 

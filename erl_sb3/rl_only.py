@@ -106,7 +106,7 @@ def train_dqn(cfg: dict[str, Any], run_dir: Path) -> Path:
     set_random_seed(cfg["seed"])
     model = make_dqn(cfg, domain, reward, device)
     model.set_logger(Logger(str(run_dir), [TensorBoardOutputFormat(str(run_dir / "tb"))]))
-    evaluator = PopulationEvaluator(domain, model.q_net)
+    evaluator = PopulationEvaluator(domain, model.population_net)
     columns = metrics_columns(domain.champion_scores, cfg["eval_episodes"] > 0)
     metrics = MetricsCSV(run_dir / "metrics.csv", columns, keep_before=0)
     episodes = max(1, cfg["eval_episodes"])

@@ -1,5 +1,5 @@
 """What every run directory needs, for MERL and the RL-only baseline alike: the device, the learner
-built from the ``dqn`` config, the metrics columns, the best policy's zip and its picture."""
+built from the ``dqn`` (or, for headings, ``td3``) config, the metrics columns, the best policy's zip and its picture."""
 
 from __future__ import annotations
 
@@ -15,6 +15,8 @@ from erl_sb3.dqn import MultiHeadDQN
 from erl_sb3.dqn.multihead_dqn import SETTING_RULES
 from erl_sb3.ea import PopulationEvaluator
 from erl_sb3.rewards import RewardFunction
+from erl_sb3.td3 import MultiHeadTD3
+from erl_sb3.td3.multihead_td3 import TD3_SETTING_RULES
 from erl_sb3.utils.io import atomic_open
 
 DQN_KEYS = [
@@ -62,12 +64,23 @@ DQN_RULES: dict[str, tuple[Any, str]] = {
 }
 
 
-def check_dqn(d: dict[str, Any]) -> None:
-    """Raise a ConfigError naming the first ``dqn`` key whose value is invalid, and what is valid."""
-    check_keys("dqn", d, DQN_KEYS)
-    for key, (ok, valid) in DQN_RULES.items():
+#: What each ``td3`` key accepts: the keys it shares with ``dqn`` by the same rule, and TD3's own.
+TD3_RULES: dict[str, tuple[Any, str]] = {
+    **{key: DQN_RULES[key] for key in ("net_arch", "head_arch", "learning_rate", "gamma", "batch_size",
+                                       "gradient_steps", "buffer_size", "tau", "train_trunk", "decentralized")},
+    "critic_arch": DQN_RULES["net_arch"],
+    **TD3_SETTING_RULES,  # loss, replay_ratio, policy_delay, target noise: the model's own rules
+}  # fmt: skip
+
+
+def check_dqn(d: dict[str, Any], section: str = "dqn") -> None:
+    """Raise a ConfigError naming the first ``dqn`` (or ``td3``) key whose value is invalid, and
+    what is valid."""
+    rules = TD3_RULES if section == "td3" else DQN_RULES
+    check_keys(section, d, list(rules))
+    for key, (ok, valid) in rules.items():
         if not ok(d[key]):
-            raise ConfigError(f"dqn.{key}={d[key]!r} is invalid: expected {valid}")
+            raise ConfigError(f"{section}.{key}={d[key]!r} is invalid: expected {valid}")
 
 
 def resolve_device(device: str) -> str:
@@ -90,10 +103,13 @@ def make_model(
     device: str,
     env: Any = None,
     **extra: Any,
-) -> MultiHeadDQN:
-    """The MultiHeadDQN learner for ``cfg['dqn']`` on the domain's spaces. MERL drives it by
+) -> MultiHeadDQN | MultiHeadTD3:
+    """The MultiHeadDQN learner for ``cfg['dqn']`` on the domain's spaces (on a domain of
+    headings the MultiHeadTD3 of ``cfg['td3']``: :func:`make_td3`). MERL drives it by
     ``train(gradient_steps, batch_size)`` alone (no exploration, no warm-up); ``extra`` replaces any
     argument (the RL-only baseline sets its exploration, train frequency and ``train_trunk`` there)."""
+    if domain.continuous:
+        return make_td3(cfg, domain, reward, device, env, **extra)
     d = cfg["dqn"]
     check_dqn(d)
     # decentralized only where set: a joint-observation zip's policy_kwargs stay as they were
@@ -110,6 +126,28 @@ def make_model(
     env = env if env is not None else domain.make_env(reward)
     model = MultiHeadDQN("MlpPolicy", env, **{**kwargs, **extra})
     tag_model(model, domain)  # saved in every zip, so a policy knows its domain
+    return model
+
+
+def make_td3(
+    cfg: dict[str, Any], domain: Domain, reward: RewardFunction, device: str, env: Any = None, **extra: Any
+) -> MultiHeadTD3:
+    """The MultiHeadTD3 learner for ``cfg['td3']`` on a domain of headings, driven by MERL as the
+    DQN is (``train`` alone: no exploration noise, no warm-up)."""
+    d = cfg["td3"]
+    check_dqn(d, "td3")
+    kwargs = dict(
+        learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], batch_size=d["batch_size"],
+        gradient_steps=d["gradient_steps"], gamma=d["gamma"], tau=d["tau"], loss=d["loss"],
+        train_trunk=d["train_trunk"], replay_ratio=d["replay_ratio"], policy_delay=d["policy_delay"],
+        target_policy_noise=d["target_policy_noise"], target_noise_clip=d["target_noise_clip"], learning_starts=0,
+        policy_kwargs={"net_arch": {"pi": list(d["net_arch"]), "qf": list(d["critic_arch"])},
+                       "head_arch": list(d["head_arch"]), **({"decentralized": True} if d["decentralized"] else {})},
+        seed=cfg["seed"], device=device,
+    )  # fmt: skip
+    env = env if env is not None else domain.make_env(reward)
+    model = MultiHeadTD3("MlpPolicy", env, **{**kwargs, **extra})
+    tag_model(model, domain)
     return model
 
 

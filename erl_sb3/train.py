@@ -53,7 +53,7 @@ from erl_sb3.merl.callbacks import CHECKPOINT_POLICIES
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
 from erl_sb3.merl.learners import make_learner
-from erl_sb3.merl.merl import check_domain_use
+from erl_sb3.merl.merl import check_domain_use, check_model_use
 from erl_sb3.merl.variation import check_archive_use, make_variation
 from erl_sb3.peers import PEERS, check_peer, peer_checkpoint, train_peer
 from erl_sb3.rewards import make_reward
@@ -342,9 +342,11 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ConfigError("ea.evaluator=ray needs Ray: pip install 'erl-sb3[ray]'")
     merl = MERLConfig(**_checked("merl", cfg["merl"], MERLConfig))
     check_dqn(cfg["dqn"])
-    make_learner(cfg["merl"]["rl_learner"])
+    check_dqn(cfg["td3"], "td3")
+    learner = make_learner(cfg["merl"]["rl_learner"])
     try:
-        check_archive_use(make_variation(cfg["merl"]["variation"]), merl, cfg["ea"]["archive_share"])
+        variation = make_variation(cfg["merl"]["variation"])
+        check_archive_use(variation, merl, cfg["ea"]["archive_share"])
     except ValueError as e:
         raise ConfigError(str(e)) from None
     if cfg["algorithm"] not in ("merl", "dqn", *PEERS):
@@ -352,6 +354,9 @@ def validate(cfg: dict[str, Any]) -> None:
                           f"baseline) or a BenchMARL peer on domain=vmas ({', '.join(PEERS)})")  # fmt: skip
     if cfg["algorithm"] in PEERS:
         check_peer(cfg)
+    if cfg["algorithm"] == "dqn" and make_domain_of(cfg).continuous:
+        raise ConfigError("algorithm=dqn is the RL-only DQN, for discrete actions; this scenario's actions are "
+                          "headings: train it with algorithm=merl (MultiHeadTD3), or give it actions: moves")  # fmt: skip
     if cfg["algorithm"] == "dqn" and cfg.get("resume"):
         raise ConfigError("an RL-only (algorithm=dqn) run cannot resume: rerun it")
     check_keys("rl_only", cfg["rl_only"], RL_ONLY_KEYS)
@@ -360,6 +365,7 @@ def validate(cfg: dict[str, Any]) -> None:
     try:
         dqn = cfg["dqn"]
         check_domain_use(domain, EAConfig(**cfg["ea"]), merl, reward, dqn["heading"], dqn["decentralized"])
+        check_model_use(None, domain, learner, variation)
     except ValueError as e:
         raise ConfigError(str(e)) from None
     resolve_device(cfg["device"])

@@ -7,21 +7,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from erl_sb3.rewards import make_reward
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import erl_sb3
 from erl_sb3 import MOPBSEnv, MOPBSVecEnv
-from erl_sb3.domains import make_domain
 from erl_sb3.domains.mopbs import MOPBSSimulator
 from erl_sb3.domains.mopbs.envs.pettingzoo_env import parallel_env
 from erl_sb3.domains.mopbs.scenario import make_scenario
 from erl_sb3.domains.mopbs.scripted import RandomPolicy, make_policy, reference_scores, run_policy
-from erl_sb3.ea import EAConfig
-from erl_sb3.merl import MERLConfig
-from erl_sb3.merl.merl import check_domain_use
 from erl_sb3.utils.compass import action_directions
 
 
@@ -132,11 +127,8 @@ def test_on_headings_the_straight_chain_has_the_maximum_and_no_plan_of_moves_com
         assert straight < headings.horizon  # 29 steps
 
 
-def test_a_scenario_refuses_an_unknown_action_space_and_training_refuses_headings():
+def test_a_scenario_refuses_an_unknown_action_space():
     with pytest.raises(
         ValueError, match=r"scenario\.actions='jump' is invalid: choose one of moves, heading"
     ):
         make_scenario("paper", actions="jump")
-    domain = make_domain({"domain": "mopbs", "scenario": make_scenario("headings").to_dict()})
-    with pytest.raises(ValueError, match="actions here are continuous headings"):
-        check_domain_use(domain, EAConfig(), MERLConfig(), make_reward("none"))

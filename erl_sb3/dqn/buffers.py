@@ -32,7 +32,7 @@ def lazy_zeros(shape: tuple[int, ...], dtype: Any) -> np.ndarray:
 
 class MultiAgentReplayBufferSamples(NamedTuple):
     observations: th.Tensor  # (B, obs_dim)
-    actions: th.Tensor  # (B, N) long
+    actions: th.Tensor  # (B, N) long, or float: a Box's scaled actions
     next_observations: th.Tensor  # (B, obs_dim)
     dones: th.Tensor  # (B, N) float: agent i's value stops at s' (it died, or the episode ended)
     rewards: th.Tensor  # (B, N) float
@@ -47,8 +47,10 @@ class MultiAgentReplayBuffer(ReplayBuffer):
 
     Transitions arrive through ``add`` (SB3's own rollout collection; the per-agent values come
     from ``info["agent_rewards"]``, ``info["alive"]`` and ``info["prev_alive"]``) or through
-    :meth:`extend_batch` (the EA's rollouts: one slice write per array). Actions are stored as
-    uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 134 MiB.
+    :meth:`extend_batch` (the EA's rollouts: one slice write per array). Discrete actions are stored
+    as uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 134 MiB;
+    a ``Box`` of one action per agent (headings) as float32, scaled to [-1, 1] as SB3's
+    off-policy algorithms store theirs.
     Sampling draws from the buffer's own seeded generator, so it is part of the saved state.
     Each row also keeps the per-agent return of the rest of its episode, the Monte-Carlo target
     (:class:`~erl_sb3.dqn.td.StackedTD`): known for the EA's complete episodes, nan for rows
@@ -59,7 +61,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         self,
         buffer_size: int,
         observation_space: spaces.Space,
-        action_space: spaces.MultiDiscrete,
+        action_space: spaces.MultiDiscrete | spaces.Box,
         device: th.device | str = "auto",
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
@@ -71,12 +73,12 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         super().__init__(
             buffer_size, observation_space, action_space, device, n_envs, False, handle_timeout_termination
         )
-        n = len(action_space.nvec)
+        n, action_dtype = _per_agent_actions(action_space)
         shape = (self.buffer_size, self.n_envs)
         # Replace the parent's scalar-reward arrays (np.zeros pages were never touched).
         self.observations = lazy_zeros((*shape, *self.obs_shape), np.float32)
         self.next_observations = lazy_zeros((*shape, *self.obs_shape), np.float32)
-        self.actions = lazy_zeros((*shape, n), np.uint8 if action_space.nvec.max() <= 256 else np.int64)
+        self.actions = lazy_zeros((*shape, n), action_dtype)
         self.rewards = lazy_zeros((*shape, n), np.float32)
         self.dones = lazy_zeros((*shape, n), bool)
         self.alive = lazy_zeros((*shape, n), bool)
@@ -252,7 +254,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
 
         data = (
             self._normalize_obs(rows(self.observations), env),
-            rows(self.actions).astype(np.int64),
+            rows(self.actions).astype(np.float32 if self.actions.dtype.kind == "f" else np.int64),
             self._normalize_obs(rows(self.next_observations), env),
             rows(self.dones).astype(np.float32),
             self._normalize_reward(rows(self.rewards), env),
@@ -260,6 +262,18 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             rows(self.returns),
         )
         return MultiAgentReplayBufferSamples(*(self.to_torch(d, copy=False) for d in data))  # fresh arrays
+
+
+def _per_agent_actions(action_space: spaces.Space) -> tuple[int, Any]:
+    """(agents, stored dtype) of a joint action space: ``MultiDiscrete`` as uint8 (int64 beyond
+    256 actions), a ``Box`` of one value per agent (headings) as float32."""
+    if isinstance(action_space, spaces.MultiDiscrete):
+        return len(action_space.nvec), np.uint8 if action_space.nvec.max() <= 256 else np.int64
+    if isinstance(action_space, spaces.Box) and len(action_space.shape) == 1:
+        return action_space.shape[0], np.float32
+    raise ValueError(
+        f"MultiAgentReplayBuffer needs a MultiDiscrete or a one-dimensional Box action space, got {action_space}"
+    )
 
 
 def _unknown_returns(rewards: np.ndarray) -> np.ndarray:

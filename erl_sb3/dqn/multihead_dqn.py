@@ -38,6 +38,48 @@ SETTING_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
 LOSS_GRADIENTS = {"mse": lambda d: 2.0 * d, "huber": lambda d: d.clamp(-1.0, 1.0)}
 
 
+class MultiAgentOffPolicy(OffPolicyAlgorithm):
+    """What :class:`MultiHeadDQN` and :class:`~erl_sb3.td3.MultiHeadTD3` share as MERL's learners:
+    a replay buffer seeded by the model's seed, ``replay_ratio`` turned into gradient steps, and
+    the network whose flat vector the EA evolves (:attr:`population_net`)."""
+
+    replay_ratio: float | None
+    replay_buffer: MultiAgentReplayBuffer
+
+    @property
+    def population_net(self) -> th.nn.Module:
+        """The network every EA member is a flat vector of (its :meth:`parameters_to_vector`)."""
+        raise NotImplementedError
+
+    def _setup_model(self) -> None:
+        if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:
+            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "seed": self.seed}
+        super()._setup_model()
+
+    @property
+    def train_trunk(self) -> bool:
+        return self.policy.train_trunk
+
+    def steps_for(self, new_transitions: int) -> int:
+        """Gradient steps to take after ``new_transitions`` arrived: ``replay_ratio`` per transition
+        (rounded), or ``gradient_steps`` when no ratio is set."""
+        if self.replay_ratio is None:
+            return self.gradient_steps
+        return round(self.replay_ratio * new_transitions)
+
+    def parameters_to_vector(self) -> th.Tensor:
+        """The evolved network's parameters as one flat vector (a copy)."""
+        return th.nn.utils.parameters_to_vector(self.population_net.parameters()).detach().clone()
+
+    def check_vector(self, vector: th.Tensor) -> th.Tensor:
+        """``vector`` as float32 on the model's device, refused unless it fits the evolved network."""
+        vector = th.as_tensor(vector, device=self.device, dtype=th.float32)
+        expected = sum(p.numel() for p in self.population_net.parameters())
+        if vector.shape != (expected,):
+            raise ValueError(f"parameter vector has shape {tuple(vector.shape)}, expected ({expected},)")
+        return vector
+
+
 class _AdmitMultiDiscrete(OffPolicyAlgorithm):
     """Sits between DQN and OffPolicyAlgorithm in the MRO: DQN's constructor hard-codes
     ``supported_action_spaces=(Discrete,)``, and this widens exactly that one argument."""
@@ -47,7 +89,7 @@ class _AdmitMultiDiscrete(OffPolicyAlgorithm):
         super().__init__(*args, **kwargs)
 
 
-class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
+class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
     """DQN over a ``MultiDiscrete([A] * N)`` joint action with a shared trunk and N heads.
 
     Differences from SB3's DQN, each at the narrowest point:
@@ -124,21 +166,10 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
             if not ok(value := getattr(self, key)):
                 raise ValueError(f"{key}={value!r} is invalid: expected {valid}")
 
-    def _setup_model(self) -> None:
-        if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:
-            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "seed": self.seed}
-        super()._setup_model()
-
     @property
-    def train_trunk(self) -> bool:
-        return self.policy.train_trunk
-
-    def steps_for(self, new_transitions: int) -> int:
-        """Gradient steps to take after ``new_transitions`` arrived: ``replay_ratio`` per transition
-        (rounded), or ``gradient_steps`` when no ratio is set."""
-        if self.replay_ratio is None:
-            return self.gradient_steps
-        return round(self.replay_ratio * new_transitions)
+    def population_net(self) -> MultiHeadQNetwork:
+        """The online Q-network: the EA's members are its flat vectors."""
+        return self.q_net
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-head TD updates on batches from the replay buffer, fused
@@ -239,16 +270,9 @@ class MultiHeadDQN(DQN, _AdmitMultiDiscrete):
         return action, state
 
     # --- parameter vectors for the EA -----------------------------------------------------------
-    def parameters_to_vector(self) -> th.Tensor:
-        """The online Q-network's parameters as one flat vector (a copy)."""
-        return th.nn.utils.parameters_to_vector(self.q_net.parameters()).detach().clone()
-
     def vector_to_parameters(self, vector: th.Tensor) -> None:
         """Load a flat vector into the online Q-network, resync the target and reset the optimizer."""
-        vector = th.as_tensor(vector, device=self.device, dtype=th.float32)
-        expected = sum(p.numel() for p in self.q_net.parameters())
-        if vector.shape != (expected,):
-            raise ValueError(f"parameter vector has shape {tuple(vector.shape)}, expected ({expected},)")
+        vector = self.check_vector(vector)
         with th.no_grad():
             copy_into(list(self.q_net.parameters()), vector)
         self.q_net_target.load_state_dict(self.q_net.state_dict())

@@ -101,17 +101,15 @@ class MultiHeadQNetwork(QNetwork):
             features_extractor=features_extractor,
             normalize_images=normalize_images,
         )
-        self.n_agents, self.n_actions = _check_action_space(action_space)
+        for name, flag in (("heading", heading), ("dueling", dueling), ("decentralized", decentralized)):
+            if not isinstance(flag, bool):
+                raise TypeError(f"{name}={flag!r} is invalid: expected true or false")
+        self.n_agents, self.n_actions = self._agents_and_actions(action_space, heading)
         self.net_arch = net_arch if net_arch is not None else [64, 64]
         self.head_arch = head_arch or []
         self.heading = heading
         self.dueling = dueling
         self.decentralized = decentralized
-        for name, flag in (("heading", heading), ("dueling", dueling), ("decentralized", decentralized)):
-            if not isinstance(flag, bool):
-                raise TypeError(f"{name}={flag!r} is invalid: expected true or false")
-        if heading and self.n_actions != 8:
-            raise ValueError(f"heading=True needs the 8 MOP-BS move actions, got {self.n_actions} actions")
         self.activation_fn = activation_fn
         self.features_dim = features_dim
         if decentralized and features_dim % self.n_agents:
@@ -124,6 +122,14 @@ class MultiHeadQNetwork(QNetwork):
         self.trunk = nn.Sequential(*create_mlp(width, -1, self.net_arch, activation_fn))
         latent = self.net_arch[-1] if self.net_arch else width
         self.heads = nn.ModuleList(self._make_head(latent) for _ in range(self.n_agents))
+
+    @staticmethod
+    def _agents_and_actions(action_space: spaces.Space, heading: bool) -> tuple[int, int]:
+        """(agents, actions per agent) of the joint action space, refused where it does not fit."""
+        n_agents, n_actions = _check_action_space(action_space)
+        if heading and n_actions != 8:
+            raise ValueError(f"heading=True needs the 8 MOP-BS move actions, got {n_actions} actions")
+        return n_agents, n_actions
 
     def _make_head(self, latent: int) -> nn.Sequential:
         out = (2 if self.heading else self.n_actions) + self.dueling

@@ -1,11 +1,12 @@
-"""Loading a :class:`MultiHeadDQN` zip as data: no entry of the file is unpickled.
+"""Loading a :class:`MultiHeadDQN` or :class:`~erl_sb3.td3.MultiHeadTD3` zip as data: no entry of
+the file is unpickled.
 
 SB3's ``load`` unpickles (cloudpickle) every entry of a zip's ``data`` that JSON cannot hold: the
 policy class, the spaces, the schedules. A zip from someone else can therefore run code when it
 is loaded. :func:`load_policy` reads the same zip as data instead: the JSON entries as JSON, the
 weights with ``torch.load(weights_only=True)`` (SB3's own reader), and rebuilds everything that
-was pickled from the plain settings and the env: the policy is :class:`MultiHeadDQNPolicy`, the
-spaces are the env's (by default the scenario the zip names), the learning-rate and exploration
+was pickled from the plain settings and the env: the policy is :class:`MultiHeadDQNPolicy` (or
+:class:`~erl_sb3.td3.MultiHeadTD3Policy` where the env's actions are headings), the spaces are the env's (by default the scenario the zip names), the learning-rate and exploration
 schedules are rebuilt from ``learning_rate`` and ``exploration_*``. A zip stays loadable by
 ``MultiHeadDQN.load`` for a user who trusts it.
 """
@@ -19,11 +20,13 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import torch
+from gymnasium import spaces
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.utils import get_device
 
 from erl_sb3.domains import make_domain, saved_domain
 from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
+from erl_sb3.td3.multihead_td3 import MultiHeadTD3
 from erl_sb3.utils.errors import ReportedError
 
 
@@ -47,8 +50,8 @@ def zip_settings(source: str | Path | bytes | BinaryIO) -> dict[str, Any]:
 def load_policy(
     source: str | Path | bytes | BinaryIO, env: Any = None, device: str | torch.device = "auto"
 ) -> MultiHeadDQN:
-    """The MultiHeadDQN that ``source`` (a path, the zip's bytes or a file object) holds, read as
-    data. ``env`` gives the spaces (and is the model's env); None builds the env of the domain
+    """The MultiHeadDQN, or MultiHeadTD3 on an env of headings (:func:`model_class`), that
+    ``source`` (a path, the zip's bytes or a file object) holds, read as data. ``env`` gives the spaces (and is the model's env); None builds the env of the domain
     saved in the zip (``domain_spec``, or MOP-BS's ``mopbs_scenario``). A zip whose network does not fit the env, or
     whose ``policy_kwargs`` were pickled (an activation class, say), is an :class:`UnsafeFileError`."""
     settings = zip_settings(source)
@@ -74,7 +77,7 @@ def load_policy(
         raise UnsafeFileError(
             f"{_name(source)}: its weights cannot be read as data ({why_refused(e)})"
         ) from None
-    model = MultiHeadDQN("MlpPolicy", env, device=device, _init_setup_model=False)
+    model = model_class(env)("MlpPolicy", env, device=device, _init_setup_model=False)
     known = set(vars(model)) | {"mopbs_scenario", "domain_spec"}
     # As SB3's load: the saved attributes, less those that name the env or were pickled.
     model.__dict__.update({k: v for k, v in settings.items() if k in known and k not in _FROM_ENV})
@@ -84,12 +87,17 @@ def load_policy(
         model.set_parameters(params, exact_match=True, device=device)
     except Exception as e:
         raise UnsafeFileError(
-            f"{_name(source)}: its settings and weights do not make a MultiHeadDQN on this env's spaces "
+            f"{_name(source)}: its settings and weights do not make a {type(model).__name__} on this env's spaces "
             f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
         ) from e
     for name, value in (variables or {}).items():
         setattr(model, name, value)
     return model
+
+
+def model_class(env: Any) -> type[MultiHeadDQN] | type[MultiHeadTD3]:
+    """The learner for ``env``'s joint actions: MultiHeadTD3 for headings (a ``Box``), else MultiHeadDQN."""
+    return MultiHeadTD3 if isinstance(env.action_space, spaces.Box) else MultiHeadDQN
 
 
 #: Saved attributes that the env gives, not the file.

@@ -3,6 +3,7 @@ per step."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -12,6 +13,7 @@ from torch import nn
 from erl_sb3.domains.base import Domain
 from erl_sb3.dqn.stacked import Layers, StackedQ
 from erl_sb3.rewards.base import RewardFunction
+from erl_sb3.td3.policies import MultiHeadActor, heading_angles
 from erl_sb3.utils import kernels
 from erl_sb3.utils.compiling import warn_compile_failed
 
@@ -71,8 +73,8 @@ class Evaluation(NamedTuple):
 
 
 class PopulationEvaluator:
-    """Runs a population of flat parameter vectors of ``q_net`` (a :class:`MultiHeadQNetwork`)
-    greedily on ``domain`` (any :class:`~erl_sb3.domains.base.Domain`): every policy meets the same
+    """Runs a population of flat parameter vectors of ``q_net`` (a :class:`MultiHeadQNetwork`, or on
+    a continuous domain a :class:`~erl_sb3.td3.policies.MultiHeadActor`) greedily on ``domain`` (any :class:`~erl_sb3.domains.base.Domain`): every policy meets the same
     E episodes where the domain can start them so (common random numbers).
 
     The forward pass is :class:`~erl_sb3.dqn.stacked.StackedQ` (``q``): each ``nn.Linear`` one
@@ -101,6 +103,12 @@ class PopulationEvaluator:
         self._compiled = (
             torch.compile(self._greedy_steps, dynamic=False) if compile and domain.compilable else None
         )
+        if domain.continuous != isinstance(q_net, MultiHeadActor):
+            raise ValueError(
+                f"the {domain.name} domain's actions are {'headings' if domain.continuous else 'discrete'}, "
+                f"and {type(q_net).__name__} acts with {'discrete actions' if domain.continuous else 'headings'}: "
+                "give a MultiHeadActor (MultiHeadTD3) for headings, a MultiHeadQNetwork (MultiHeadDQN) for discrete actions"
+            )
         self.q = StackedQ(q_net)
         if q_net.observation_space.shape != (domain.obs_dim,):
             raise ValueError(
@@ -113,9 +121,20 @@ class PopulationEvaluator:
         return self.sim.draw(episodes, generator)
 
     def _act(self, layers: Layers, obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
-        """Every policy's greedy joint action (k * E, N) on its episodes' observations."""
-        q = self.q.q_values(layers, obs.view(k, episodes, -1))  # torch: max() is faster than argmax()
+        """Every policy's greedy joint action (k * E, N) on its episodes' observations: the best of
+        the discrete actions, or, where the domain is continuous, the angle of each agent's heading
+        (an actor's heads, :class:`~erl_sb3.td3.policies.MultiHeadActor`)."""
+        q = self.q.q_values(layers, obs.view(k, episodes, -1))
+        if self.sim.continuous:
+            return heading_angles(q).view(k * episodes, -1)
+        # torch: max() is faster than argmax()
         return (kernels.argmax(q) if kernels.runs(q) else q.max(-1).indices).view(k * episodes, -1)
+
+    def _random_actions(self, shape: torch.Size, generator: torch.Generator | None) -> torch.Tensor:
+        """Uniformly random actions: one of the discrete actions, or an angle in [-pi, pi)."""
+        if self.sim.continuous:
+            return (torch.rand(shape, generator=generator) * 2.0 - 1.0) * math.pi
+        return torch.randint(self.sim.n_actions, shape, generator=generator)
 
     def _rollout(
         self, layers: Layers, state: Any, k: int, episodes: int,
@@ -133,7 +152,7 @@ class PopulationEvaluator:
             actions = self._act(layers, obs[-1], k, episodes)
             if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
-                random = torch.randint(sim.n_actions, actions.shape, generator=generator)
+                random = self._random_actions(actions.shape, generator)
                 actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
             state = (
                 sim.hold(sim.step(state, actions), state, ~sim.truncated(state))

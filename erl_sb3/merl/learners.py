@@ -28,12 +28,16 @@ class Learner(abc.ABC):
     """How the RL half turns a champion into a migrant.
 
     ``migrate`` runs on the generations that migrate, after the population's rollouts are in
-    ``merl.model.replay_buffer``. It returns a flat parameter vector of ``merl.model.q_net``'s
+    ``merl.model.replay_buffer``. It returns a flat parameter vector of ``merl.model.population_net``'s
     shape; MERL then evaluates it, stores its rollout and lets it compete in the next generation.
     A learner's attributes go into the run's checkpoint as data (:func:`~erl_sb3.merl.checkpoint.plugin_state`),
     so keep its state small, in plain values and tensors (the DQN's weights and buffer are
     checkpointed already).
     """
+
+    #: Whether it works with any model's ``train`` and flat vectors, headings (MultiHeadTD3)
+    #: included; a learner that reads a DQN's Q-values leaves it False.
+    continuous: bool = False
 
     @abc.abstractmethod
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
@@ -48,6 +52,8 @@ class CloneLearner(Learner):
     (:meth:`MERL.train_model`: ``dqn.gradient_steps``, or ``dqn.replay_ratio`` per new transition),
     and return the trained copy."""
 
+    continuous = True
+
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         merl.model.vector_to_parameters(champion)
         merl.train_model()
@@ -57,6 +63,8 @@ class CloneLearner(Learner):
 class PersistentLearner(Learner):
     """ERL's learner: the DQN is loaded with a champion only while it has taken no gradient step (the
     first migration), then keeps its own weights and trains on across generations."""
+
+    continuous = True
 
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         if merl.model._n_updates == 0:
@@ -69,6 +77,8 @@ class DistillLearner(PersistentLearner):
     """A persistent critic whose migrant is the champion distilled towards the critic's greedy
     actions on stored states (a margin loss in a trust region, ``merl.distill_*``): the champion's
     behaviour, moved where the critic disagrees with it, instead of the critic's own weights."""
+
+    continuous = False  # the margin loss is over a DQN's discrete actions
 
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         super().migrate(merl, champion)

@@ -1,4 +1,5 @@
-"""MERL: the EA wrapper around a :class:`MultiHeadDQN` (paper Algorithm 1, and learners beyond it).
+"""MERL: the EA wrapper around a :class:`MultiHeadDQN` or, for headings, a
+:class:`~erl_sb3.td3.MultiHeadTD3` (paper Algorithm 1, and learners beyond it).
 
 One generation, in order: evaluate the unevaluated members in one batched simulation (their
 transitions go into the DQN's replay buffer) -> pick the champion -> the learner turns it into a
@@ -21,9 +22,10 @@ from typing import Any
 
 import numpy as np
 import torch
+from gymnasium import spaces
 
 from erl_sb3.domains import DOMAINS, Domain, DomainError, domain_record, make_domain, saved_domain, tag_model
-from erl_sb3.dqn import MultiHeadDQN
+from erl_sb3.dqn.multihead_dqn import MultiAgentOffPolicy
 from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import (
     EAConfig,
@@ -55,18 +57,18 @@ from erl_sb3.merl.checkpoint import (
     write_checkpoint,
 )
 from erl_sb3.merl.config import MERLConfig, moved_to_merl
-from erl_sb3.merl.learners import Learner, LearnerSpec, make_learner
+from erl_sb3.merl.learners import LEARNERS, Learner, LearnerSpec, make_learner
 from erl_sb3.merl.variation import Variation, VariationSpec, check_archive_use, distill_config, make_variation
 from erl_sb3.rewards import RewardFunction, make_reward
 from erl_sb3.rewards.registry import RewardSpec
 from erl_sb3.utils.threads import set_threads
 
 
-def initial_population(model: MultiHeadDQN, k: int) -> torch.Tensor:
+def initial_population(model: MultiAgentOffPolicy, k: int) -> torch.Tensor:
     """(k, D) freshly initialized networks (PyTorch's default layer init, global seeded RNG)."""
     vectors = []
     for _ in range(k):
-        for layer in model.q_net.modules():
+        for layer in model.population_net.modules():
             if hasattr(layer, "reset_parameters"):
                 layer.reset_parameters()
         vectors.append(model.parameters_to_vector())
@@ -115,7 +117,7 @@ class MERL:
 
     def __init__(
         self,
-        model: MultiHeadDQN,
+        model: MultiAgentOffPolicy,
         env: Any = None,
         ea: EAConfig | None = None,
         config: MERLConfig | None = None,
@@ -136,19 +138,20 @@ class MERL:
         self.reward: RewardFunction = make_reward(reward) if reward is not None else env_reward
         # (a heading network refuses other than 8 actions itself)
         check_domain_use(
-            self.domain, self.ea, self.config, self.reward, decentralized=model.q_net.decentralized
+            self.domain, self.ea, self.config, self.reward, decentralized=model.population_net.decentralized
         )
         self.learner: Learner = make_learner(learner if learner is not None else self.config.rl_learner)
         self.variation: Variation | None = make_variation(
             variation if variation is not None else self.config.variation
         )
         check_archive_use(self.variation, self.config, self.ea.archive_share)
+        check_model_use(model, self.domain, self.learner, self.variation)
         self.distillation = distill_config(self.config)
         self.seed = seed if seed is not None else (model.seed or 0)
         tag_model(model, self.domain)  # saved in every zip, so a policy knows its domain
         self.sim = self.domain  # its name before domains
-        self.evaluator = make_evaluator(self.ea, self.domain, model.q_net, self.reward)
-        self.rows = row_ids(model.q_net, self.ea.crossover)
+        self.evaluator = make_evaluator(self.ea, self.domain, model.population_net, self.reward)
+        self.rows = row_ids(model.population_net, self.ea.crossover)
         self.archive = (
             EliteArchive(len(self.rows), self.domain.archive_dims()) if self.ea.archive_share > 0 else None
         )
@@ -345,7 +348,10 @@ class MERL:
             self.store(ev.transitions)
 
     def store(self, transitions: Transitions) -> None:
-        """Put a rollout's transitions into the learner's replay buffer."""
+        """Put a rollout's transitions into the learner's replay buffer (headings scaled to
+        [-1, 1], as SB3's off-policy algorithms store a ``Box``'s actions)."""
+        if self.domain.continuous:
+            transitions = transitions._replace(actions=transitions.actions / math.pi)
         self.model.replay_buffer.extend_batch(*transitions)
         self.new_transitions += len(transitions.actions)
 
@@ -423,8 +429,9 @@ class MERL:
             self.best_vector, self.best_scores = vector.clone(), scores.clone()
 
     # --- results --------------------------------------------------------------------------------
-    def best_policy(self) -> MultiHeadDQN:
-        """A new MultiHeadDQN holding the best member found so far (the learner is left as it is)."""
+    def best_policy(self) -> MultiAgentOffPolicy:
+        """A new model of the learner's class holding the best member found so far (the learner is
+        left as it is)."""
         model_zip = io.BytesIO()
         self.model.save(model_zip, exclude=["replay_buffer"])
         with preserved_rng():
@@ -504,7 +511,7 @@ class MERL:
         else:
             warnings.warn("the checkpoint has no replay buffer (checkpoint=light): the learner's data restarts, "
                           "so this resume is not exact", stacklevel=2)  # fmt: skip
-        self.evaluator = make_evaluator(self.ea, self.domain, self.model.q_net, self.reward)
+        self.evaluator = make_evaluator(self.ea, self.domain, self.model.population_net, self.reward)
         self.population, self.scores = ckpt["population"].to(self.device), ckpt["scores"]
         self.best_vector, self.best_scores = ckpt["best_vector"].to(self.device), ckpt["best_scores"]
         self.num_generations, self.env_steps, self.wall_time = (
@@ -554,7 +561,7 @@ def _saved_plugins(path: Path, settings: dict[str, Any], config: MERLConfig, **g
     return plugins
 
 
-def _domain_and_reward(model: MultiHeadDQN, env: Any, device: Any) -> tuple[Domain, RewardFunction]:
+def _domain_and_reward(model: MultiAgentOffPolicy, env: Any, device: Any) -> tuple[Domain, RewardFunction]:
     """The domain MERL simulates and the reward of the env it came from."""
     if hasattr(env, "domain") and hasattr(env, "reward_fn"):  # a domain's Gymnasium env
         return _trainable(env.domain, device), env.reward_fn
@@ -582,16 +589,11 @@ def check_domain_use(
     domain: Domain, ea: EAConfig, config: MERLConfig, reward: RewardFunction,
     heading: bool = False, decentralized: bool = False,
 ) -> None:  # fmt: skip
-    """Refuse, naming the option and the domain, what belongs to another domain: continuous
-    actions (MERL's learners are discrete), MOP-BS's reach
+    """Refuse, naming the option and the domain, what belongs to another domain: MOP-BS's reach
     bonus (a reach where selection reads it), random-plan start, hold-position control, archives
     (a domain that does not override their methods) and heading heads (its 8 compass moves);
     restarts from a rollout's states and Ray shards (a simulator that keeps its own state);
     decentralized heads on a joint observation; and a reward written for other domains."""
-    if domain.continuous:
-        raise DomainError(f"the {domain.name} domain's actions here are continuous headings, and MERL's EA "
-                          "and MultiHeadDQN act with discrete actions: give the domain discrete ones (MOP-BS: "
-                          "a scenario with actions: moves), or play it through its Gymnasium env")  # fmt: skip
     own = type(domain)
     needs = [
         (ea.init != "default", "initial_population", f"ea.init={ea.init}"),
@@ -619,6 +621,27 @@ def check_domain_use(
         raise DomainError(f"dqn.decentralized=true needs each agent's own observation; the {domain.name} domain "
                           "gives one joint observation (set dqn.decentralized=false)")  # fmt: skip
     check_reward_use(reward, domain)
+
+
+def check_model_use(
+    model: MultiAgentOffPolicy | None, domain: Domain, learner: Learner, variation: Variation | None
+) -> None:
+    """Refuse a model whose actions are not the domain's (MultiHeadDQN for discrete actions,
+    MultiHeadTD3 for headings), and on headings a learner or variation that reads a DQN's
+    Q-values (``continuous = False``), naming it and what works. ``model`` None: the one the
+    train config would build, which fits."""
+    if model is not None and isinstance(model.action_space, spaces.Box) != domain.continuous:
+        wanted = "MultiHeadTD3 (headings)" if domain.continuous else "MultiHeadDQN (discrete actions)"
+        raise DomainError(f"the {domain.name} domain's actions need a {wanted}, not a {type(model).__name__}")
+    if not domain.continuous:
+        return
+    works = ", ".join(name for name, (cls, _) in LEARNERS.items() if cls.continuous)
+    if not learner.continuous:
+        raise ValueError(f"merl.rl_learner={type(learner).__name__} reads a DQN's Q-values, and the "
+                         f"{domain.name} domain's actions are headings (MultiHeadTD3): choose {works}")  # fmt: skip
+    if variation is not None and not variation.continuous:
+        raise ValueError(f"merl.variation={type(variation).__name__} reads a DQN's Q-values, and the "
+                         f"{domain.name} domain's actions are headings (MultiHeadTD3): set merl.variation=ssne")  # fmt: skip
 
 
 def check_reward_use(reward: RewardFunction, domain: Domain) -> None:

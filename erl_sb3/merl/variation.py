@@ -45,6 +45,9 @@ class Variation(abc.ABC):
     small, in plain values and tensors.
     """
 
+    #: Whether it works on a model of headings (MultiHeadTD3); the built-ins read a DQN's Q-values.
+    continuous: bool = False
+
     @abc.abstractmethod
     def vary(
         self,

@@ -10,7 +10,7 @@ import torch
 
 from erl_sb3.domains.mopbs.core import action_directions
 from erl_sb3.domains.mopbs.scenario import Scenario
-from erl_sb3.dqn.multihead_dqn import MultiHeadDQN
+from erl_sb3.dqn.multihead_dqn import MultiAgentOffPolicy
 from erl_sb3.utils.errors import ReportedError
 
 
@@ -23,7 +23,8 @@ def _trunk_layers(q: torch.nn.Module, switch: dict | None) -> list[torch.nn.Line
     """The trunk's linear layers, where :func:`homing_vector` can build on them: linear heads, and
     a trunk (if any) of equal widths >= 4 * n_agents without a switch."""
     layers = [m for m in q.trunk if isinstance(m, torch.nn.Linear)]
-    if len(q.heads[0]) != 1 + (q.heading or q.dueling):
+    head = list(q.heads[0])
+    if not isinstance(head[0], torch.nn.Linear) or any(isinstance(m, torch.nn.Linear) for m in head[1:]):
         raise HomingError("homing_vector needs linear heads")
     width = layers[0].out_features if layers else 0
     if layers and (switch or width < 4 * len(q.heads) or any(m.out_features != width for m in layers)):
@@ -34,7 +35,7 @@ def _trunk_layers(q: torch.nn.Module, switch: dict | None) -> list[torch.nn.Line
 
 
 def homing_vector(
-    model: MultiHeadDQN,
+    model: MultiAgentOffPolicy,
     target: torch.Tensor,
     switch: dict[int, tuple[int, torch.Tensor]] | None = None,
     follow: dict[int, tuple[int, float]] | None = None,
@@ -50,7 +51,7 @@ def homing_vector(
     column (a task's position, an agent's nearest open task: :func:`observed_points`) to agent
     i's target, so the plan moves with the tasks.
     """
-    q = model.q_net
+    q = model.population_net
     n = len(q.heads)
     layers = _trunk_layers(q, switch or follow)
     # (column of the head's input, sign) that carries coordinate d of agent i.
@@ -133,11 +134,11 @@ def random_plans(
     return Plans(torch.where(follows[..., None], 0.0, targets), column, torch.where(follows, share, 0.0))
 
 
-def plan_vectors(model: MultiHeadDQN, plans: Plans) -> torch.Tensor:
+def plan_vectors(model: MultiAgentOffPolicy, plans: Plans) -> torch.Tensor:
     """(k, D) the parameter vectors :func:`homing_vector` builds for each plan (its targets, and
     ``follow`` where a column is set), all at once: the plans differ only in the heads' biases (the
     targets) and in two weight columns per follower (the followed point)."""
-    q = model.q_net
+    q = model.population_net
     _trunk_layers(q, bool((plans.column >= 0).any()))  # a followed point needs the heads on the observation
     base = homing_vector(model, torch.zeros(len(q.heads), 2))
     offsets, at = {}, 0
@@ -159,12 +160,16 @@ def plan_vectors(model: MultiHeadDQN, plans: Plans) -> torch.Tensor:
 
 
 def random_homing(
-    model: MultiHeadDQN, k: int, radius: float, generator: torch.Generator, points: list[int] | None = None
+    model: MultiAgentOffPolicy,
+    k: int,
+    radius: float,
+    generator: torch.Generator,
+    points: list[int] | None = None,
 ) -> torch.Tensor:
     """(k, D) random plans (:func:`random_plans`) in the network's own terms
     (:func:`plan_vectors`); the EA moves the points and fractions and grows the other weights.
     Observed points are followed only where the heads read the observation directly (no trunk: a
     trunk passes only the positions through)."""
-    if any(isinstance(m, torch.nn.Linear) for m in model.q_net.trunk):
+    if any(isinstance(m, torch.nn.Linear) for m in model.population_net.trunk):
         points = None
-    return plan_vectors(model, random_plans(k, len(model.q_net.heads), radius, generator, points))
+    return plan_vectors(model, random_plans(k, len(model.population_net.heads), radius, generator, points))

@@ -1,0 +1,193 @@
+"""Shared-trunk, one-head-per-agent actor and per-agent critics for continuous headings.
+
+The actor is the network the EA evolves (as :class:`~erl_sb3.dqn.policies.MultiHeadQNetwork` is
+for the DQN): a shared trunk and one head per agent, each head a 2-D heading h whose angle
+atan2(h) is the agent's action. It is a heading head without the 8 moves' projection, so a
+random plan (an agent homing on a point: :mod:`erl_sb3.domains.mopbs.homing`) is the same linear
+head in both action spaces, and the EA's flat vectors are laid out the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BaseModel
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_mlp
+from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
+
+from erl_sb3.dqn.policies import MultiHeadQNetwork
+
+
+def check_heading_space(action_space: spaces.Space) -> int:
+    """The number of agents of a joint heading space ``Box(-pi, pi, (N,))``; anything else is refused."""
+    if (
+        not isinstance(action_space, spaces.Box)
+        or len(action_space.shape) != 1
+        or not bool((action_space.low == -math.pi).all() and (action_space.high == math.pi).all())
+    ):
+        raise ValueError(
+            f"a multi-head actor needs one heading angle per agent, Box(-pi, pi, (N,)), got {action_space}"
+        )
+    return int(action_space.shape[0])
+
+
+def heading_angles(heading: th.Tensor) -> th.Tensor:
+    """(..., N) each agent's angle in radians from its heads' 2-D headings (..., N, 2)."""
+    return th.atan2(heading[..., 1], heading[..., 0])
+
+
+def wrap(action: th.Tensor) -> th.Tensor:
+    """Scaled angles (in units of pi) taken back into [-1, 1): a heading is periodic."""
+    return th.remainder(action + 1.0, 2.0) - 1.0
+
+
+class MultiHeadActor(MultiHeadQNetwork):
+    """TD3's actor over ``Box(-pi, pi, (N,))``: the shared ``trunk`` and one head per agent in
+    ``heads``, each a 2-D heading (a linear layer, or a small MLP with ``head_arch``); the action
+    is atan2(h) / pi in [-1, 1], the scaled action SB3's TD3 works in (``unscale_action`` gives
+    the angle). ``decentralized`` as for the Q-network. Its ``n_actions`` is 2: the heads' outputs.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        net_arch: list[int] | None = None,
+        head_arch: list[int] | None = None,
+        decentralized: bool = False,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+    ) -> None:
+        super().__init__(
+            observation_space, action_space, features_extractor, features_dim, net_arch=net_arch,
+            head_arch=head_arch, heading=True, decentralized=decentralized, activation_fn=activation_fn,
+            normalize_images=normalize_images,
+        )  # fmt: skip
+
+    @staticmethod
+    def _agents_and_actions(action_space: spaces.Space, heading: bool) -> tuple[int, int]:
+        return check_heading_space(action_space), 2
+
+    def _make_head(self, latent: int) -> nn.Sequential:
+        return nn.Sequential(*create_mlp(latent, 2, self.head_arch, self.activation_fn))
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        """(batch, N) the scaled actions, atan2(h) / pi."""
+        return heading_angles(self.head_values(self.latent(obs))) / math.pi
+
+    def _predict(self, observation: th.Tensor, deterministic: bool = True) -> th.Tensor:
+        return self(observation)
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.train(mode)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        for key in ("heading", "dueling"):  # fixed for an actor
+            data.pop(key)
+        return data
+
+
+class MultiHeadCritic(BaseModel):
+    """``n_critics`` per-agent critics: each an MLP from the observation and the joint action to N
+    values, Q_i(s, a) for every agent i (a shared trunk with one linear head per agent). Angles
+    enter as (cos, sin) pairs, so the values are continuous across the wrap at +-pi."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        net_arch: list[int],
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+        n_critics: int = 2,
+        share_features_extractor: bool = False,
+    ) -> None:
+        super().__init__(observation_space, action_space, features_extractor=features_extractor,
+                         normalize_images=normalize_images)  # fmt: skip
+        self.n_agents = check_heading_space(action_space)
+        self.n_critics = n_critics
+        self.share_features_extractor = share_features_extractor
+        self.q_networks: list[nn.Module] = []
+        for idx in range(n_critics):
+            q_net = nn.Sequential(
+                *create_mlp(features_dim + 2 * self.n_agents, self.n_agents, net_arch, activation_fn)
+            )
+            self.add_module(f"qf{idx}", q_net)
+            self.q_networks.append(q_net)
+
+    def _inputs(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        with th.set_grad_enabled(not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)
+        angle = math.pi * actions
+        return th.cat([features, angle.cos(), angle.sin()], dim=-1)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        """Each critic's (batch, N) values of the scaled joint ``actions`` (batch, N)."""
+        x = self._inputs(obs, actions)
+        return tuple(q(x) for q in self.q_networks)
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The first critic's (batch, N) values, for the actor's loss."""
+        return self.q_networks[0](self._inputs(obs, actions))
+
+
+class MultiHeadTD3Policy(TD3Policy):
+    """TD3 policy over :class:`MultiHeadActor` and :class:`MultiHeadCritic`. ``net_arch`` is the
+    actor's trunk (a list) or ``dict(pi=..., qf=...)`` as in SB3; None: the paper's trunk
+    [64, 64] and TD3's critic [400, 300]. With ``train_trunk=False`` (the paper) the actor's
+    optimizer holds only its heads, so RL never changes the evolved trunk; the critics train whole."""
+
+    actor: MultiHeadActor
+    actor_target: MultiHeadActor
+    critic: MultiHeadCritic
+    critic_target: MultiHeadCritic
+
+    def __init__(
+        self,
+        *args: Any,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        head_arch: list[int] | None = None,
+        decentralized: bool = False,
+        train_trunk: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        self.head_arch = head_arch
+        self.decentralized = decentralized
+        self.train_trunk = train_trunk
+        if net_arch is None:
+            net_arch = {"pi": [64, 64], "qf": [400, 300]}
+        super().__init__(*args, net_arch=net_arch, **kwargs)
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> MultiHeadActor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return MultiHeadActor(head_arch=self.head_arch, decentralized=self.decentralized, **actor_kwargs).to(
+            self.device
+        )
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> MultiHeadCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return MultiHeadCritic(**critic_kwargs).to(self.device)
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        if not self.train_trunk:
+            self.actor.optimizer = self.optimizer_class(  # type: ignore[call-arg]
+                self.actor.heads.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+            )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(head_arch=self.head_arch, decentralized=self.decentralized, train_trunk=self.train_trunk)
+        return data
+
+
+MlpPolicy = MultiHeadTD3Policy
