@@ -7,8 +7,8 @@
   the process's resident-memory growth while filling it).
 * checkpoint: seconds to save the default config's checkpoint after 3 generations (its replay
   buffer included) and to load it with MERL.load.
-* learner: one TD step of learner=critic (ms) and one of the portfolio's four stacked critics
-  (merl.rl_learner=portfolio, ms), the Q-filtered crossover on 95 children (s), and a
+* learner: one TD step of learner=critic (ms), one of MultiHeadTD3 on headings (ms, and its ratio
+  to the DQN's), one of the portfolio's four stacked critics (merl.rl_learner=portfolio, ms), the Q-filtered crossover on 95 children (s), and a
   critic generation against an EA-only one, each arm as its experiment runs it, at the default
   population and on scale at population 100 (the full critic and the one cut to the EA's speed),
   as ratios measured in one run.
@@ -653,6 +653,16 @@ LEARNER_RUNS = {
 }
 
 
+#: bench_learner's MultiHeadTD3 run: the headings experiment's ``td3`` arm (the td3 defaults), at
+#: the timed DQN step's batch.
+TD3_RUN = (
+    "scenario=headings",
+    "learner=plan",
+    "reward=l1",
+    "merl.rl_learner=persistent",
+    "td3.gradient_steps=20",
+)
+
 #: The steady state that bench_learner times: the TD steps and the distillation compiled, as a
 #: run's are (``auto``) once its critic has taken ``COMPILE_AFTER`` TD steps.
 COMPILED = ("dqn.compile=true", "merl.distill_compile=true")
@@ -679,7 +689,9 @@ def bench_learner(
     (their first touch, reported apart as ``buffer_first_touch_s``), then times ``generations``
     more: the steady cost of a generation. The TD steps and the distillation are compiled
     (:data:`COMPILED`), as a run's are once it has taken ``COMPILE_AFTER`` TD steps; the eager
-    step's time is reported beside (``td_step_eager_ms``)."""
+    step's time is reported beside (``td_step_eager_ms``). Last, one step of ``MultiHeadTD3``
+    on ``scenario=headings`` (:data:`TD3_RUN`, eager: ``td3_step_ms``) and its ratio to the
+    compiled DQN step at the same batch (``td3_to_dqn_step``)."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -699,6 +711,7 @@ def bench_learner(
                 seconds[arm] = (time.perf_counter() - t) / generations
                 if (where, arm) == ("default", "critic"):
                     out["td_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+                    batch = merl.model.batch_size
                     setting, merl.model.compile = merl.model.compile, False
                     out["td_step_eager_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
                     merl.model.compile = setting
@@ -708,6 +721,13 @@ def bench_learner(
         for arm, s in seconds.items():
             if arm != "ea_only":
                 out[f"{where}_{arm}_ratio"] = round(s / seconds["ea_only"], 1)
+    # MultiHeadTD3 at the DQN step's batch
+    cfg = compose([*TD3_RUN, f"device={device}", *overrides, f"td3.batch_size={batch}"])
+    cfg["threads"] = cfg["threads"] if threads is None else threads
+    with _threads(cfg["threads"]):
+        merl = build(cfg).learn(generations)
+        out["td3_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+    out["td3_to_dqn_step"] = round(out["td3_step_ms"] / out["td_step_ms"], 1)
     out["buffer_first_touch_s"] = touch
     return out
 

@@ -19,6 +19,8 @@ from erl_sb3.dqn.weights import load_policy
 from erl_sb3.ea import EAConfig, PopulationEvaluator
 from erl_sb3.merl import MERL, MERLConfig
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
+from erl_sb3.merl.distill import heading_loss
+from erl_sb3.merl.variation import Variation, critic_actions, sample_states
 from erl_sb3.td3 import MultiHeadActor, MultiHeadTD3
 from erl_sb3.train import parse_cli, train, validate
 
@@ -209,22 +211,70 @@ def test_merl_evolves_and_trains_multiheadtd3_and_resumes_exactly(tmp_path):
 
 def test_what_headings_cannot_take_is_refused_by_name():
     with pytest.raises(
-        ConfigError, match=r"merl.rl_learner=DistillLearner reads a DQN's Q-values.*choose clone, persistent"
+        ConfigError,
+        match=r"merl.rl_learner=PortfolioLearner reads a DQN's Q-values.*choose clone, persistent, distill",
     ):
-        validate(compose(["scenario=headings", "merl.rl_learner=distill"]))
-    with pytest.raises(
-        ConfigError, match=r"merl.variation=QFilteredCrossover reads a DQN's Q-values.*merl.variation=ssne"
-    ):
-        validate(compose(["scenario=headings", "merl.variation=qfilter"]))
+        validate(compose(["scenario=headings", "merl.rl_learner=portfolio"]))
     with pytest.raises(ConfigError, match="algorithm=dqn is the RL-only DQN, for discrete actions"):
         validate(compose(["scenario=headings", "algorithm=dqn"]))
     with pytest.raises(ConfigError, match=r"td3.policy_delay=0 is invalid: expected an integer >= 1"):
         validate(compose(["scenario=headings", "td3.policy_delay=0"]))
     with pytest.raises(ValueError, match="target_noise_clip=-1 is invalid"):
         make_model(target_noise_clip=-1)
+    domain_env = MOPBSEnv(scenario="headings_moves", reward="none")
     with pytest.raises(DomainError, match="need a MultiHeadTD3 \\(headings\\), not a MultiHeadDQN"):
-        MERL(MultiHeadDQN("MlpPolicy", MOPBSEnv(scenario="headings_moves", reward="none")), "headings",
-             EAConfig(population_size=4, elites=1), MERLConfig())  # fmt: skip
+        MERL(
+            MultiHeadDQN("MlpPolicy", domain_env),
+            "headings",
+            EAConfig(population_size=4, elites=1),
+            MERLConfig(),
+        )
+
+    class DiscreteOnly(Variation):
+        def vary(self, merl, children, first, second, first_fitness, second_fitness):
+            return children
+
+    with pytest.raises(
+        ValueError, match="merl.variation=DiscreteOnly reads a DQN's Q-values.*merl.variation=ssne"
+    ):
+        MERL(make_model(), ea=EAConfig(population_size=4, elites=1), variation=DiscreteOnly)
+
+
+def small_merl(**config):
+    env = headings_env()
+    model = make_model(env=env, policy_kwargs=dict(net_arch=dict(pi=[], qf=[16])), gradient_steps=5)
+    return MERL(model, env, EAConfig(population_size=12, elites=2, init="homing"),
+                MERLConfig(**config), seed=0, threads=1)  # fmt: skip
+
+
+@pytest.mark.parametrize("variation", ["qfilter", "critic"])
+def test_critic_guided_variation_on_headings_moves_children_towards_the_critics_actions(variation):
+    merl = small_merl(variation=variation, variation_share=0.5, distill_steps=20).learn(2)
+    obs, alive = sample_states(merl)
+    children = merl.population[-4:]
+    first, second = merl.population[:4], merl.population[4:8]
+    fitness = merl.scores[:4, 0], merl.scores[4:8, 0]
+    out = merl.variation.vary(merl, children, first, second, *fitness)
+    assert out.shape == children.shape and not th.equal(out, children)
+    if variation == "critic":  # each child now points nearer the actor's angles
+        target = critic_actions(merl, obs).expand(len(children), -1, -1)
+        before, after = (heading_loss(heads(merl, v, obs), target, alive) for v in (children, out))
+        assert bool((after < before).all())
+
+
+def heads(merl, vectors, obs):
+    q = merl.evaluator.q
+    return q.q_values(q.layers(vectors), obs.expand(len(vectors), -1, -1))
+
+
+def test_the_distill_learner_on_headings_turns_the_champion_towards_the_actor():
+    merl = small_merl(rl_learner="distill", distill_steps=20).learn(2)
+    champion = merl.population[0]
+    migrant = merl.learner.migrate(merl, champion)
+    obs, alive = sample_states(merl)
+    target = critic_actions(merl, obs)[None]
+    before, after = (heading_loss(heads(merl, v[None], obs), target, alive) for v in (champion, migrant))
+    assert float(after) < float(before)
 
 
 def test_the_safe_loader_refuses_a_td3_zip_on_an_env_of_moves(tmp_path):

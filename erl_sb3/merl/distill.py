@@ -8,7 +8,9 @@ loss here is DQfD's large-margin loss on action values normalized by each state'
 
 which is zero once the target action a* leads by the margin m (a share of the spread), and the
 step is a trust region relative to each network's own scale: w = w0 + rms(w0) z, with Adam on z.
-Every network of a batch is fitted at once through the evaluator's stacked forward pass.
+Every network of a batch is fitted at once through the evaluator's stacked forward pass. On
+headings (a :class:`~erl_sb3.td3.policies.MultiHeadActor`) the targets are angles and the loss is
+1 - cos of the heading's angle to its target (:func:`heading_loss`), in the same trust region.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import torch
 from erl_sb3.dqn.stacked import StackedQ
 from erl_sb3.dqn.td import fused_adam_available
 from erl_sb3.ea.evaluation import PopulationEvaluator
+from erl_sb3.td3.policies import heading_angles
 from erl_sb3.utils.compiling import CompiledOrPlain
 
 
@@ -49,11 +52,23 @@ def margin_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, margi
     return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
 
 
+def heading_loss(heading: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """(k,) the mean of 1 - cos(angle - target) of an actor's headings ``heading`` (k, B, N, 2)
+    against the target angles ``target`` (k, B, N) over the entries where ``mask`` holds: zero
+    once each heading points at its target, whatever its length."""
+    along = heading[..., 0] * target.cos() + heading[..., 1] * target.sin()
+    per_entry = 1.0 - along / heading.norm(dim=-1).clamp_min(1e-8)
+    mask = mask.expand_as(per_entry).float()
+    return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
+
+
 def greedy_actions(evaluator: PopulationEvaluator, pop: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-    """(k, B, N) each network's greedy actions on the shared states ``obs`` (B, obs_dim)."""
+    """(k, B, N) each network's greedy actions on the shared states ``obs`` (B, obs_dim): the best
+    discrete action, or on a continuous domain each heading's angle."""
     with torch.no_grad():
         layers = evaluator.q.layers(pop)
-        return evaluator.q.q_values(layers, obs.expand(len(pop), -1, -1)).argmax(-1)
+        out = evaluator.q.q_values(layers, obs.expand(len(pop), -1, -1))
+        return heading_angles(out) if evaluator.sim.continuous else out.argmax(-1)
 
 
 def distill(
@@ -66,12 +81,17 @@ def distill(
 ) -> torch.Tensor:
     """(k, D) the networks ``start`` (k, D) after ``cfg.steps`` margin-loss steps towards the
     target actions ``target`` (k, B, N) on the states ``obs`` (B, obs_dim), where ``mask`` (B, N)
-    holds (the agents that were alive)."""
+    holds (the agents that were alive). On a continuous domain the targets are angles and the
+    loss is :func:`heading_loss`, in the same trust region."""
     start = start.detach()
     scale = start.pow(2).mean(1, keepdim=True).sqrt().clamp_min(1e-8)
     linear_heads = evaluator.q.head_map is not None and not evaluator.q.spec[0]
-    if linear_heads and not evaluator.q.net.decentralized:  # linear heads on the whole observation
+    continuous = evaluator.sim.continuous
+    if (
+        linear_heads and not evaluator.q.net.decentralized and not continuous
+    ):  # linear heads on the observation
         return _linear_distill(evaluator.q, start, scale, obs, target, mask, cfg)
+    loss_of = heading_loss if continuous else functools.partial(margin_loss, margin=cfg.margin)
     z = torch.zeros_like(start, requires_grad=True)
     optimizer = torch.optim.Adam([z], lr=cfg.lr)
     states = obs.expand(len(start), -1, -1)
@@ -79,7 +99,7 @@ def distill(
         # The loss sees only differences between a state's action values: its gradient sums to
         # zero over the actions, so the dueling state value and mean advantage can be left out.
         q = evaluator.q.q_values(evaluator.q.layers(start + scale * z), states, up_to_a_constant=True)
-        loss = margin_loss(q, target, mask, cfg.margin).sum()
+        loss = loss_of(q, target, mask).sum()
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

@@ -78,7 +78,7 @@ class DistillLearner(PersistentLearner):
     actions on stored states (a margin loss in a trust region, ``merl.distill_*``): the champion's
     behaviour, moved where the critic disagrees with it, instead of the critic's own weights."""
 
-    continuous = False  # the margin loss is over a DQN's discrete actions
+    continuous = True  # on headings the champion is distilled towards the actor's angles
 
     def migrate(self, merl: MERL, champion: torch.Tensor) -> torch.Tensor:
         super().migrate(merl, champion)

@@ -14,6 +14,10 @@ the learner has trained. Built-ins (each distills with a margin loss, :mod:`erl_
   ``merl.variation_share=0.5`` half the children come from it and half from SSNE, whose second
   parents the archive lends, as PGA-MAP-Elites splits them between its two operators.
 
+On headings (:class:`~erl_sb3.td3.MultiHeadTD3`) the critic's greedy actions are its actor's
+angles, the Q-filter compares the first critic's Q_i of each parent's joint heading, and the
+distillation's loss is the heading's (:func:`~erl_sb3.merl.distill.heading_loss`).
+
 ``merl.variation=ssne`` (the default) adds nothing to SSNE; a config may name a class of its own as
 ``package.module:Class``.
 """
@@ -22,6 +26,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from typing import TYPE_CHECKING
 
 import torch
@@ -45,7 +50,8 @@ class Variation(abc.ABC):
     small, in plain values and tensors.
     """
 
-    #: Whether it works on a model of headings (MultiHeadTD3); the built-ins read a DQN's Q-values.
+    #: Whether it works on a model of headings (MultiHeadTD3) too; the built-ins do
+    #: (:func:`critic_actions`, :func:`action_values`).
     continuous: bool = False
 
     @abc.abstractmethod
@@ -79,11 +85,32 @@ def fit(
     return out.clamp(-merl.ea.weight_limit, merl.ea.weight_limit)
 
 
+def critic_actions(merl: MERL, obs: torch.Tensor) -> torch.Tensor:
+    """(B, N) the learner's own greedy actions on ``obs``: the DQN's best actions, or MultiHeadTD3's
+    actor's angles (TD3's actor stands for the argmax of its critic)."""
+    with torch.no_grad():
+        if merl.domain.continuous:
+            return merl.model.actor(obs) * math.pi
+        return merl.model.q_net(obs).argmax(-1)
+
+
+def action_values(merl: MERL, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """(n, B, N) each agent's value, by the learner's critic, of the joint actions ``actions``
+    (n, B, N) on ``obs`` (B, obs_dim): a DQN head's value of its agent's action, or MultiHeadTD3's
+    first critic's Q_i of the whole joint heading."""
+    n, b, agents = actions.shape
+    with torch.no_grad():
+        if merl.domain.continuous:
+            q = merl.model.critic.q1_forward(obs.repeat(n, 1), actions.reshape(n * b, agents) / math.pi)
+            return q.view(n, b, agents)
+        critic = merl.model.q_net(obs).expand(n, -1, -1, -1)  # (n, B, N, A)
+        return critic.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+
+
 def towards_critic(merl: MERL, vectors: torch.Tensor) -> torch.Tensor:
     """``vectors`` (n, D) distilled towards the critic's greedy actions on stored states."""
     obs, alive = sample_states(merl)
-    with torch.no_grad():
-        target = merl.model.q_net(obs).argmax(-1).expand(len(vectors), -1, -1)
+    target = critic_actions(merl, obs).expand(len(vectors), -1, -1)
     return fit(merl, vectors, obs, target, alive)
 
 
@@ -97,20 +124,22 @@ def fitter_parent(
 class QFilteredCrossover(Variation):
     """PDERL's Q-filtered distillation crossover (see the module docstring)."""
 
+    continuous = True
+
     def vary(self, merl, children, first, second, first_fitness, second_fitness):
         obs, alive = sample_states(merl)
         actions = greedy_actions(merl.evaluator, torch.cat([first, second]), obs).view(
             2, len(first), *alive.shape
         )
-        with torch.no_grad():
-            critic = merl.model.q_net(obs).expand(len(first), -1, -1, -1)  # (n, B, N, A)
-            q_first, q_second = (critic.gather(-1, a.unsqueeze(-1)).squeeze(-1) for a in actions)
+        q_first, q_second = (action_values(merl, obs, a) for a in actions)
         target = torch.where(q_second > q_first, actions[1], actions[0])
         return fit(merl, fitter_parent(first, second, first_fitness, second_fitness), obs, target, alive)
 
 
 class CriticSteps(Variation):
     """CEM-RL-style critic steps on SSNE children (see the module docstring)."""
+
+    continuous = True
 
     def vary(self, merl, children, first, second, first_fitness, second_fitness):
         return towards_critic(merl, children)
@@ -120,6 +149,7 @@ class ArchiveCriticSteps(Variation):
     """PGA-MAP-Elites' policy-gradient operator on archive elites (see the module docstring)."""
 
     needs_archive = True
+    continuous = True
 
     def vary(self, merl, children, first, second, first_fitness, second_fitness):
         assert merl.archive is not None  # check_archive_use refuses the variation without one
