@@ -45,6 +45,33 @@ class MultiAgentOffPolicy(OffPolicyAlgorithm):
 
     replay_ratio: float | None
     replay_buffer: MultiAgentReplayBuffer
+    #: What each setting the class adds accepts, and the words for it (:meth:`check_settings`).
+    setting_rules: ClassVar[dict[str, tuple[Callable[[Any], bool], str]]] = {}
+
+    def check_settings(self) -> None:
+        """Raise ValueError, naming the value, unless the settings in :attr:`setting_rules` are
+        valid: at construction, and where a saved file set them (:func:`~erl_sb3.dqn.weights.load_policy`)."""
+        for key, (ok, valid) in self.setting_rules.items():
+            if not ok(value := getattr(self, key)):
+                raise ValueError(f"{key}={value!r} is invalid: expected {valid}")
+
+    @staticmethod
+    def with_train_trunk(train_trunk: bool | None, policy_kwargs: dict[str, Any] | None) -> dict[str, Any]:
+        """``policy_kwargs`` with ``train_trunk`` set: given as an argument or in ``policy_kwargs``
+        (SB3's place for policy options), not both differently; False where neither gives it."""
+        policy_kwargs = dict(policy_kwargs or {})
+        in_kwargs = policy_kwargs.get("train_trunk")
+        if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
+            raise ValueError(
+                f"train_trunk={train_trunk} and policy_kwargs['train_trunk']={in_kwargs} disagree: give one"
+            )
+        policy_kwargs["train_trunk"] = bool(train_trunk if train_trunk is not None else in_kwargs)
+        return policy_kwargs
+
+    def _ensure_logger(self) -> None:
+        """A silent logger where none was set: MERL calls ``train`` without ``learn``."""
+        if getattr(self, "_logger", None) is None:
+            self.set_logger(Logger(folder=None, output_formats=[]))
 
     @property
     def population_net(self) -> th.nn.Module:
@@ -118,6 +145,7 @@ class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MultiHeadDQNPolicy}
+    setting_rules = SETTING_RULES
     policy: MultiHeadDQNPolicy
     q_net: MultiHeadQNetwork
     q_net_target: MultiHeadQNetwork
@@ -141,13 +169,7 @@ class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
     ) -> None:
         self.loss, self.double_q, self.replay_ratio, self.compile = loss, double_q, replay_ratio, compile
         self.check_settings()
-        policy_kwargs = dict(policy_kwargs or {})
-        in_kwargs = policy_kwargs.get("train_trunk")
-        if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
-            raise ValueError(
-                f"train_trunk={train_trunk} and policy_kwargs['train_trunk']={in_kwargs} disagree: give one"
-            )
-        policy_kwargs["train_trunk"] = bool(train_trunk if train_trunk is not None else in_kwargs)
+        policy_kwargs = self.with_train_trunk(train_trunk, policy_kwargs)
         super().__init__(
             policy,
             env,
@@ -159,13 +181,6 @@ class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
             **kwargs,
         )
 
-    def check_settings(self) -> None:
-        """Raise ValueError, naming the value, unless the TD settings this class adds to DQN are
-        valid: at construction, and where a saved file set them (:func:`~erl_sb3.dqn.weights.load_policy`)."""
-        for key, (ok, valid) in SETTING_RULES.items():
-            if not ok(value := getattr(self, key)):
-                raise ValueError(f"{key}={value!r} is invalid: expected {valid}")
-
     @property
     def population_net(self) -> MultiHeadQNetwork:
         """The online Q-network: the EA's members are its flat vectors."""
@@ -174,8 +189,7 @@ class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-head TD updates on batches from the replay buffer, fused
         (:mod:`erl_sb3.dqn.td`): the same updates as one step at a time, in a few ops each."""
-        if getattr(self, "_logger", None) is None:
-            self.set_logger(Logger(folder=None, output_formats=[]))
+        self._ensure_logger()
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         losses = train_steps(self, gradient_steps, batch_size) if gradient_steps > 0 else []

@@ -8,7 +8,6 @@ from typing import Any, ClassVar
 
 import torch as th
 from stable_baselines3 import TD3
-from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 
@@ -54,6 +53,7 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MultiHeadTD3Policy}
+    setting_rules = TD3_SETTING_RULES
     policy: MultiHeadTD3Policy
     actor: MultiHeadActor
     actor_target: MultiHeadActor
@@ -81,24 +81,12 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
             policy_delay, target_policy_noise, target_noise_clip,
         )  # fmt: skip
         self.check_settings()
-        policy_kwargs = dict(policy_kwargs or {})
-        in_kwargs = policy_kwargs.get("train_trunk")
-        if train_trunk is not None and in_kwargs is not None and train_trunk != in_kwargs:
-            raise ValueError(
-                f"train_trunk={train_trunk} and policy_kwargs['train_trunk']={in_kwargs} disagree: give one"
-            )
-        policy_kwargs["train_trunk"] = bool(train_trunk if train_trunk is not None else in_kwargs)
+        policy_kwargs = self.with_train_trunk(train_trunk, policy_kwargs)
         super().__init__(
             policy, env, *args, replay_buffer_class=replay_buffer_class or MultiAgentReplayBuffer,
             policy_kwargs=policy_kwargs, policy_delay=policy_delay, target_policy_noise=target_policy_noise,
             target_noise_clip=target_noise_clip, **kwargs,
         )  # fmt: skip
-
-    def check_settings(self) -> None:
-        """Raise ValueError, naming the value, unless the settings in :data:`TD3_SETTING_RULES` are valid."""
-        for key, (ok, valid) in TD3_SETTING_RULES.items():
-            if not ok(value := getattr(self, key)):
-                raise ValueError(f"{key}={value!r} is invalid: expected {valid}")
 
     @property
     def population_net(self) -> MultiHeadActor:
@@ -107,8 +95,7 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-agent TD3 updates on batches from the replay buffer."""
-        if getattr(self, "_logger", None) is None:
-            self.set_logger(Logger(folder=None, output_formats=[]))
+        self._ensure_logger()
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         actor_losses, critic_losses = [], []
