@@ -98,10 +98,13 @@ PRIMARY_METRICS = (
     "fitness_at_seconds",
     "seconds_to_fitness",
     "heldout",
+    "heldout_shifted",
     "eval_final",
     "eval_at_steps",
     "eval_at_seconds",
 )
+#: The metrics scored on held-out episodes (``evaluate``; ``heldout_shifted``: ``evaluate.shifted``).
+HELDOUT_METRICS = ("heldout", "heldout_shifted")
 #: The metrics' and the goal's old names, still taken for the new, domain-neutral ones.
 METRIC_ALIASES = {"g_at_steps": "fitness_at_steps", "g_at_seconds": "fitness_at_seconds",
                   "seconds_to_g": "seconds_to_fitness", "g": "fitness"}  # fmt: skip
@@ -182,6 +185,11 @@ def check_test(cfg: dict[str, Any], test: Any, where: str, baseline: str) -> dic
         raise ConfigError(
             f"{where}.metric='heldout' needs the held-out episodes it is measured on: "
             "evaluate={scenario: ..., episodes: ..., seed: ...}"
+        )
+    if p["metric"] == "heldout_shifted" and not (cfg.get("evaluate") or {}).get("shifted"):
+        raise ConfigError(
+            f"{where}.metric='heldout_shifted' needs the shifted family it is measured on: "
+            "evaluate={scenario: ..., episodes: ..., seed: ..., shifted: <scenario>}"
         )
     return p
 

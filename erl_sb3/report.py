@@ -19,7 +19,9 @@ Reads the cells' ``metrics.csv`` (no training), and writes into ``<experiment>/r
 * ``trajectory_<method>.png``: each method's best policy (over its seeds), as in Figs. 6-8;
 * with ``evaluate`` in the experiment config: ``heldout.md`` / ``.csv`` and ``heldout.png``, the G
   distribution of every best policy on held-out episodes beside a uniform random policy, and
-  ``heldout_seeds.csv``, each cell's mean there (the ``heldout`` metric of the pre-registered test).
+  ``heldout_seeds.csv``, each cell's mean there (the ``heldout`` metric of the pre-registered test);
+  with ``evaluate.shifted``, a second scenario (a shifted family), the same as ``heldout_shifted*``
+  (the ``heldout_shifted`` metric).
 
 "Best G" at a generation is the best fitness seen so far in that run.
 """
@@ -222,12 +224,27 @@ def best_cell(exp_dir: Path, method: str, curves: dict[int, np.ndarray]) -> Path
     return None
 
 
-def heldout(
+def heldout_values_of(
     exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[str, Any], out: Path
-) -> dict[str, np.ndarray]:
+) -> dict[str, dict[str, np.ndarray]]:
+    """{metric: {method: its cells' values}}: ``heldout`` on ``spec['scenario']`` and, where
+    ``spec['shifted']`` names a shifted family, ``heldout_shifted`` on it (the same episode count
+    and seed, its own bounds ``spec['shifted_bounds']``), each with its tables (:func:`heldout`)."""
+    values = {"heldout": heldout(exp_dir, curves, spec, out)}
+    if spec.get("shifted"):
+        shifted = {**spec, "scenario": spec["shifted"], "bounds": spec.get("shifted_bounds")}
+        values["heldout_shifted"] = heldout(exp_dir, curves, shifted, out, "heldout_shifted")
+    return values
+
+
+def heldout(
+    exp_dir: Path, curves: dict[str, dict[int, np.ndarray]], spec: dict[str, Any], out: Path,
+    name: str = "heldout",
+) -> dict[str, np.ndarray]:  # fmt: skip
     """Every cell's best policy on ``spec['episodes']`` held-out episodes, beside a random policy:
-    the pooled table and histogram, ``heldout_seeds.csv`` (each cell's mean G) and, returned,
-    {method: its cells' mean held-out G, in seed order} (the ``heldout`` metric)."""
+    the pooled table and histogram (``<name>.md``, ``<name>.png``), ``<name>_seeds.csv`` (each
+    cell's mean G) and, returned, {method: its cells' mean held-out G, in seed order} (the
+    ``heldout`` metric)."""
     from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
     from erl_sb3.domains.mopbs.scripted import scripted_scores
     from erl_sb3.dqn.weights import load_policy
@@ -268,12 +285,12 @@ def heldout(
     if limit:
         title += (f"; per-episode limit: upper bound {limit['upper_bound']:.2f}, clairvoyant lower bound "
                   f"{limit['clairvoyant']:.2f}")  # fmt: skip
-    _write_table(rows, out / "heldout", title)
-    _histogram(samples, scenario.max_global_reward, out / "heldout.png")
+    _write_table(rows, out / name, title)
+    _histogram(samples, scenario.max_global_reward, out / f"{name}.png")
     if seed_rows:
         _write_table(
             seed_rows,
-            out / "heldout_seeds",
+            out / f"{name}_seeds",
             f"Mean held-out G of each cell's best policy ({episodes} episodes)",
         )
     return per_cell
@@ -535,7 +552,7 @@ def _test_section(
     runs: Runs,
     test: dict[str, Any],
     baseline: str,
-    heldout_values: dict[str, np.ndarray] | None,
+    heldout_values: dict[str, dict[str, np.ndarray]] | None,
     out: Path,
     title: str,
     name: str,
@@ -543,11 +560,12 @@ def _test_section(
     """A declared test's part of the summary: what was declared, then its table (also ``<name>.csv``).
     With ``steps: final`` the methods are scored at the baseline's median final env steps, and the
     baseline at its runs' ends."""
-    from erl_sb3.experiment import BUDGETS, FINAL_STEPS, budget_key
+    from erl_sb3.experiment import BUDGETS, FINAL_STEPS, HELDOUT_METRICS, budget_key
 
     key = budget_key(test["metric"])
     budget = test_budget(runs, test, baseline)
-    values = heldout_values if test["metric"] == "heldout" else per_seed(runs, test["metric"], budget)
+    held = (heldout_values or {}).get(test["metric"])
+    values = held if test["metric"] in HELDOUT_METRICS else per_seed(runs, test["metric"], budget)
     if test.get("steps") == FINAL_STEPS and baseline in values:  # the baseline at its own end
         values[baseline] = per_seed(runs, "eval_final" if test["metric"] == "eval_at_steps" else "final")[
             baseline
@@ -573,7 +591,7 @@ def _exploratory_section(
     runs: Runs,
     baseline: str,
     primary: dict[str, Any] | None,
-    heldout_values: dict[str, np.ndarray] | None,
+    heldout_values: dict[str, dict[str, np.ndarray]] | None,
     out: Path,
 ) -> list[str]:
     """The summary's exploratory comparisons against the baseline: final best G (the pre-registered
@@ -589,9 +607,10 @@ def _exploratory_section(
         rows = comparison_table(per_seed(runs, metric, budget), baseline, others, "mannwhitney", "two-sided")
         _write_table(rows, out / "comparisons", "exploratory comparisons")
         lines += [*_markdown(rows), ""]
-    held_others = [m for m in (heldout_values or {}) if m != baseline]
-    if baseline in (heldout_values or {}) and held_others and (primary or {}).get("metric") != "heldout":
-        rows = comparison_table(heldout_values, baseline, held_others, "mannwhitney", "two-sided")
+    held = (heldout_values or {}).get("heldout") or {}
+    held_others = [m for m in held if m != baseline]
+    if baseline in held and held_others and (primary or {}).get("metric") != "heldout":
+        rows = comparison_table(held, baseline, held_others, "mannwhitney", "two-sided")
         _write_table(rows, out / "heldout_comparisons", "exploratory comparisons of the mean held-out G")
         lines += [
             f"Mean held-out G of each cell's best policy against {baseline}, as above:",
@@ -603,12 +622,13 @@ def _exploratory_section(
 
 
 def summary(
-    runs: Runs, cfg: dict[str, Any], out: Path, heldout_values: dict[str, np.ndarray] | None = None
+    runs: Runs, cfg: dict[str, Any], out: Path, heldout_values: dict[str, dict[str, np.ndarray]] | None = None
 ) -> str:
     """``summary.md``: the pre-registered test first (if the experiment declared one), then every other
     comparison as exploratory, the budget table and the migrants' fates; the tables also as CSV.
-    ``heldout_values`` are the cells' mean held-out G (:func:`heldout`), which ``metric=heldout`` tests
-    and which are otherwise compared as exploratory."""
+    ``heldout_values`` are the cells' mean held-out G by metric (:func:`heldout_values_of`), which
+    ``metric=heldout`` (and ``heldout_shifted``) tests test and which are otherwise compared as
+    exploratory."""
     from erl_sb3.experiment import check_primary, check_secondary
 
     baseline = cfg.get("baseline", "ea_only")
@@ -703,7 +723,7 @@ def report(exp_dir: str | Path, include_unfinished: bool = False) -> Path:
                                    ("wall_time", "eval_wall_time_curves", "wall seconds")):  # fmt: skip
             plot_step_curves(runs, out / f"{file}.png", f"{name}: evaluated return against {axis}", references,
                              column=column, score="eval")  # fmt: skip
-    heldout_values = heldout(exp_dir, curves, cfg["evaluate"], out) if cfg.get("evaluate") else None
+    heldout_values = heldout_values_of(exp_dir, curves, cfg["evaluate"], out) if cfg.get("evaluate") else None
     summary(runs, cfg, out, heldout_values)
     _write_table(
         final_table(runs, baseline), out / "final_scores", f"{name}: final best G (baseline {baseline})"

@@ -14,6 +14,7 @@ import pytest
 import torch
 from scipy import stats
 
+from erl_sb3.config import ConfigError
 from erl_sb3.experiment import (
     STOPPED_EXIT,
     ExperimentStopped,
@@ -178,7 +179,7 @@ def test_heldout_evaluation_beside_the_references_and_the_per_episode_limit(tmp_
 
 
 def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test(tmp_path):
-    evaluate = "evaluate={scenario: random, episodes: 6, seed: 99}"
+    evaluate = "evaluate={scenario: random, episodes: 6, seed: 99, shifted: random_sorted}"
     methods = "methods={ea_only: {reward: none, scenario: random}, merl_l1: {reward: l1, scenario: random}}"
     primary = "primary={metric: heldout, test: welch, alternative: greater}"
     run_experiment(tiny_experiment(tmp_path, methods, evaluate, primary))
@@ -204,6 +205,21 @@ def test_heldout_metric_is_each_cells_own_evaluation_and_can_be_the_primary_test
     assert float(row["mean"]) == pytest.approx(np.mean(merl))
     assert float(row["baseline_mean"]) == pytest.approx(np.mean(ea))
     assert "heldout" in (out / "summary.md").read_text()
+    # The shifted family: the same cells on evaluate.shifted's scenario, its own tables.
+    with open(out / "heldout_shifted_seeds.csv") as f:
+        shifted = {(r["method"], int(r["seed"])): float(r["mean"]) for r in csv.DictReader(f)}
+    sorted_sim = MOPBSSimulator(make_scenario("random_sorted"))
+    model = MultiHeadDQN.load(root / "merl_l1" / "seed_0" / "best_policy.zip")
+    ev = PopulationEvaluator(sorted_sim, model.q_net).evaluate(
+        model.parameters_to_vector()[None], 6, torch.Generator().manual_seed(99)
+    )
+    assert shifted["merl_l1", 0] == pytest.approx(float(ev.episode_fitness.mean()))
+    assert "random_sorted" in (out / "heldout_shifted.md").read_text()
+
+
+def test_a_shifted_heldout_test_needs_a_shifted_family():
+    with pytest.raises(ConfigError, match="metric='heldout_shifted' needs the shifted family"):
+        load_experiment(["experiment=plan_generalize", "primary={metric: heldout_shifted}"])
 
 
 @pytest.mark.slow

@@ -226,7 +226,7 @@ def test_a_heldout_primary_test_runs_on_the_held_out_means_not_on_training(tmp_p
     held = {"ea_only": np.array([5.0, 6.0, 5.5, 6.5]), "merl": np.array([4.0, 6.2, 5.0, 4.5])}
     out = tmp_path / "report"
     out.mkdir()
-    text = summary(load_runs(tmp_path), cfg, out, held)
+    text = summary(load_runs(tmp_path), cfg, out, {"heldout": held})
     with open(out / "primary.csv") as f:
         (row,) = list(csv.DictReader(f))
     assert float(row["mean"]) == pytest.approx(held["merl"].mean())
@@ -236,10 +236,28 @@ def test_a_heldout_primary_test_runs_on_the_held_out_means_not_on_training(tmp_p
     assert row["significant"] == "False" and "heldout" in text
     assert not (out / "heldout_comparisons.csv").exists()  # the test itself is the held-out comparison
     # Without a held-out primary test, the same means are compared as exploratory (two-sided).
-    summary(load_runs(tmp_path), {**cfg, "primary": None}, out, held)
+    summary(load_runs(tmp_path), {**cfg, "primary": None}, out, {"heldout": held})
     with open(out / "heldout_comparisons.csv") as f:
         (row,) = list(csv.DictReader(f))
     assert float(row["p"]) == pytest.approx(stats.mannwhitneyu(held["merl"], held["ea_only"]).pvalue)
+
+
+def test_a_shifted_heldout_test_reads_the_shifted_familys_means(tmp_path):
+    for seed in range(4):
+        write_cell(tmp_path, "ea_only", seed, [1000, 2000], [1.0, 3.0], ["", ""])
+        write_cell(tmp_path, "merl", seed, [1000, 2000], [1.0, 7.0], ["", ""])
+    cfg = {"name": "fixture", "baseline": "ea_only", "methods": {"ea_only": {}, "merl": {}},
+           "evaluate": {"scenario": "random", "episodes": 5, "seed": 1, "shifted": "random_sorted"},
+           "primary": {"metric": "heldout"}, "secondary": [{"metric": "heldout_shifted", "alternative": "two-sided"}]}  # fmt: skip
+    held = {"ea_only": np.array([5.0, 6.0, 5.5, 6.5]), "merl": np.array([4.0, 6.2, 5.0, 4.5])}
+    shifted = {"ea_only": np.array([2.0, 2.5, 3.0, 2.0]), "merl": np.array([4.0, 4.2, 5.0, 4.5])}
+    out = tmp_path / "report"
+    out.mkdir()
+    summary(load_runs(tmp_path), cfg, out, {"heldout": held, "heldout_shifted": shifted})
+    with open(out / "secondary_1.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert float(row["mean"]) == pytest.approx(shifted["merl"].mean())
+    assert float(row["p"]) == pytest.approx(stats.mannwhitneyu(shifted["merl"], shifted["ea_only"]).pvalue)
 
 
 def test_the_eval_metrics_read_the_last_evaluation_within_the_budget_not_the_best():

@@ -4,6 +4,7 @@ maximum on the fixed ones and under their current, and random ones that leave th
 import math
 
 import pytest
+import torch
 
 from erl_sb3.domains.mopbs import MOPBSSimulator, make_scenario
 from erl_sb3.domains.mopbs.scripted import chain_depth, chain_plan, reference_scores
@@ -35,3 +36,17 @@ def test_the_random_swarms_draw_their_tasks_and_leave_the_chains_headroom(agents
     # Every robot linked and some tasks done, but not every task in every episode: a plan to find.
     assert agents < refs["chain"] < 2 * agents
     assert refs["chain"] > max(refs["relay"], refs["nearest"], refs["random"])
+
+
+def test_the_shifted_family_turns_the_bearings_and_keeps_the_observation():
+    train, shifted = make_scenario("swarm16_random"), make_scenario("swarm16_random_shifted")
+    assert shifted.obs_columns == train.obs_columns and shifted.horizon == train.horizon
+    assert (
+        shifted.random_tasks.bearing == (-45.0, 135.0)
+        and shifted.random_tasks.radius == train.random_tasks.radius
+    )
+    state = MOPBSSimulator(shifted).reset(200)
+    bearing = torch.rad2deg(
+        torch.atan2(state.tasks[..., 1], state.tasks[..., 0])
+    )  # relative to the base at 0
+    assert bool((bearing > -45.5).all() and (bearing < 135.5).all()) and bool((bearing > 90).any())
