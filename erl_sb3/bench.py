@@ -8,8 +8,8 @@
 * checkpoint: seconds to save the default config's checkpoint after 3 generations (its replay
   buffer included) and to load it with MERL.load.
 * learner: one TD step of learner=critic (ms), one of MultiHeadTD3 on headings (ms, and its ratio
-  to the DQN's), one of the portfolio's four stacked critics (merl.rl_learner=portfolio, ms), the Q-filtered crossover on 95 children (s), and a
-  critic generation against an EA-only one, each arm as its experiment runs it, at the default
+  to the DQN's), one of the portfolio's four stacked critics (merl.rl_learner=portfolio, ms), the
+  Q-filtered crossover on 95 children (s), and a critic generation against an EA-only one, each arm as its experiment runs it, at the default
   population and on scale at population 100 (the full critic and the one cut to the EA's speed),
   as ratios measured in one run.
 * eval: env-steps per second of the batched population evaluation (population 50 x 10 episodes x

@@ -1,5 +1,6 @@
 """What every run directory needs, for MERL and the RL-only baseline alike: the device, the learner
-built from the ``dqn`` (or, for headings, ``td3``) config, the metrics columns, the best policy's zip and its picture."""
+built from the ``dqn`` (or, for headings, ``td3``) config, the metrics columns, the best policy's
+zip and its picture."""
 
 from __future__ import annotations
 
@@ -142,7 +143,7 @@ def make_td3(
         train_trunk=d["train_trunk"], replay_ratio=d["replay_ratio"], policy_delay=d["policy_delay"],
         target_policy_noise=d["target_policy_noise"], target_noise_clip=d["target_noise_clip"], learning_starts=0,
         policy_kwargs={"net_arch": {"pi": list(d["net_arch"]), "qf": list(d["critic_arch"])},
-                       "head_arch": list(d["head_arch"]), **({"decentralized": True} if d["decentralized"] else {})},
+                       "head_arch": list(d["head_arch"]), "decentralized": d["decentralized"]},
         seed=cfg["seed"], device=device,
     )  # fmt: skip
     env = env if env is not None else domain.make_env(reward)

@@ -354,17 +354,18 @@ def validate(cfg: dict[str, Any]) -> None:
                           f"baseline) or a BenchMARL peer on domain=vmas ({', '.join(PEERS)})")  # fmt: skip
     if cfg["algorithm"] in PEERS:
         check_peer(cfg)
-    if cfg["algorithm"] == "dqn" and make_domain_of(cfg).continuous:
-        raise ConfigError("algorithm=dqn is the RL-only DQN, for discrete actions; this scenario's actions are "
-                          "headings: train it with algorithm=merl (MultiHeadTD3), or give it actions: moves")  # fmt: skip
     if cfg["algorithm"] == "dqn" and cfg.get("resume"):
         raise ConfigError("an RL-only (algorithm=dqn) run cannot resume: rerun it")
     check_keys("rl_only", cfg["rl_only"], RL_ONLY_KEYS)
     domain = make_domain_of(cfg)
     reward = make_reward(cfg["reward"])
+    if cfg["algorithm"] == "dqn" and domain.continuous:
+        raise ConfigError("algorithm=dqn is the RL-only DQN, for discrete actions; this scenario's actions are "
+                          "headings: train it with algorithm=merl (MultiHeadTD3), or give it actions: moves")  # fmt: skip
     try:
-        dqn = cfg["dqn"]
-        check_domain_use(domain, EAConfig(**cfg["ea"]), merl, reward, dqn["heading"], dqn["decentralized"])
+        net = cfg["td3"] if domain.continuous else cfg["dqn"]  # the section the learner is built from
+        heading = not domain.continuous and cfg["dqn"]["heading"]  # an actor's heads are headings anyway
+        check_domain_use(domain, EAConfig(**cfg["ea"]), merl, reward, heading, net["decentralized"])
         check_model_use(None, domain, learner, variation)
     except ValueError as e:
         raise ConfigError(str(e)) from None

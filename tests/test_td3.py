@@ -20,7 +20,7 @@ from erl_sb3.ea import EAConfig, PopulationEvaluator
 from erl_sb3.merl import MERL, MERLConfig
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.distill import heading_loss
-from erl_sb3.merl.variation import Variation, critic_actions, sample_states
+from erl_sb3.merl.variation import Variation, sample_states
 from erl_sb3.td3 import MultiHeadActor, MultiHeadTD3
 from erl_sb3.train import parse_cli, train, validate
 
@@ -257,7 +257,7 @@ def test_critic_guided_variation_on_headings_moves_children_towards_the_critics_
     out = merl.variation.vary(merl, children, first, second, *fitness)
     assert out.shape == children.shape and not th.equal(out, children)
     if variation == "critic":  # each child now points nearer the actor's angles
-        target = critic_actions(merl, obs).expand(len(children), -1, -1)
+        target = merl.model.greedy_actions(obs).expand(len(children), -1, -1)
         before, after = (heading_loss(heads(merl, v, obs), target, alive) for v in (children, out))
         assert bool((after < before).all())
 
@@ -272,7 +272,7 @@ def test_the_distill_learner_on_headings_turns_the_champion_towards_the_actor():
     champion = merl.population[0]
     migrant = merl.learner.migrate(merl, champion)
     obs, alive = sample_states(merl)
-    target = critic_actions(merl, obs)[None]
+    target = merl.model.greedy_actions(obs)[None]
     before, after = (heading_loss(heads(merl, v[None], obs), target, alive) for v in (champion, migrant))
     assert float(after) < float(before)
 

@@ -100,6 +100,15 @@ class Domain(ABC):
             else spaces.MultiDiscrete([self.n_actions] * agents)
         )
 
+    def random_actions(
+        self, shape: tuple[int, ...], generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """Uniformly random actions of ``shape`` (on the CPU): integers below ``n_actions``, or
+        for headings angles in [-pi, pi). The random walk and epsilon-random exploration draw them."""
+        if self.continuous:
+            return (torch.rand(shape, generator=generator) * 2.0 - 1.0) * math.pi
+        return torch.randint(self.n_actions, shape, generator=generator)
+
     def as_actions(self, action: Any, shape: tuple[int, ...]) -> torch.Tensor:
         """``action`` (of ``shape``) as the tensor that :meth:`step` takes (int64 moves, or float32
         headings), or a ValueError naming its shape and what is valid. A heading may be any finite

@@ -78,6 +78,20 @@ class MultiAgentOffPolicy(OffPolicyAlgorithm):
         """The network every EA member is a flat vector of (its :meth:`parameters_to_vector`)."""
         raise NotImplementedError
 
+    def greedy_actions(self, obs: th.Tensor) -> th.Tensor:
+        """(B, N) the learner's own greedy joint actions on ``obs``, as the env takes them (the
+        critic-guided variations' targets)."""
+        raise NotImplementedError
+
+    def action_values(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """(n, B, N) each agent's value, by the learner's critic, of ``n`` joint actions ``actions``
+        (n, B, N) on the states ``obs`` (B, obs_dim), actions as the env takes them."""
+        raise NotImplementedError
+
+    def buffer_actions(self, actions: th.Tensor) -> th.Tensor:
+        """Actions as the env takes them, as the replay buffer stores them (SB3's convention)."""
+        return actions
+
     def _setup_model(self) -> None:
         if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:
             self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "seed": self.seed}
@@ -185,6 +199,15 @@ class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
     def population_net(self) -> MultiHeadQNetwork:
         """The online Q-network: the EA's members are its flat vectors."""
         return self.q_net
+
+    def greedy_actions(self, obs: th.Tensor) -> th.Tensor:
+        with th.no_grad():
+            return self.q_net(obs).argmax(-1)
+
+    def action_values(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        with th.no_grad():
+            q = self.q_net(obs).expand(len(actions), -1, -1, -1)  # (n, B, N, A)
+            return q.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-head TD updates on batches from the replay buffer, fused

@@ -3,7 +3,6 @@ per step."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -74,8 +73,9 @@ class Evaluation(NamedTuple):
 
 class PopulationEvaluator:
     """Runs a population of flat parameter vectors of ``q_net`` (a :class:`MultiHeadQNetwork`, or on
-    a continuous domain a :class:`~erl_sb3.td3.policies.MultiHeadActor`) greedily on ``domain`` (any :class:`~erl_sb3.domains.base.Domain`): every policy meets the same
-    E episodes where the domain can start them so (common random numbers).
+    a continuous domain a :class:`~erl_sb3.td3.policies.MultiHeadActor`) greedily on ``domain``
+    (any :class:`~erl_sb3.domains.base.Domain`): every policy meets the same E episodes where the
+    domain can start them so (common random numbers).
 
     The forward pass is :class:`~erl_sb3.dqn.stacked.StackedQ` (``q``): each ``nn.Linear`` one
     batched ``baddbmm`` over the population, linear heads fused into a single product, so one step
@@ -107,7 +107,8 @@ class PopulationEvaluator:
             raise ValueError(
                 f"the {domain.name} domain's actions are {'headings' if domain.continuous else 'discrete'}, "
                 f"and {type(q_net).__name__} acts with {'discrete actions' if domain.continuous else 'headings'}: "
-                "give a MultiHeadActor (MultiHeadTD3) for headings, a MultiHeadQNetwork (MultiHeadDQN) for discrete actions"
+                "give a MultiHeadActor (MultiHeadTD3) for headings, a MultiHeadQNetwork (MultiHeadDQN) for "
+                "discrete actions"
             )
         self.q = StackedQ(q_net)
         if q_net.observation_space.shape != (domain.obs_dim,):
@@ -130,12 +131,6 @@ class PopulationEvaluator:
         # torch: max() is faster than argmax()
         return (kernels.argmax(q) if kernels.runs(q) else q.max(-1).indices).view(k * episodes, -1)
 
-    def _random_actions(self, shape: torch.Size, generator: torch.Generator | None) -> torch.Tensor:
-        """Uniformly random actions: one of the discrete actions, or an angle in [-pi, pi)."""
-        if self.sim.continuous:
-            return (torch.rand(shape, generator=generator) * 2.0 - 1.0) * math.pi
-        return torch.randint(self.sim.n_actions, shape, generator=generator)
-
     def _rollout(
         self, layers: Layers, state: Any, k: int, episodes: int,
         epsilon: float | torch.Tensor, generator: torch.Generator | None, collect: bool = True,
@@ -152,7 +147,7 @@ class PopulationEvaluator:
             actions = self._act(layers, obs[-1], k, episodes)
             if explores:
                 explore = torch.rand(actions.shape, generator=generator) < epsilon
-                random = self._random_actions(actions.shape, generator)
+                random = sim.random_actions(actions.shape, generator)
                 actions = torch.where(explore.to(sim.device), random.to(sim.device), actions)
             state = (
                 sim.hold(sim.step(state, actions), state, ~sim.truncated(state))

@@ -87,9 +87,7 @@ def distill(
     scale = start.pow(2).mean(1, keepdim=True).sqrt().clamp_min(1e-8)
     linear_heads = evaluator.q.head_map is not None and not evaluator.q.spec[0]
     continuous = evaluator.sim.continuous
-    if (
-        linear_heads and not evaluator.q.net.decentralized and not continuous
-    ):  # linear heads on the observation
+    if linear_heads and not (evaluator.q.net.decentralized or continuous):  # on the whole observation
         return _linear_distill(evaluator.q, start, scale, obs, target, mask, cfg)
     loss_of = heading_loss if continuous else functools.partial(margin_loss, margin=cfg.margin)
     z = torch.zeros_like(start, requires_grad=True)

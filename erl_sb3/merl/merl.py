@@ -348,10 +348,9 @@ class MERL:
             self.store(ev.transitions)
 
     def store(self, transitions: Transitions) -> None:
-        """Put a rollout's transitions into the learner's replay buffer (headings scaled to
-        [-1, 1], as SB3's off-policy algorithms store a ``Box``'s actions)."""
-        if self.domain.continuous:
-            transitions = transitions._replace(actions=transitions.actions / math.pi)
+        """Put a rollout's transitions into the learner's replay buffer, their actions as it stores
+        them (``model.buffer_actions``: headings scaled to [-1, 1])."""
+        transitions = transitions._replace(actions=self.model.buffer_actions(transitions.actions))
         self.model.replay_buffer.extend_batch(*transitions)
         self.new_transitions += len(transitions.actions)
 

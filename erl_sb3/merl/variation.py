@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-import math
 from typing import TYPE_CHECKING
 
 import torch
@@ -50,8 +49,8 @@ class Variation(abc.ABC):
     small, in plain values and tensors.
     """
 
-    #: Whether it works on a model of headings (MultiHeadTD3) too; the built-ins do
-    #: (:func:`critic_actions`, :func:`action_values`).
+    #: Whether it works on a model of headings (MultiHeadTD3) too; the built-ins do (they read
+    #: the learner's ``greedy_actions`` and ``action_values``).
     continuous: bool = False
 
     @abc.abstractmethod
@@ -85,32 +84,10 @@ def fit(
     return out.clamp(-merl.ea.weight_limit, merl.ea.weight_limit)
 
 
-def critic_actions(merl: MERL, obs: torch.Tensor) -> torch.Tensor:
-    """(B, N) the learner's own greedy actions on ``obs``: the DQN's best actions, or MultiHeadTD3's
-    actor's angles (TD3's actor stands for the argmax of its critic)."""
-    with torch.no_grad():
-        if merl.domain.continuous:
-            return merl.model.actor(obs) * math.pi
-        return merl.model.q_net(obs).argmax(-1)
-
-
-def action_values(merl: MERL, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-    """(n, B, N) each agent's value, by the learner's critic, of the joint actions ``actions``
-    (n, B, N) on ``obs`` (B, obs_dim): a DQN head's value of its agent's action, or MultiHeadTD3's
-    first critic's Q_i of the whole joint heading."""
-    n, b, agents = actions.shape
-    with torch.no_grad():
-        if merl.domain.continuous:
-            q = merl.model.critic.q1_forward(obs.repeat(n, 1), actions.reshape(n * b, agents) / math.pi)
-            return q.view(n, b, agents)
-        critic = merl.model.q_net(obs).expand(n, -1, -1, -1)  # (n, B, N, A)
-        return critic.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-
-
 def towards_critic(merl: MERL, vectors: torch.Tensor) -> torch.Tensor:
     """``vectors`` (n, D) distilled towards the critic's greedy actions on stored states."""
     obs, alive = sample_states(merl)
-    target = critic_actions(merl, obs).expand(len(vectors), -1, -1)
+    target = merl.model.greedy_actions(obs).expand(len(vectors), -1, -1)
     return fit(merl, vectors, obs, target, alive)
 
 
@@ -131,7 +108,7 @@ class QFilteredCrossover(Variation):
         actions = greedy_actions(merl.evaluator, torch.cat([first, second]), obs).view(
             2, len(first), *alive.shape
         )
-        q_first, q_second = (action_values(merl, obs, a) for a in actions)
+        q_first, q_second = (merl.model.action_values(obs, a) for a in actions)
         target = torch.where(q_second > q_first, actions[1], actions[0])
         return fit(merl, fitter_parent(first, second, first_fitness, second_fitness), obs, target, alive)
 

@@ -14,7 +14,7 @@ from stable_baselines3.common.utils import polyak_update
 from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from erl_sb3.dqn.multihead_dqn import LOSSES, SETTING_RULES, MultiAgentOffPolicy, MultiHeadDQN
 from erl_sb3.dqn.td import copy_into
-from erl_sb3.td3.policies import MultiHeadActor, MultiHeadCritic, MultiHeadTD3Policy, heading_angles, wrap
+from erl_sb3.td3.policies import MultiHeadActor, MultiHeadCritic, MultiHeadTD3Policy, wrap
 
 
 def _nonnegative(v: Any) -> bool:
@@ -93,6 +93,22 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
         """The actor: the EA's members are its flat vectors."""
         return self.actor
 
+    def greedy_actions(self, obs: th.Tensor) -> th.Tensor:
+        """The actor's angles in radians (TD3's actor stands for the argmax of its critic)."""
+        with th.no_grad():
+            return self.actor(obs) * math.pi
+
+    def action_values(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The first critic's Q_i of each whole joint heading (angles in radians)."""
+        n, b, agents = actions.shape
+        with th.no_grad():
+            q = self.critic.q1_forward(obs.repeat(n, 1), self.buffer_actions(actions).reshape(n * b, agents))
+            return q.view(n, b, agents)
+
+    def buffer_actions(self, actions: th.Tensor) -> th.Tensor:
+        """Angles in radians scaled to [-1, 1], as SB3 stores a ``Box``'s actions."""
+        return actions / math.pi
+
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-agent TD3 updates on batches from the replay buffer."""
         self._ensure_logger()
@@ -146,7 +162,7 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
         obs = data.observations
         with th.set_grad_enabled(self.train_trunk):
             latent = self.actor.latent(obs)
-        actions = heading_angles(self.actor.head_values(latent)) / math.pi  # (B, N)
+        actions = self.actor.scaled_actions(latent)  # (B, N)
         n, b = actions.shape[1], actions.shape[0]
         own = th.eye(n, dtype=th.bool, device=actions.device)[:, None, :]  # (N, 1, N): copy i varies agent i
         mixed = th.where(own, actions[None], actions.detach()[None]).reshape(n * b, n)

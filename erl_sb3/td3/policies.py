@@ -77,9 +77,12 @@ class MultiHeadActor(MultiHeadQNetwork):
     def _make_head(self, latent: int) -> nn.Sequential:
         return nn.Sequential(*create_mlp(latent, 2, self.head_arch, self.activation_fn))
 
+    def scaled_actions(self, latent: th.Tensor) -> th.Tensor:
+        """(batch, N) the scaled actions, atan2(h) / pi, from the trunk's output."""
+        return heading_angles(self.head_values(latent)) / math.pi
+
     def forward(self, obs: th.Tensor) -> th.Tensor:
-        """(batch, N) the scaled actions, atan2(h) / pi."""
-        return heading_angles(self.head_values(self.latent(obs))) / math.pi
+        return self.scaled_actions(self.latent(obs))
 
     def _predict(self, observation: th.Tensor, deterministic: bool = True) -> th.Tensor:
         return self(observation)

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import torch
 
-from erl_sb3.domains.mopbs.core import N_ACTIONS, MOPBSSimulator, MOPBSState, nearest_open_task
+from erl_sb3.domains.mopbs.core import MOPBSSimulator, MOPBSState, nearest_open_task
 from erl_sb3.domains.mopbs.scenario import Scenario
 
 
@@ -174,12 +174,9 @@ class RandomPolicy:
         self.generator = torch.Generator().manual_seed(seed)
 
     def __call__(self, state: MOPBSState) -> torch.Tensor:
-        shape = (state.batch_size, self.sim.n_agents)
-        if self.sim.continuous:
-            a = (2 * torch.rand(shape, generator=self.generator) - 1) * math.pi
-        else:
-            a = torch.randint(N_ACTIONS, shape, generator=self.generator)
-        return a.to(self.sim.device)
+        return self.sim.random_actions((state.batch_size, self.sim.n_agents), self.generator).to(
+            self.sim.device
+        )
 
 
 def run_policy(

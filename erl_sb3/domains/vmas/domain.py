@@ -236,7 +236,7 @@ class VMASDomain(Domain):
         generator = torch.Generator().manual_seed(seed)
         drawn = self.draw(episodes, generator)
         policies = {
-            "random": lambda s: torch.randint(self.n_actions, s.alive.shape, generator=generator),
+            "random": lambda s: self.random_actions(tuple(s.alive.shape), generator),
             "hold": lambda s: torch.zeros(s.alive.shape, dtype=torch.long),
         }
         out = {}
