@@ -690,8 +690,9 @@ def bench_learner(
     more: the steady cost of a generation. The TD steps and the distillation are compiled
     (:data:`COMPILED`), as a run's are once it has taken ``COMPILE_AFTER`` TD steps; the eager
     step's time is reported beside (``td_step_eager_ms``). Last, one step of ``MultiHeadTD3``
-    on ``scenario=headings`` (:data:`TD3_RUN`, eager: ``td3_step_ms``) and its ratio to the
-    compiled DQN step at the same batch (``td3_to_dqn_step``)."""
+    on ``scenario=headings`` (:data:`TD3_RUN`: the written-out step, ``td3_step_ms``, and the
+    autograd step beside, ``td3_step_autograd_ms``) and its ratio to the compiled DQN step at the
+    same batch (``td3_to_dqn_step``)."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -727,6 +728,9 @@ def bench_learner(
     with _threads(cfg["threads"]):
         merl = build(cfg).learn(generations)
         out["td3_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
+        out["td3_step_autograd_ms"] = round(
+            1e3 * _td_step_seconds(merl, td_steps, merl.model.autograd_steps), 3
+        )
     out["td3_to_dqn_step"] = round(out["td3_step_ms"] / out["td_step_ms"], 1)
     out["buffer_first_touch_s"] = touch
     return out
@@ -744,11 +748,14 @@ def _touch_buffer(buffer: Any) -> float:
     return time.perf_counter() - t
 
 
-def _td_step_seconds(merl: Any, steps: int) -> float:
+def _td_step_seconds(merl: Any, steps: int, train: Any = None) -> float:
+    """Seconds per step of ``train`` (the model's ``train``, or another step of the same
+    signature) at the model's batch, after a warm-up."""
     model = merl.model
-    model.train(10, model.batch_size)  # warm-up
+    train = train or model.train
+    train(10, model.batch_size)  # warm-up
     t = time.perf_counter()
-    model.train(steps, model.batch_size)
+    train(steps, model.batch_size)
     return (time.perf_counter() - t) / steps
 
 

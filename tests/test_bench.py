@@ -119,7 +119,7 @@ def test_learner_bench_times_the_td_step_qfilter_and_generations():
     result = bench_learner(1, td_steps=3, children=2, overrides=small)
     assert result["td_step_ms"] > 0 and result["td_step_eager_ms"] > 0
     assert result["portfolio_td_step_ms"] > 0 and result["qfilter_s"] > 0
-    assert result["td3_step_ms"] > 0 and result["td3_to_dqn_step"] > 0
+    assert result["td3_step_ms"] > 0 and result["td3_step_autograd_ms"] > 0 and result["td3_to_dqn_step"] > 0
     for ratio in ("default_critic_ratio", "default_fast_ratio", "scale_critic_ratio", "scale_fast_ratio"):
         assert result[ratio] > 0
     assert set(result["buffer_first_touch_s"]) == {

@@ -21,7 +21,7 @@ from erl_sb3.merl import MERL, MERLConfig
 from erl_sb3.merl.checkpoint import CHECKPOINT, read_checkpoint
 from erl_sb3.merl.distill import heading_loss
 from erl_sb3.merl.variation import Variation, sample_states
-from erl_sb3.td3 import MultiHeadActor, MultiHeadTD3
+from erl_sb3.td3 import MultiHeadActor, MultiHeadTD3, fused
 from erl_sb3.train import parse_cli, train, validate
 
 
@@ -122,6 +122,61 @@ def test_each_actor_head_ascends_only_its_own_agents_value_in_its_own_action():
     model.actor_losses(data, th.ones(5, 8)).sum().backward()
     norms = [sum(float(p.grad.abs().sum()) for p in head.parameters()) for head in model.actor.heads]
     assert norms[0] == 0.0 and norms[1] == 0.0 and norms[2] > 0.0
+
+
+def _all_params(model):
+    return [
+        p
+        for net in (model.actor, model.actor_target, model.critic, model.critic_target)
+        for p in net.parameters()
+    ]
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(policy_kwargs=dict(net_arch=dict(pi=[], qf=[64, 64]))),  # the train config's networks
+        dict(),  # a frozen trunk under the heads
+        dict(policy_kwargs=dict(net_arch=dict(pi=[], qf=[]))),  # linear critics
+        dict(loss="huber", policy_delay=1),
+    ],
+)
+def test_the_written_out_step_makes_the_autograd_steps_updates(kw):
+    """Same seed, same updates: every parameter, target and Adam moment of the written-out step
+    matches the autograd step's to float rounding, across two train calls (the state carries)."""
+    fast, reference = make_model(learning_rate=1e-2, **kw), make_model(learning_rate=1e-2, **kw)
+    fill_random(fast), fill_random(reference)
+    assert fused.applies(fast)
+    for call in range(2):
+        th.manual_seed(call)
+        fast.train(gradient_steps=7, batch_size=64)
+        th.manual_seed(call)
+        critic_losses, _ = reference.autograd_steps(7, 64)
+    assert fast._n_updates == reference._n_updates == 14
+    assert fast.last_loss == pytest.approx(float(th.stack(critic_losses).double().mean()), rel=1e-5)
+    for a, b in zip(_all_params(fast), _all_params(reference), strict=True):
+        assert th.allclose(a, b, atol=2e-5), (a - b).abs().max()
+    steps = {"critic": 14, "actor": 14 // reference.policy_delay}
+    for optimizer in ("actor", "critic"):
+        fast_opt, ref_opt = getattr(fast, optimizer).optimizer, getattr(reference, optimizer).optimizer
+        for p, q in zip(fast_opt.param_groups[0]["params"], ref_opt.param_groups[0]["params"], strict=True):
+            mine, theirs = fast_opt.state[p], ref_opt.state[q]
+            assert float(mine["step"]) == float(theirs["step"]) == steps[optimizer]
+            assert th.allclose(mine["exp_avg"], theirs["exp_avg"], atol=1e-6)
+            assert th.allclose(mine["exp_avg_sq"], theirs["exp_avg_sq"], atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [dict(train_trunk=True), dict(policy_kwargs=dict(head_arch=[8], net_arch=dict(pi=[], qf=[16]))),
+     dict(policy_kwargs=dict(activation_fn=th.nn.Tanh))],
+)  # fmt: skip
+def test_networks_the_written_out_step_does_not_cover_train_through_autograd(kw):
+    model = make_model(**kw)
+    fill_random(model)
+    assert not fused.applies(model)
+    model.train(gradient_steps=2, batch_size=16)  # the autograd step
+    assert model._n_updates == 2 and math.isfinite(model.last_loss)
 
 
 def test_the_buffer_stores_headings_as_float32_and_samples_them_back():

@@ -37,6 +37,13 @@ from torch.nn.utils import parameters_to_vector
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
 from erl_sb3.dqn.stacked import StackedQ
+from erl_sb3.utils.adam import (
+    flat_adam_state,
+    fused_adam_available,
+    fused_adam_step,
+    init_adam_state,
+    set_flat_adam_state,
+)
 from erl_sb3.utils.compiling import CompiledOrPlain
 
 
@@ -335,29 +342,14 @@ class StackedTD:
                 self.target.mul_(1 - rate).add_(self.theta().detach(), alpha=rate)
 
     def _adam_step(self) -> None:
-        """``torch.optim.Adam(fused=True).step()`` on the leaf: its state made as Adam makes it,
-        the step count advanced, then the kernel Adam itself calls."""
-        group, leaf = self.optimizer.param_groups[0], self.leaf
-        state = self.optimizer.state[leaf]
-        if not state:
-            self._init_adam_state()
-        state["step"].add_(1)
-        beta1, beta2 = group["betas"]
-        torch._fused_adam_(
-            [leaf.detach()], [leaf.grad], [state["exp_avg"]], [state["exp_avg_sq"]],
-            [state["max_exp_avg_sq"]] if group["amsgrad"] else [], [state["step"]],
-            lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"],
-            eps=group["eps"], amsgrad=group["amsgrad"], maximize=group["maximize"],
-        )  # fmt: skip
+        """``torch.optim.Adam(fused=True).step()`` on the leaf, its kernel called directly."""
+        leaf = self.leaf
+        fused_adam_step(leaf.detach(), leaf.grad, self.optimizer.state[leaf], self.optimizer.param_groups[0])
 
     def _init_adam_state(self) -> None:
         """Adam's state for the leaf, made as Adam makes it on its first step."""
-        leaf, state = self.leaf, self.optimizer.state[self.leaf]
-        state["step"] = torch.zeros((), dtype=torch.float32, device=leaf.device)
-        state["exp_avg"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
-        state["exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
-        if self.optimizer.param_groups[0]["amsgrad"]:
-            state["max_exp_avg_sq"] = torch.zeros_like(leaf, memory_format=torch.preserve_format)
+        amsgrad = self.optimizer.param_groups[0]["amsgrad"]
+        self.optimizer.state[self.leaf].update(init_adam_state(self.leaf.detach(), amsgrad))
 
     def result(self) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         """(online (K, D), target (K, D), optimizer state): the trained critics in parameter order,
@@ -409,12 +401,10 @@ class FlatTD(StackedTD):
             list(model.q_net.parameters()),
             trainable_parameters(model),
         )
-        states = [optimizer.state.get(p, {}) for p in trainable]
         state = {
-            key: torch.cat([s[key].reshape(-1) for s in states])[None]
-            if states[0][key].shape == trainable[0].shape else states[0][key]
-            for key in states[0]
-        } if states[0] else None  # fmt: skip
+            key: value[None] if value.dim() else value
+            for key, value in flat_adam_state(optimizer, trainable).items()
+        }
         super().__init__(
             model,
             parameters_to_vector(params).detach()[None],
@@ -430,15 +420,8 @@ class FlatTD(StackedTD):
         with torch.no_grad():
             copy_into(self.trainable, online[0, self.offset :])
             copy_into(list(self.model.q_net_target.parameters()), target[0])
-        offset = 0
-        for p in self.trainable:
-            self.model.policy.optimizer.state[p] = {
-                key: value[0, offset : offset + p.numel()].view_as(p).clone()
-                if _per_entry(value, self.leaf)
-                else value.clone()
-                for key, value in state.items()
-            }
-            offset += p.numel()
+        flat = {key: value[0] if _per_entry(value, self.leaf) else value for key, value in state.items()}
+        set_flat_adam_state(self.model.policy.optimizer, self.trainable, flat)
 
 
 def _linear_block(
@@ -479,16 +462,6 @@ def _compiled_block() -> CompiledOrPlain:
 def clip_factor(grad: torch.Tensor, max_norm: float | torch.Tensor) -> torch.Tensor:
     """(K, 1) what ``clip_grad_norm_`` scales each critic's gradient (K, D) by: its own norm's."""
     return (max_norm / (torch.linalg.vector_norm(grad, dim=1, keepdim=True) + 1e-6)).clamp(max=1.0)
-
-
-@functools.cache
-def fused_adam_available(device: torch.device) -> bool:
-    """Whether this torch has Adam's fused kernel on ``device`` (on CPU: torch 2.4 and later)."""
-    try:
-        torch.optim.Adam([torch.zeros(1, device=device, requires_grad=True)], fused=True)
-    except (RuntimeError, ValueError):
-        return False
-    return True
 
 
 def trainable_parameters(model: TDLearner) -> list[torch.Tensor]:

@@ -21,9 +21,9 @@ import functools
 import torch
 
 from erl_sb3.dqn.stacked import StackedQ
-from erl_sb3.dqn.td import fused_adam_available
 from erl_sb3.ea.evaluation import PopulationEvaluator
 from erl_sb3.td3.policies import heading_angles
+from erl_sb3.utils.adam import fused_adam_available
 from erl_sb3.utils.compiling import CompiledOrPlain
 
 

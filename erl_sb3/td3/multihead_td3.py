@@ -14,6 +14,7 @@ from stable_baselines3.common.utils import polyak_update
 from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from erl_sb3.dqn.multihead_dqn import LOSSES, SETTING_RULES, MultiAgentOffPolicy, MultiHeadDQN
 from erl_sb3.dqn.td import copy_into
+from erl_sb3.td3 import fused
 from erl_sb3.td3.policies import MultiHeadActor, MultiHeadCritic, MultiHeadTD3Policy, wrap
 
 
@@ -114,6 +115,22 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
         self._ensure_logger()
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        if fused.applies(self):
+            td = fused.FusedTD3(self)
+            critic_losses, actor_losses = td.train(gradient_steps, batch_size)
+            td.write_back()
+        else:
+            critic_losses, actor_losses = self.autograd_steps(gradient_steps, batch_size)
+        self.last_loss = float(th.stack(critic_losses).double().mean()) if critic_losses else float("nan")
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if actor_losses:
+            self.logger.record("train/actor_loss", float(th.stack(actor_losses).double().mean()))
+        if critic_losses:
+            self.logger.record("train/critic_loss", self.last_loss)
+
+    def autograd_steps(self, gradient_steps: int, batch_size: int) -> tuple[list[th.Tensor], list[th.Tensor]]:
+        """``gradient_steps`` TD3 steps through autograd and the modules' optimizers (the step for
+        networks the written-out one does not cover, and its reference): (critic losses, actor losses)."""
         actor_losses, critic_losses = [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
@@ -132,12 +149,7 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
                 self.actor.optimizer.step()
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-        self.last_loss = float(th.stack(critic_losses).double().mean()) if critic_losses else float("nan")
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        if actor_losses:
-            self.logger.record("train/actor_loss", float(th.stack(actor_losses).double().mean()))
-        if critic_losses:
-            self.logger.record("train/critic_loss", self.last_loss)
+        return critic_losses, actor_losses
 
     def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
         """(B, N) clipped double-Q targets with wrapped target-policy noise."""
