@@ -82,7 +82,7 @@ dqn:
 td3:                        # the learner where the actions are headings (MOP-BS's actions: heading): MultiHeadTD3 in place of MultiHeadDQN, its actor's heads 2-D headings (the angle atan2(h): what the EA evolves), per-agent critics
   net_arch: []              # the actor's trunk layers; [] = linear heads on the observation (random plans are linear heads there)
   head_arch: []
-  critic_arch: [64, 64]     # each critic's layers, from the observation and every agent's (cos, sin) to one value per agent (TD3's [400, 300] costs 30 ms a step against 6 ms at batch 256 on one core)
+  critic_arch: [64, 64]     # each critic's layers, from the observation and every agent's (cos, sin) to one value per agent (TD3's [400, 300] cost 30 ms a step against 6 ms at batch 256 on one core, both with the autograd step: docs/results.md, 2026-12-22)
   learning_rate: 0.001      # TD3's
   gamma: 0.9
   batch_size: 256

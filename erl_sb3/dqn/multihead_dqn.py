@@ -45,6 +45,7 @@ class MultiAgentOffPolicy(OffPolicyAlgorithm):
 
     replay_ratio: float | None
     replay_buffer: MultiAgentReplayBuffer
+    loss: str
     #: What each setting the class adds accepts, and the words for it (:meth:`check_settings`).
     setting_rules: ClassVar[dict[str, tuple[Callable[[Any], bool], str]]] = {}
 
@@ -91,6 +92,18 @@ class MultiAgentOffPolicy(OffPolicyAlgorithm):
     def buffer_actions(self, actions: th.Tensor) -> th.Tensor:
         """Actions as the env takes them, as the replay buffer stores them (SB3's convention)."""
         return actions
+
+    def taken_losses(
+        self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor, batch_dim: int = -2
+    ) -> th.Tensor:
+        """(..., N) each head's TD loss (``loss``: mse or huber) from the values of the actions taken, ``q_taken`` (..., B, N),
+        and the rows' :meth:`~erl_sb3.dqn.MultiHeadDQN.td_weights` (``batch_dim=-1``: all three (..., N, B))."""
+        return (LOSSES[self.loss](q_taken, target, reduction="none") * weights).sum(batch_dim)
+
+    def taken_loss_gradient(self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor) -> th.Tensor:
+        """(..., B, N) the gradient of :meth:`taken_losses`, summed over the heads, in ``q_taken``:
+        written out, for the steps without autograd (:mod:`erl_sb3.dqn.td`, :mod:`erl_sb3.td3.fused`)."""
+        return LOSS_GRADIENTS[self.loss](q_taken - target) * weights
 
     def _setup_model(self) -> None:
         if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:
@@ -258,18 +271,6 @@ class MultiHeadDQN(MultiAgentOffPolicy, DQN, _AdmitMultiDiscrete):
         ``batch_dim=-1``: the fields are (..., N, B)."""
         weight = data.alive if mask is None else data.alive * mask
         return weight / weight.sum(batch_dim, keepdim=True).clamp_min(1.0)
-
-    def taken_losses(
-        self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor, batch_dim: int = -2
-    ) -> th.Tensor:
-        """(..., N) :meth:`td_losses` from the values of the actions taken, ``q_taken`` (..., B, N),
-        and the rows' :meth:`td_weights` (``batch_dim=-1``: all three (..., N, B))."""
-        return (LOSSES[self.loss](q_taken, target, reduction="none") * weights).sum(batch_dim)
-
-    def taken_loss_gradient(self, q_taken: th.Tensor, target: th.Tensor, weights: th.Tensor) -> th.Tensor:
-        """(..., B, N) the gradient of :meth:`taken_losses`, summed over the heads, in ``q_taken``:
-        written out, for a TD step without autograd (:class:`~erl_sb3.dqn.td.StackedTD`)."""
-        return LOSS_GRADIENTS[self.loss](q_taken - target) * weights
 
     def td_targets(self, data: MultiAgentReplayBufferSamples) -> th.Tensor:
         """(B, N) the TD targets of ``data`` from the modules (:meth:`td_target_values`)."""

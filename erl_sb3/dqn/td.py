@@ -299,14 +299,14 @@ class StackedTD:
             for i, start in enumerate(range(0, whole, BLOCK)):
                 part = slice(start, start + BLOCK)
                 *out, block_losses = self.block(
-                    self, *tensors, hyper, taus[i], _at(data, part), rows[part], weights[part],
+                    self, *tensors, hyper, taus[i], batch_at(data, part), rows[part], weights[part],
                 )  # fmt: skip
                 for x, new in zip(tensors, out, strict=True):
                     x.copy_(new)
                 losses += block_losses.unbind()
             model._n_updates += whole
         for i in range(whole, steps):
-            losses.append(self._linear_step(_at(data, i), rows[i], weights[i]))
+            losses.append(self._linear_step(batch_at(data, i), rows[i], weights[i]))
         return losses
 
     def _targets(
@@ -377,7 +377,7 @@ class StackedTD:
             steps = min(CHUNK, gradient_steps - start)
             batches = model.replay_buffer.sample_steps(steps, batch_size, env=model._vec_normalize_env)
             if not self.linear:
-                losses += [self.step(_at(batches, i)) for i in range(steps)]
+                losses += [self.step(batch_at(batches, i)) for i in range(steps)]
                 continue
             # What only the batches decide, for all of the chunk's steps at once.
             batches = _transposed(batches)
@@ -439,7 +439,7 @@ def _linear_block(
     lr, beta1, beta2, eps, weight_decay, max_norm = hyper.unbind()
     losses = []
     for i in range(len(taus)):
-        loss, grad = td._linear_gradient(*td._views(heads, target), _at(data, i), rows[i], weights[i])
+        loss, grad = td._linear_gradient(*td._views(heads, target), batch_at(data, i), rows[i], weights[i])
         grad = grad * clip_factor(grad, max_norm) + weight_decay * heads
         step = step + 1
         exp_avg = exp_avg.lerp(grad, 1 - beta1)
@@ -484,7 +484,7 @@ def train_steps(model: TDLearner, gradient_steps: int, batch_size: int) -> list[
     return losses
 
 
-def _at(data: MultiAgentReplayBufferSamples, index: int | slice) -> MultiAgentReplayBufferSamples:
+def batch_at(data: MultiAgentReplayBufferSamples, index: int | slice) -> MultiAgentReplayBufferSamples:
     """The batches ``data`` (steps, ...) at ``index``: one step's batch, or a block's."""
     return MultiAgentReplayBufferSamples(*(x[index] for x in data))
 

@@ -22,13 +22,14 @@ from typing import Any
 
 import torch
 from stable_baselines3.common.torch_layers import FlattenExtractor
+from stable_baselines3.common.utils import polyak_update
 from torch import nn
 from torch.nn.utils import parameters_to_vector
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
-from erl_sb3.dqn.multihead_dqn import LOSS_GRADIENTS, LOSSES, MultiHeadDQN
-from erl_sb3.dqn.td import CHUNK, copy_into
-from erl_sb3.td3.policies import wrap
+from erl_sb3.dqn.multihead_dqn import LOSS_GRADIENTS, MultiHeadDQN
+from erl_sb3.dqn.td import CHUNK, batch_at, copy_into
+from erl_sb3.td3.policies import critic_inputs, heading_angles
 from erl_sb3.utils.adam import flat_adam_state, fused_adam_available, fused_adam_step, set_flat_adam_state
 
 #: (weight (K, out, in), bias (K, out)) of each layer of K stacked MLPs: views of a flat tensor.
@@ -145,14 +146,14 @@ class FusedTD3:
         self.model = model
         actor, critic = model.actor, model.critic
         self.n, self.k = actor.n_agents, critic.n_critics
-        # The critics: one flat (K * P) leaf; its layers and its targets', views.
+        # The critics: one flat (K * P) tensor; its layers and its targets', views.
         self.critic_params = list(critic.parameters())
         self.critic = parameters_to_vector(self.critic_params).detach().clone()
         self.critic_target = parameters_to_vector(model.critic_target.parameters()).detach().clone()
         shapes = relu_mlp_shapes(critic.q_networks[0])
         self.critic_layers = stacked_layers(self.critic, shapes, self.k)
         self.critic_target_layers = stacked_layers(self.critic_target, shapes, self.k)
-        self.first_action = shapes[0][1] - 2 * self.n  # the critic's input: features, then N cos, N sin
+        self.first_action = shapes[0][1] - 2 * self.n  # where critic_inputs puts agent 0's cos
         # The actor: one flat vector (the trunk, then the heads: the leaf, a view of its tail).
         self.actor_params, self.heads_params = list(actor.parameters()), list(actor.heads.parameters())
         self.actor = parameters_to_vector(self.actor_params).detach().clone()
@@ -184,9 +185,8 @@ class FusedTD3:
         return latent, torch.einsum("bd,nkd->bnk", latent, w) + b
 
     def _critic_input(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """(K, B, in): the observation and each agent's (cos, sin) of its scaled action, for every critic."""
-        angle = math.pi * actions
-        return torch.cat([obs, angle.cos(), angle.sin()], -1).expand(self.k, -1, -1)
+        """(K, B, in): the critics' input (:func:`~erl_sb3.td3.policies.critic_inputs`), for every critic."""
+        return critic_inputs(obs, actions).expand(self.k, -1, -1)
 
     def critic_step(
         self, data: MultiAgentReplayBufferSamples, weights: torch.Tensor, noise: torch.Tensor
@@ -205,18 +205,13 @@ class FusedTD3:
         """(the critics' loss, its gradient (K, P) in their parameters) on ``data``."""
         model = self.model
         heading = self._latent_and_heading(self.actor_target_layers, data.next_observations)[1]
-        clip = model.target_noise_clip
-        next_actions = wrap(
-            torch.atan2(heading[..., 1], heading[..., 0]) / math.pi + noise.clamp(-clip, clip)
-        )
-        next_q = forward(self.critic_target_layers, self._critic_input(data.next_observations, next_actions))[
-            0
-        ]
-        target = data.rewards + (1.0 - data.dones) * model.gamma * next_q.amin(0)
+        next_actions = model.smoothed_actions(heading_angles(heading) / math.pi, noise)
+        next_q = forward(self.critic_target_layers, self._critic_input(data.next_observations, next_actions))
+        target = model.clipped_double_q(data, next_q[0])
         x = self._critic_input(data.observations, data.actions)
         q, hidden = forward(self.critic_layers, x)
-        loss = (LOSSES[model.loss](q, target.expand_as(q), reduction="none") * weights).sum()
-        return loss, backward(self.critic_layers, x, hidden, LOSS_GRADIENTS[model.loss](q - target) * weights)
+        loss = model.taken_losses(q, target.expand_as(q), weights).sum()
+        return loss, backward(self.critic_layers, x, hidden, model.taken_loss_gradient(q, target, weights))
 
     def actor_step(self, data: MultiAgentReplayBufferSamples, weights: torch.Tensor) -> torch.Tensor:
         """One update of the actor's heads (each ascends its own agent's Q_1,i in its own action),
@@ -224,8 +219,7 @@ class FusedTD3:
         model = self.model
         loss, grad = self.actor_gradient(data, weights)
         fused_adam_step(self.heads, grad.view(-1), self.actor_state, model.actor.optimizer.param_groups[0])
-        for target, online in ((self.critic_target, self.critic), (self.actor_target, self.actor)):
-            target.mul_(1 - model.tau).add_(online, alpha=model.tau)  # SB3's polyak_update
+        polyak_update([self.critic, self.actor], [self.critic_target, self.actor_target], model.tau)
         return loss
 
     def actor_gradient(
@@ -233,7 +227,7 @@ class FusedTD3:
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """(the actor's loss, its gradient (N, 2 latent + 2) in the heads' parameters) on ``data``."""
         latent, h = self._latent_and_heading(self.actor_layers, data.observations)
-        theta = torch.atan2(h[..., 1], h[..., 0])  # (B, N)
+        theta = heading_angles(h)  # (B, N)
         first = [(w[:1], b[:1]) for w, b in self.critic_layers]
         q, hidden = forward(first, self._critic_input(data.observations, theta / math.pi)[:1])
         d_cos_sin = own_action_gradient(first, hidden, self.first_action, self.n).transpose(0, 1)
@@ -253,7 +247,7 @@ class FusedTD3:
                 all_weights = MultiHeadDQN.td_weights(batches)
                 for i in range(steps):
                     model._n_updates += 1
-                    data = MultiAgentReplayBufferSamples(*(x[i] for x in batches))
+                    data = batch_at(batches, i)
                     noise = torch.randn_like(data.actions) * model.target_policy_noise
                     critic_losses.append(self.critic_step(data, all_weights[i], noise))
                     if model._n_updates % model.policy_delay == 0:

@@ -12,7 +12,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 
 from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
-from erl_sb3.dqn.multihead_dqn import LOSSES, SETTING_RULES, MultiAgentOffPolicy, MultiHeadDQN
+from erl_sb3.dqn.multihead_dqn import SETTING_RULES, MultiAgentOffPolicy, MultiHeadDQN
 from erl_sb3.dqn.td import copy_into
 from erl_sb3.td3 import fused
 from erl_sb3.td3.policies import MultiHeadActor, MultiHeadCritic, MultiHeadTD3Policy, wrap
@@ -155,18 +155,26 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
         """(B, N) clipped double-Q targets with wrapped target-policy noise."""
         with th.no_grad():
             noise = th.randn_like(data.actions) * self.target_policy_noise
-            next_actions = wrap(
-                self.actor_target(data.next_observations)
-                + noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+            next_actions = self.smoothed_actions(self.actor_target(data.next_observations), noise)
+            return self.clipped_double_q(
+                data, th.stack(self.critic_target(data.next_observations, next_actions))
             )
-            next_q = th.stack(self.critic_target(data.next_observations, next_actions)).amin(0)
-            return data.rewards + (1.0 - data.dones) * self.gamma * next_q
+
+    def smoothed_actions(self, actions: th.Tensor, noise: th.Tensor) -> th.Tensor:
+        """TD3's target-policy smoothing: the target actor's scaled ``actions`` plus ``noise``
+        clipped at ``target_noise_clip``, wrapped around the circle (a heading is periodic)."""
+        return wrap(actions + noise.clamp(-self.target_noise_clip, self.target_noise_clip))
+
+    def clipped_double_q(self, data: MultiAgentReplayBufferSamples, next_q: th.Tensor) -> th.Tensor:
+        """(B, N) each agent's target from the target critics' values ``next_q`` (K, B, N) on s':
+        ``r_i + gamma (1 - done_i) min_k Q_k,i``."""
+        return data.rewards + (1.0 - data.dones) * self.gamma * next_q.amin(0)
 
     def critic_losses(self, data: MultiAgentReplayBufferSamples, weights: th.Tensor) -> th.Tensor:
         """(N,) each agent's critic loss, summed over the critics."""
         target = self.td_targets(data)
         current = self.critic(data.observations, data.actions)
-        return sum((LOSSES[self.loss](q, target, reduction="none") * weights).sum(0) for q in current)
+        return sum(self.taken_losses(q, target, weights) for q in current)
 
     def actor_losses(self, data: MultiAgentReplayBufferSamples, weights: th.Tensor) -> th.Tensor:
         """(N,) each head's loss, -Q_1,i(s, a_i = actor_i(s), the others' actions held), averaged

@@ -40,6 +40,14 @@ def heading_angles(heading: th.Tensor) -> th.Tensor:
     return th.atan2(heading[..., 1], heading[..., 0])
 
 
+def critic_inputs(features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    """A critic's input from the observation's ``features`` (..., F) and the scaled joint
+    ``actions`` (..., N): the features, then every agent's cos, then every agent's sin of its
+    angle (columns F + i and F + N + i are agent i's)."""
+    angle = math.pi * actions
+    return th.cat([features, angle.cos(), angle.sin()], dim=-1)
+
+
 def wrap(action: th.Tensor) -> th.Tensor:
     """Scaled angles (in units of pi) taken back into [-1, 1): a heading is periodic."""
     return th.remainder(action + 1.0, 2.0) - 1.0
@@ -130,8 +138,7 @@ class MultiHeadCritic(BaseModel):
     def _inputs(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         with th.set_grad_enabled(not self.share_features_extractor):
             features = self.extract_features(obs, self.features_extractor)
-        angle = math.pi * actions
-        return th.cat([features, angle.cos(), angle.sin()], dim=-1)
+        return critic_inputs(features, actions)
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
         """Each critic's (batch, N) values of the scaled joint ``actions`` (batch, N)."""
