@@ -79,10 +79,10 @@ dqn:
   dueling: false            # dueling heads: Q = V(s) + A(s, a) - mean_a A (a heading head adds V to its projections)
   decentralized: false      # each head reads its own agent's observation through one shared trunk (domains whose agents observe on their own: vmas); false: the joint observation
   compile: auto             # TD steps of linear heads under Adam in compiled blocks (0.18-0.19 ms a step against 0.30-0.37 eager, bench learner): auto once the learner has taken 10^4 steps, where the compiling (about 7 s a process, about 1 s with inductor's cache warm) pays; true from the first; false never. Warns and runs plain where it cannot compile
-td3:                        # the learner where the actions are headings (MOP-BS's actions: heading): MultiHeadTD3 in place of MultiHeadDQN, its actor's heads 2-D headings (the angle atan2(h): what the EA evolves), per-agent critics
+td3:                        # the learner where the actions are continuous (MOP-BS's actions: heading, VMAS's actions: continuous): MultiHeadTD3 in place of MultiHeadDQN, its actor's heads 2-D headings (the angle atan2(h)) or tanh-squashed forces (what the EA evolves), per-agent critics
   net_arch: []              # the actor's trunk layers; [] = linear heads on the observation (random plans are linear heads there)
   head_arch: []
-  critic_arch: [64, 64]     # each critic's layers, from the observation and every agent's (cos, sin) to one value per agent (TD3's [400, 300] cost 30 ms a step against 6 ms at batch 256 on one core, both with the autograd step: docs/results.md, 2026-12-22)
+  critic_arch: [64, 64]     # each critic's layers, from the observation and every agent's (cos, sin), or its force, to one value per agent (TD3's [400, 300] cost 30 ms a step against 6 ms at batch 256 on one core, both with the autograd step: docs/results.md, 2026-12-22)
   learning_rate: 0.001      # TD3's
   gamma: 0.9
   batch_size: 256
@@ -93,7 +93,7 @@ td3:                        # the learner where the actions are headings (MOP-BS
   train_trunk: false        # false (the paper): the actor's trunk stays as the EA made it, its heads and the critics train
   replay_ratio: null        # TD3 steps per transition stored since the last migration; null: gradient_steps
   policy_delay: 2           # critic steps per actor step (TD3's)
-  target_policy_noise: 0.2  # target-policy smoothing: Gaussian noise on the target's scaled actions (units of pi), wrapped around the circle,
+  target_policy_noise: 0.2  # target-policy smoothing: Gaussian noise on the target's scaled actions (units of pi, or of a box's bound), wrapped around the circle (a box's: clipped at its bound),
   target_noise_clip: 0.5    # clipped at this
   decentralized: false      # each head reads its own agent's observation through one shared trunk (as dqn.decentralized)
 rl_only:                    # algorithm=dqn: MultiHeadDQN.learn on the Gymnasium env (whole network trained)

@@ -106,7 +106,7 @@ def make_model(
     **extra: Any,
 ) -> MultiHeadDQN | MultiHeadTD3:
     """The MultiHeadDQN learner for ``cfg['dqn']`` on the domain's spaces (on a domain of
-    headings the MultiHeadTD3 of ``cfg['td3']``: :func:`make_td3`). MERL drives it by
+    continuous actions the MultiHeadTD3 of ``cfg['td3']``: :func:`make_td3`). MERL drives it by
     ``train(gradient_steps, batch_size)`` alone (no exploration, no warm-up); ``extra`` replaces any
     argument (the RL-only baseline sets its exploration, train frequency and ``train_trunk`` there)."""
     if domain.continuous:
@@ -133,8 +133,9 @@ def make_model(
 def make_td3(
     cfg: dict[str, Any], domain: Domain, reward: RewardFunction, device: str, env: Any = None, **extra: Any
 ) -> MultiHeadTD3:
-    """The MultiHeadTD3 learner for ``cfg['td3']`` on a domain of headings, driven by MERL as the
-    DQN is (``train`` alone: no exploration noise, no warm-up)."""
+    """The MultiHeadTD3 learner for ``cfg['td3']`` on a continuous domain (headings, or a box of
+    ``domain.action_size`` values per agent), driven by MERL as the DQN is (``train`` alone: no
+    exploration noise, no warm-up)."""
     d = cfg["td3"]
     check_dqn(d, "td3")
     kwargs = dict(
@@ -143,7 +144,8 @@ def make_td3(
         train_trunk=d["train_trunk"], replay_ratio=d["replay_ratio"], policy_delay=d["policy_delay"],
         target_policy_noise=d["target_policy_noise"], target_noise_clip=d["target_noise_clip"], learning_starts=0,
         policy_kwargs={"net_arch": {"pi": list(d["net_arch"]), "qf": list(d["critic_arch"])},
-                       "head_arch": list(d["head_arch"]), "decentralized": d["decentralized"]},
+                       "head_arch": list(d["head_arch"]), "decentralized": d["decentralized"],
+                       **({"action_size": domain.action_size} if domain.action_size is not None else {})},
         seed=cfg["seed"], device=device,
     )  # fmt: skip
     env = env if env is not None else domain.make_env(reward)

@@ -277,7 +277,7 @@ def test_what_headings_cannot_take_is_refused_by_name():
     with pytest.raises(ValueError, match="target_noise_clip=-1 is invalid"):
         make_model(target_noise_clip=-1)
     domain_env = MOPBSEnv(scenario="headings_moves", reward="none")
-    with pytest.raises(DomainError, match="need a MultiHeadTD3 \\(headings\\), not a MultiHeadDQN"):
+    with pytest.raises(DomainError, match="need a MultiHeadTD3 \\(continuous actions\\), not a MultiHeadDQN"):
         MERL(
             MultiHeadDQN("MlpPolicy", domain_env),
             "headings",

@@ -168,6 +168,7 @@ def test_domain_vmas_brings_its_own_defaults_and_the_command_line_wins():
         "name": "dropout",
         "horizon": 100,
         "fitness": "return",
+        "actions": "discrete",
     }
     assert compose([])["domain"] == "mopbs" and compose([])["scenario"]["n_agents"] == 4
 

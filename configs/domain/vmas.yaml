@@ -15,3 +15,6 @@ dqn:
   net_arch: [64]          # the trunk, one set of weights run on each agent's own observation
   heading: false          # MOP-BS's 8 compass moves: none here
   decentralized: true     # each head reads its own agent's observation (as MAPPO's and QMIX's actors)
+td3:                      # the learner with scenario.actions=continuous (each agent's 2-D force): MultiHeadTD3
+  net_arch: [64]          # the actor's trunk, one set of weights run on each agent's own observation
+  decentralized: true     # each actor head reads its own agent's observation; the critics read them all

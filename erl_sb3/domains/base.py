@@ -12,7 +12,9 @@ of them); a stateful simulator such as VMAS returns a state that only the next `
   one, or, where each agent observes on its own (``obs_size``), the agents' observations side by
   side, agent after agent, which decentralized heads split (each head reads its own agent's);
 - :meth:`Domain.step` takes (B, N) actions: integers below ``n_actions``, or, in a
-  :attr:`~Domain.continuous` domain, one heading angle in radians per agent;
+  :attr:`~Domain.continuous` domain, one heading angle in radians per agent, or where
+  :attr:`~Domain.action_size` is d, (B, N * d): each agent's d values in
+  [-:attr:`~Domain.action_bound`, :attr:`~Domain.action_bound`], agent after agent (VMAS's forces);
 - :meth:`Domain.alive` says which agents still act (B, N); an episode whose agents are all gone
   has ended, and :meth:`Domain.truncated` says when the horizon is reached;
 - :meth:`Domain.scores` gives each episode's ``score_names`` columns at its end, the team fitness
@@ -59,8 +61,13 @@ class Domain(ABC):
     has_env_rewards: ClassVar[bool] = False
 
     #: Whether an agent's action is a heading angle in radians, a ``Box(-pi, pi)``, instead of an
-    #: integer below ``n_actions`` (MOP-BS's ``actions: heading``).
+    #: integer below ``n_actions`` (MOP-BS's ``actions: heading``), or a box of values.
     continuous: bool = False
+    #: A continuous agent's action: None for one heading angle (periodic), or d for d values in
+    #: [-action_bound, action_bound] (VMAS's 2-D forces with ``actions: continuous``).
+    action_size: int | None = None
+    #: The bound of a continuous action's values: pi for headings.
+    action_bound: float = math.pi
 
     n_agents: int
     n_actions: int
@@ -88,12 +95,18 @@ class Domain(ABC):
     def step(self, state: Any, actions: torch.Tensor) -> Any:
         """The next state after the (B, N) ``actions``: integers, or angles where :attr:`continuous`."""
 
+    @property
+    def action_width(self) -> int:
+        """The values of one agent's action: 1, or a box's ``action_size``."""
+        return self.action_size or 1
+
     def action_space(self, agents: int = 1) -> gym.Space:
         """The actions of ``agents`` agents side by side: ``MultiDiscrete([n_actions] * agents)``
-        (``Discrete`` for one agent alone, as PettingZoo gives it with ``agents=0``), or for
-        headings ``Box(-pi, pi, (max(agents, 1),))``."""
+        (``Discrete`` for one agent alone, as PettingZoo gives it with ``agents=0``), or where
+        continuous ``Box(-action_bound, action_bound, (max(agents, 1) * action_width,))``."""
         if self.continuous:
-            return spaces.Box(-math.pi, math.pi, (max(agents, 1),), np.float32)
+            b = self.action_bound
+            return spaces.Box(-b, b, (max(agents, 1) * self.action_width,), np.float32)
         return (
             spaces.Discrete(self.n_actions)
             if agents == 0
@@ -104,19 +117,24 @@ class Domain(ABC):
         self, shape: tuple[int, ...], generator: torch.Generator | None = None
     ) -> torch.Tensor:
         """Uniformly random actions of ``shape`` (on the CPU): integers below ``n_actions``, or
-        for headings angles in [-pi, pi). The random walk and epsilon-random exploration draw them."""
+        continuous values in [-action_bound, action_bound). The random walk and epsilon-random
+        exploration draw them."""
         if self.continuous:
-            return (torch.rand(shape, generator=generator) * 2.0 - 1.0) * math.pi
+            return (torch.rand(shape, generator=generator) * 2.0 - 1.0) * self.action_bound
         return torch.randint(self.n_actions, shape, generator=generator)
 
     def as_actions(self, action: Any, shape: tuple[int, ...]) -> torch.Tensor:
         """``action`` (of ``shape``) as the tensor that :meth:`step` takes (int64 moves, or float32
-        headings), or a ValueError naming its shape and what is valid. A heading may be any finite
-        angle: only its direction counts."""
+        continuous values), or a ValueError naming its shape and what is valid. A heading may be
+        any finite angle: only its direction counts; a box's values must lie within its bound."""
         a = torch.as_tensor(np.asarray(action), device=self.device)
         if self.continuous:
-            valid = "finite heading angles in radians"
             ok = a.dtype != torch.bool and bool(a.double().isfinite().all())
+            if self.action_size is None:
+                valid = "finite heading angles in radians"
+            else:
+                valid = f"numbers in [-{self.action_bound:g}, {self.action_bound:g}]"
+                ok = ok and bool((a.double().abs() <= self.action_bound).all())
         else:
             valid = f"ints in [0, {self.n_actions})"
             whole = a == a.round() if a.is_floating_point() else True

@@ -45,7 +45,7 @@ class DomainEnv(gym.Env):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         prev = self.state
-        a = self.domain.as_actions(action, (self.domain.n_agents,)).unsqueeze(0)
+        a = self.domain.as_actions(action, (self.domain.n_agents * self.domain.action_width,)).unsqueeze(0)
         self.state = self.domain.step(prev, a)
         agent_rewards = self.reward_fn(self.domain, prev, a, self.state)
         alive = self.domain.alive(self.state)

@@ -49,8 +49,8 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     from ``info["agent_rewards"]``, ``info["alive"]`` and ``info["prev_alive"]``) or through
     :meth:`extend_batch` (the EA's rollouts: one slice write per array). Discrete actions are stored
     as uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 134 MiB;
-    a ``Box`` of one action per agent (headings) as float32, scaled to [-1, 1] as SB3's
-    off-policy algorithms store theirs.
+    a ``Box`` of one action per agent (headings), or of d values per agent (forces, ``action_size=d``), as float32,
+    scaled to [-1, 1] as SB3's off-policy algorithms store theirs.
     Sampling draws from the buffer's own seeded generator, so it is part of the saved state.
     Each row also keeps the per-agent return of the rest of its episode, the Monte-Carlo target
     (:class:`~erl_sb3.dqn.td.StackedTD`): known for the EA's complete episodes, nan for rows
@@ -67,18 +67,20 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
         seed: int | None = None,
+        action_size: int | None = None,
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("MultiAgentReplayBuffer does not support optimize_memory_usage=True")
         super().__init__(
             buffer_size, observation_space, action_space, device, n_envs, False, handle_timeout_termination
         )
-        n, action_dtype = _per_agent_actions(action_space)
+        width, action_dtype = _joint_actions(action_space)
+        n = _agents(width, action_size, action_space)
         shape = (self.buffer_size, self.n_envs)
         # Replace the parent's scalar-reward arrays (np.zeros pages were never touched).
         self.observations = lazy_zeros((*shape, *self.obs_shape), np.float32)
         self.next_observations = lazy_zeros((*shape, *self.obs_shape), np.float32)
-        self.actions = lazy_zeros((*shape, n), action_dtype)
+        self.actions = lazy_zeros((*shape, width), action_dtype)
         self.rewards = lazy_zeros((*shape, n), np.float32)
         self.dones = lazy_zeros((*shape, n), bool)
         self.alive = lazy_zeros((*shape, n), bool)
@@ -264,9 +266,26 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         return MultiAgentReplayBufferSamples(*(self.to_torch(d, copy=False) for d in data))  # fresh arrays
 
 
-def _per_agent_actions(action_space: spaces.Space) -> tuple[int, Any]:
-    """(agents, stored dtype) of a joint action space: ``MultiDiscrete`` as uint8 (int64 beyond
-    256 actions), a ``Box`` of one value per agent (headings) as float32."""
+def _agents(width: int, action_size: int | None, action_space: spaces.Space) -> int:
+    """The agents of a joint action of ``width`` values, ``action_size`` (None: 1) each."""
+    if action_size is None:
+        return width
+    if (
+        isinstance(action_size, bool)
+        or not isinstance(action_size, int)
+        or action_size < 1
+        or width % action_size
+    ):
+        raise ValueError(
+            f"action_size={action_size!r} is invalid for {action_space}: expected an integer >= 1 that divides "
+            f"its {width} values"
+        )
+    return width // action_size
+
+
+def _joint_actions(action_space: spaces.Space) -> tuple[int, Any]:
+    """(values, stored dtype) of a joint action space: ``MultiDiscrete`` as uint8 (int64 beyond
+    256 actions), a ``Box`` (headings, or d values per agent) as float32."""
     if isinstance(action_space, spaces.MultiDiscrete):
         return len(action_space.nvec), np.uint8 if action_space.nvec.max() <= 256 else np.int64
     if isinstance(action_space, spaces.Box) and len(action_space.shape) == 1:

@@ -106,8 +106,9 @@ class MultiAgentOffPolicy(OffPolicyAlgorithm):
         return LOSS_GRADIENTS[self.loss](q_taken - target) * weights
 
     def _setup_model(self) -> None:
-        if self.replay_buffer_class is MultiAgentReplayBuffer and "seed" not in self.replay_buffer_kwargs:
-            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "seed": self.seed}
+        if self.replay_buffer_class is MultiAgentReplayBuffer:
+            own = {"seed": self.seed, "action_size": self.policy_kwargs.get("action_size")}  # a box's width
+            self.replay_buffer_kwargs = {**own, **self.replay_buffer_kwargs}
         super()._setup_model()
 
     @property

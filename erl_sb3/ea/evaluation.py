@@ -12,7 +12,7 @@ from torch import nn
 from erl_sb3.domains.base import Domain
 from erl_sb3.dqn.stacked import Layers, StackedQ
 from erl_sb3.rewards.base import RewardFunction
-from erl_sb3.td3.policies import MultiHeadActor, heading_angles
+from erl_sb3.td3.policies import MultiHeadActor, domain_actions
 from erl_sb3.utils import kernels
 from erl_sb3.utils.compiling import warn_compile_failed
 
@@ -105,10 +105,17 @@ class PopulationEvaluator:
         )
         if domain.continuous != isinstance(q_net, MultiHeadActor):
             raise ValueError(
-                f"the {domain.name} domain's actions are {'headings' if domain.continuous else 'discrete'}, "
-                f"and {type(q_net).__name__} acts with {'discrete actions' if domain.continuous else 'headings'}: "
-                "give a MultiHeadActor (MultiHeadTD3) for headings, a MultiHeadQNetwork (MultiHeadDQN) for "
-                "discrete actions"
+                f"the {domain.name} domain's actions are "
+                f"{_continuous_kind(domain.action_size) if domain.continuous else 'discrete'}, and "
+                f"{type(q_net).__name__} acts with {'discrete actions' if domain.continuous else 'continuous ones'}: "
+                "give a MultiHeadActor (MultiHeadTD3) for continuous actions, a MultiHeadQNetwork "
+                "(MultiHeadDQN) for discrete ones"
+            )
+        if domain.continuous and q_net.action_size != domain.action_size:
+            raise ValueError(
+                f"the {domain.name} domain's actions are {_continuous_kind(domain.action_size)}, and the "
+                f"actor's are {_continuous_kind(q_net.action_size)}: build it on the domain's spaces "
+                "(policy_kwargs action_size)"
             )
         self.q = StackedQ(q_net)
         if q_net.observation_space.shape != (domain.obs_dim,):
@@ -124,10 +131,10 @@ class PopulationEvaluator:
     def _act(self, layers: Layers, obs: torch.Tensor, k: int, episodes: int) -> torch.Tensor:
         """Every policy's greedy joint action (k * E, N) on its episodes' observations: the best of
         the discrete actions, or, where the domain is continuous, the angle of each agent's heading
-        (an actor's heads, :class:`~erl_sb3.td3.policies.MultiHeadActor`)."""
+        or a box's values (k * E, N * d) (an actor's heads, :class:`~erl_sb3.td3.policies.MultiHeadActor`)."""
         q = self.q.q_values(layers, obs.view(k, episodes, -1))
         if self.sim.continuous:
-            return heading_angles(q).view(k * episodes, -1)
+            return domain_actions(q, self.sim.action_size, self.sim.action_bound).view(k * episodes, -1)
         # torch: max() is faster than argmax()
         return (kernels.argmax(q) if kernels.runs(q) else q.max(-1).indices).view(k * episodes, -1)
 
@@ -311,3 +318,7 @@ def _per_row(epsilon: float | torch.Tensor, k: int, episodes: int) -> float | to
     if epsilon.shape != (k,):
         raise ValueError(f"epsilon has shape {tuple(epsilon.shape)}, expected one rate or ({k},)")
     return epsilon.float().cpu().repeat_interleave(episodes)[:, None]
+
+
+def _continuous_kind(action_size: int | None) -> str:
+    return "headings" if action_size is None else f"{action_size} values per agent"

@@ -10,7 +10,9 @@ which is zero once the target action a* leads by the margin m (a share of the sp
 step is a trust region relative to each network's own scale: w = w0 + rms(w0) z, with Adam on z.
 Every network of a batch is fitted at once through the evaluator's stacked forward pass. On
 headings (a :class:`~erl_sb3.td3.policies.MultiHeadActor`) the targets are angles and the loss is
-1 - cos of the heading's angle to its target (:func:`heading_loss`), in the same trust region.
+1 - cos of the heading's angle to its target (:func:`heading_loss`), and for a box of values
+(VMAS's forces) the squared distance of its scaled actions to the target's (:func:`box_loss`), in
+the same trust region.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import torch
 
 from erl_sb3.dqn.stacked import StackedQ
 from erl_sb3.ea.evaluation import PopulationEvaluator
-from erl_sb3.td3.policies import heading_angles
+from erl_sb3.td3.policies import domain_actions
 from erl_sb3.utils.adam import fused_adam_available
 from erl_sb3.utils.compiling import CompiledOrPlain
 
@@ -62,13 +64,24 @@ def heading_loss(heading: torch.Tensor, target: torch.Tensor, mask: torch.Tensor
     return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
 
 
+def box_loss(values: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, bound: float) -> torch.Tensor:
+    """(k,) the mean over the entries where ``mask`` (B, N) holds of the squared distance, averaged
+    over each agent's d values, between an actor's scaled box actions tanh(``values``) (k, B, N, d)
+    and the target actions ``target`` (k, B, N * d) in the domain's units (within +-``bound``)."""
+    scaled = target.view(values.shape) / bound
+    per_entry = (torch.tanh(values) - scaled).pow(2).mean(-1)
+    mask = mask.expand_as(per_entry).float()
+    return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
+
+
 def greedy_actions(evaluator: PopulationEvaluator, pop: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
     """(k, B, N) each network's greedy actions on the shared states ``obs`` (B, obs_dim): the best
-    discrete action, or on a continuous domain each heading's angle."""
+    discrete action, or on a continuous domain each heading's angle, or (k, B, N * d) a box's values."""
+    sim = evaluator.sim
     with torch.no_grad():
         layers = evaluator.q.layers(pop)
         out = evaluator.q.q_values(layers, obs.expand(len(pop), -1, -1))
-        return heading_angles(out) if evaluator.sim.continuous else out.argmax(-1)
+        return domain_actions(out, sim.action_size, sim.action_bound) if sim.continuous else out.argmax(-1)
 
 
 def distill(
@@ -82,14 +95,20 @@ def distill(
     """(k, D) the networks ``start`` (k, D) after ``cfg.steps`` margin-loss steps towards the
     target actions ``target`` (k, B, N) on the states ``obs`` (B, obs_dim), where ``mask`` (B, N)
     holds (the agents that were alive). On a continuous domain the targets are angles and the
-    loss is :func:`heading_loss`, in the same trust region."""
+    loss is :func:`heading_loss`, or a box's values (k, B, N * d) and :func:`box_loss`, in the
+    same trust region."""
     start = start.detach()
     scale = start.pow(2).mean(1, keepdim=True).sqrt().clamp_min(1e-8)
     linear_heads = evaluator.q.head_map is not None and not evaluator.q.spec[0]
     continuous = evaluator.sim.continuous
     if linear_heads and not (evaluator.q.net.decentralized or continuous):  # on the whole observation
         return _linear_distill(evaluator.q, start, scale, obs, target, mask, cfg)
-    loss_of = heading_loss if continuous else functools.partial(margin_loss, margin=cfg.margin)
+    if not continuous:
+        loss_of = functools.partial(margin_loss, margin=cfg.margin)
+    elif evaluator.sim.action_size is None:
+        loss_of = heading_loss
+    else:
+        loss_of = functools.partial(box_loss, bound=evaluator.sim.action_bound)
     z = torch.zeros_like(start, requires_grad=True)
     optimizer = torch.optim.Adam([z], lr=cfg.lr)
     states = obs.expand(len(start), -1, -1)

@@ -630,17 +630,19 @@ def check_model_use(
     Q-values (``continuous = False``), naming it and what works. ``model`` None: the one the
     train config would build, which fits."""
     if model is not None and isinstance(model.action_space, spaces.Box) != domain.continuous:
-        wanted = "MultiHeadTD3 (headings)" if domain.continuous else "MultiHeadDQN (discrete actions)"
+        wanted = (
+            "MultiHeadTD3 (continuous actions)" if domain.continuous else "MultiHeadDQN (discrete actions)"
+        )
         raise DomainError(f"the {domain.name} domain's actions need a {wanted}, not a {type(model).__name__}")
     if not domain.continuous:
         return
     works = ", ".join(name for name, (cls, _) in LEARNERS.items() if cls.continuous)
     if not learner.continuous:
         raise ValueError(f"merl.rl_learner={type(learner).__name__} reads a DQN's Q-values, and the "
-                         f"{domain.name} domain's actions are headings (MultiHeadTD3): choose {works}")  # fmt: skip
+                         f"{domain.name} domain's actions are continuous (MultiHeadTD3): choose {works}")  # fmt: skip
     if variation is not None and not variation.continuous:
         raise ValueError(f"merl.variation={type(variation).__name__} reads a DQN's Q-values, and the "
-                         f"{domain.name} domain's actions are headings (MultiHeadTD3): set merl.variation=ssne")  # fmt: skip
+                         f"{domain.name} domain's actions are continuous (MultiHeadTD3): set merl.variation=ssne")  # fmt: skip
 
 
 def check_reward_use(reward: RewardFunction, domain: Domain) -> None:

@@ -15,8 +15,10 @@ the learner has trained. Built-ins (each distills with a margin loss, :mod:`erl_
   parents the archive lends, as PGA-MAP-Elites splits them between its two operators.
 
 On headings (:class:`~erl_sb3.td3.MultiHeadTD3`) the critic's greedy actions are its actor's
-angles, the Q-filter compares the first critic's Q_i of each parent's joint heading, and the
-distillation's loss is the heading's (:func:`~erl_sb3.merl.distill.heading_loss`).
+angles, the Q-filter compares the first critic's Q_i of each parent's joint heading (taking agent
+i's action from the parent whose joint action has the larger Q_i), and the distillation's loss is
+the heading's (:func:`~erl_sb3.merl.distill.heading_loss`); on a box of values per agent the
+same, with :func:`~erl_sb3.merl.distill.box_loss`.
 
 ``merl.variation=ssne`` (the default) adds nothing to SSNE; a config may name a class of its own as
 ``package.module:Class``.
@@ -106,10 +108,11 @@ class QFilteredCrossover(Variation):
     def vary(self, merl, children, first, second, first_fitness, second_fitness):
         obs, alive = sample_states(merl)
         actions = greedy_actions(merl.evaluator, torch.cat([first, second]), obs).view(
-            2, len(first), *alive.shape
-        )
-        q_first, q_second = (merl.model.action_values(obs, a) for a in actions)
-        target = torch.where(q_second > q_first, actions[1], actions[0])
+            2, len(first), len(obs), -1
+        )  # (2, n, B, N * width)
+        q_first, q_second = (merl.model.action_values(obs, a) for a in actions)  # (n, B, N) each
+        second_better = (q_second > q_first).repeat_interleave(actions.shape[-1] // alive.shape[-1], -1)
+        target = torch.where(second_better, actions[1], actions[0])
         return fit(merl, fitter_parent(first, second, first_fitness, second_fitness), obs, target, alive)
 
 

@@ -6,7 +6,7 @@
 The run starts from BenchMARL's base configs (``ExperimentConfig.get_from_yaml()``, the
 algorithm's and ``MlpConfig``'s ``get_from_yaml()``, and its VMAS task config) and changes only
 what :func:`experiment_changes` lists, each recorded in the run's ``peer.yaml`` with the versions:
-the device, discrete actions, one thread, the frame budget, evaluation on ``eval_episodes``
+the device, the scenario's actions (discrete unless ``actions: continuous``), one thread, the frame budget, evaluation on ``eval_episodes``
 episodes after every ``peer.eval_every`` iterations, csv logging only, no rendering, and a
 checkpoint every ``checkpoint_every`` iterations that a resume restores (BenchMARL's
 ``restore_file``; ``torch.load`` reads it as weights only).
@@ -35,8 +35,11 @@ from erl_sb3.utils.io import atomic_write_bytes, read_metrics
 from erl_sb3.utils.signals import StopSignals
 from erl_sb3.utils.threads import set_threads
 
-#: BenchMARL's learners that take discrete actions (its MADDPG and IDDPG take continuous ones only).
-PEERS = ("mappo", "ippo", "qmix", "vdn", "iql", "masac", "isac")
+#: BenchMARL's learners that take discrete actions.
+DISCRETE_PEERS = ("mappo", "ippo", "qmix", "vdn", "iql", "masac", "isac")
+#: BenchMARL's learners that take continuous actions (a VMAS scenario with ``actions: continuous``).
+CONTINUOUS_PEERS = ("mappo", "ippo", "masac", "isac", "maddpg", "iddpg")
+PEERS = tuple(dict.fromkeys(DISCRETE_PEERS + CONTINUOUS_PEERS))
 PEER_KEYS = ["frames_per_batch", "max_frames", "eval_every"]
 FOLDER = "benchmarl"  # BenchMARL's own experiment folder, inside the run directory
 PEER_RECORD = "peer.yaml"  # what a peer run changed in BenchMARL's configs, and the versions
@@ -51,6 +54,14 @@ def check_peer(cfg: dict[str, Any]) -> None:
         if cfg["peer"][key] is not None:
             check_integer(f"peer.{key}", cfg["peer"][key], 1)
     check_integer("peer.eval_every", cfg["peer"]["eval_every"], 1)
+    continuous = continuous_actions(cfg["scenario"])
+    takes = CONTINUOUS_PEERS if continuous else DISCRETE_PEERS
+    if cfg["algorithm"] not in takes:
+        kind = "continuous" if continuous else "discrete"
+        raise ConfigError(
+            f"algorithm={cfg['algorithm']} does not take the scenario's {kind} actions: choose one of "
+            f"{', '.join(takes)}, or set scenario.actions={'discrete' if continuous else 'continuous'}"
+        )
     if cfg["eval_episodes"] < 1:
         raise ConfigError(
             f"eval_episodes={cfg['eval_episodes']} is invalid for a peer: its score is evaluated (>= 1)"
@@ -68,10 +79,16 @@ def check_peer(cfg: dict[str, Any]) -> None:
         )
 
 
+def continuous_actions(scenario: dict[str, Any]) -> bool:
+    """Whether a VMAS scenario config asks for continuous actions (``actions: continuous``)."""
+    return scenario.get("actions", "discrete") == "continuous"
+
+
 def task_config(scenario: dict[str, Any]) -> dict[str, Any]:
     """BenchMARL's task config for our VMAS scenario: ``horizon`` is its ``max_steps``; ``fitness``
-    is MERL's selection score, which a peer does not use."""
-    settings = {k: v for k, v in scenario.items() if k not in ("name", "horizon", "fitness")}
+    is MERL's selection score, which a peer does not use; ``actions`` is BenchMARL's
+    ``prefer_continuous_actions`` (:func:`experiment_changes`)."""
+    settings = {k: v for k, v in scenario.items() if k not in ("name", "horizon", "fitness", "actions")}
     return {"max_steps": scenario["horizon"], **settings}
 
 
@@ -81,7 +98,7 @@ def experiment_changes(cfg: dict[str, Any], frames_per_batch: int) -> dict[str, 
     peer = cfg["peer"]
     changes = {
         "sampling_device": device, "train_device": device, "buffer_device": device,
-        "prefer_continuous_actions": False,
+        "prefer_continuous_actions": continuous_actions(cfg["scenario"]),
         "evaluation_interval": frames_per_batch * peer["eval_every"], "evaluation_episodes": cfg["eval_episodes"],
         "render": False, "loggers": ["csv"], "create_json": False,
         "checkpoint_interval": frames_per_batch * cfg["checkpoint_every"], "checkpoint_at_end": True,

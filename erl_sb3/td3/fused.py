@@ -106,8 +106,8 @@ def own_action_gradient(layers: Layers, hidden: list[torch.Tensor], first: int, 
 
 
 def applies(model: Any) -> bool:
-    """Whether ``model``'s networks and optimizers are ones the written-out step covers: the
-    actor's trainable parameters are its linear heads (no head MLP, not decentralized, a frozen or
+    """Whether ``model``'s networks and optimizers are ones the written-out step covers: headings
+    (a box's tanh is not written out), the actor's trainable parameters are its linear heads (no head MLP, not decentralized, a frozen or
     absent ReLU trunk), the critics plain ReLU MLPs on the flattened observation, both optimizers
     one group of Adam, on a device with Adam's fused kernel, and a loss with a written-out gradient."""
     actor, critic = model.actor, model.critic
@@ -124,6 +124,7 @@ def applies(model: Any) -> bool:
     shapes = relu_mlp_shapes(critic.q_networks[0])
     return (
         model.loss in LOSS_GRADIENTS
+        and actor.periodic
         and fused_adam_available(model.device)
         and not actor.decentralized
         and all(relu_mlp_shapes(head) is not None and len(head) == 1 for head in actor.heads)

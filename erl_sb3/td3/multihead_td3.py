@@ -35,8 +35,10 @@ TD3_SETTING_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
 
 
 class MultiHeadTD3(MultiAgentOffPolicy, TD3):
-    """TD3 over one heading angle per agent, ``Box(-pi, pi, (N,))``: MERL's original learner
-    (ShawK91/MERL's ``-algo TD3``), the continuous sibling of :class:`~erl_sb3.dqn.MultiHeadDQN`.
+    """TD3 over one heading angle per agent, ``Box(-pi, pi, (N,))``, or with
+    ``policy_kwargs={"action_size": d}`` over a box of d values per agent, ``Box(-u, u, (N * d,))``
+    (VMAS's forces): MERL's original learner (ShawK91/MERL's ``-algo TD3``), the continuous
+    sibling of :class:`~erl_sb3.dqn.MultiHeadDQN`.
 
     Differences from SB3's TD3, each at the narrowest point:
 
@@ -46,7 +48,8 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
       joint action for every agent i, with clipped double-Q targets
       ``r_i + gamma (1 - done_i) min_k Q_target,k,i(s', wrap(actor_target(s') + noise))``,
       each agent's loss averaged over the rows where it was alive at s, the agents' losses summed.
-      Target-policy noise wraps around the circle instead of being clipped at +-pi.
+      Target-policy noise wraps around the circle instead of being clipped at +-pi; a box's
+      noisy actions are clipped at its bound, as TD3's are.
     * Each actor head ascends its own agent's value in its own action, the others' actions held
       (MADDPG's rule): head i follows dQ_i / da_i, nothing else.
     * ``train_trunk=False`` (default, the paper): the actor's optimizer holds only its heads; the
@@ -94,21 +97,28 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
         """The actor: the EA's members are its flat vectors."""
         return self.actor
 
+    @property
+    def action_bound(self) -> float:
+        """The bound of an action's values: pi for headings, a box's u."""
+        return float(self.action_space.high[0])
+
     def greedy_actions(self, obs: th.Tensor) -> th.Tensor:
-        """The actor's angles in radians (TD3's actor stands for the argmax of its critic)."""
+        """The actor's joint actions in the domain's units, angles in radians or a box's values
+        (TD3's actor stands for the argmax of its critic)."""
         with th.no_grad():
-            return self.actor(obs) * math.pi
+            return self.actor(obs) * self.action_bound
 
     def action_values(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """The first critic's Q_i of each whole joint heading (angles in radians)."""
-        n, b, agents = actions.shape
+        """The first critic's Q_i (n, B, N) of each whole joint action (n, B, N * width), in the
+        domain's units."""
+        n, b, width = actions.shape
         with th.no_grad():
-            q = self.critic.q1_forward(obs.repeat(n, 1), self.buffer_actions(actions).reshape(n * b, agents))
-            return q.view(n, b, agents)
+            q = self.critic.q1_forward(obs.repeat(n, 1), self.buffer_actions(actions).reshape(n * b, width))
+            return q.view(n, b, -1)
 
     def buffer_actions(self, actions: th.Tensor) -> th.Tensor:
-        """Angles in radians scaled to [-1, 1], as SB3 stores a ``Box``'s actions."""
-        return actions / math.pi
+        """Actions in the domain's units scaled to [-1, 1], as SB3 stores a ``Box``'s actions."""
+        return actions / self.action_bound
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` per-agent TD3 updates on batches from the replay buffer."""
@@ -162,8 +172,10 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
 
     def smoothed_actions(self, actions: th.Tensor, noise: th.Tensor) -> th.Tensor:
         """TD3's target-policy smoothing: the target actor's scaled ``actions`` plus ``noise``
-        clipped at ``target_noise_clip``, wrapped around the circle (a heading is periodic)."""
-        return wrap(actions + noise.clamp(-self.target_noise_clip, self.target_noise_clip))
+        clipped at ``target_noise_clip``, wrapped around the circle (a heading is periodic), or
+        for a box clipped at its bound."""
+        noisy = actions + noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+        return wrap(noisy) if self.actor.periodic else noisy.clamp(-1.0, 1.0)
 
     def clipped_double_q(self, data: MultiAgentReplayBufferSamples, next_q: th.Tensor) -> th.Tensor:
         """(B, N) each agent's target from the target critics' values ``next_q`` (K, B, N) on s':
@@ -182,10 +194,11 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
         obs = data.observations
         with th.set_grad_enabled(self.train_trunk):
             latent = self.actor.latent(obs)
-        actions = self.actor.scaled_actions(latent)  # (B, N)
-        n, b = actions.shape[1], actions.shape[0]
-        own = th.eye(n, dtype=th.bool, device=actions.device)[:, None, :]  # (N, 1, N): copy i varies agent i
-        mixed = th.where(own, actions[None], actions.detach()[None]).reshape(n * b, n)
+        actions = self.actor.scaled_actions(latent)  # (B, N * width)
+        b, n = actions.shape[0], self.actor.n_agents
+        own = th.eye(n, dtype=th.bool, device=actions.device)  # copy i varies agent i's values
+        own = own.repeat_interleave(actions.shape[1] // n, dim=1)[:, None, :]  # (N, 1, N * width)
+        mixed = th.where(own, actions[None], actions.detach()[None]).reshape(n * b, -1)
         q = self.critic.q1_forward(obs.repeat(n, 1), mixed).view(n, b, n)
         q_own = q.diagonal(dim1=0, dim2=2)  # (B, N): copy i's value for agent i
         return -(q_own * weights).sum(0)

@@ -1,7 +1,10 @@
 """VMAS behind the domain protocol: one batch of ``vmas.make_env`` environments per evaluation.
 
-- **Actions.** Discrete (``continuous_actions=False``), the same count for every agent; a scenario
-  without them is refused by name.
+- **Actions.** Discrete (``actions: discrete``, the default: VMAS's ``continuous_actions=False``),
+  the same count for every agent; or continuous (``actions: continuous``): each agent's d-D force
+  in [-u, u] (VMAS's ``u_range``; 2-D on navigation and balance), the agents' values side by side,
+  clamped by VMAS (``clamp_actions``, as BenchMARL makes its VMAS envs). A scenario whose agents'
+  actions differ in size or range is refused by name.
 - **Observations.** Each agent's own, side by side (``obs_size`` each): decentralized heads read
   their own agent's, as MAPPO's and QMIX's actors do.
 - **Rewards.** VMAS's per-agent rewards (``reward=env``) label the learner's transitions.
@@ -52,10 +55,10 @@ def scenario_names() -> list[str]:
 def scenario_config(name: str) -> dict[str, Any]:
     """``configs/vmas/<name>.yaml`` (BenchMARL 1.5.2's task config for the scenarios its paper
     benchmarks, and dispersion) where there is one, else VMAS's defaults for ``name``; with
-    ``horizon``, BenchMARL's ``max_steps``, 100, and ``fitness``, ``return``, unless the file says
-    otherwise."""
+    ``horizon``, BenchMARL's ``max_steps``, 100, ``fitness``, ``return``, and ``actions``,
+    ``discrete``, unless the file says otherwise."""
     path = config_dir() / "vmas" / f"{name}.yaml"
-    defaults = {"name": name, "horizon": 100, "fitness": "return"}
+    defaults = {"name": name, "horizon": 100, "fitness": "return", "actions": "discrete"}
     return {**defaults, **(load_mapping(path, "vmas") if path.exists() else {})}
 
 
@@ -72,6 +75,8 @@ SUCCESS: dict[str, Callable[[Any, torch.Tensor], torch.Tensor]] = {
 }
 #: What ``fitness`` (a scenario key) may name: the score the EA selects on.
 FITNESS = ("return", "success")
+#: What ``actions`` (a scenario key) may name: VMAS's discrete actions or its continuous forces.
+ACTIONS = ("discrete", "continuous")
 
 
 class VMASDraw(NamedTuple):
@@ -99,12 +104,13 @@ class VMASState(NamedTuple):
 
 
 class VMASDomain(Domain):
-    """A cooperative VMAS scenario with discrete actions (see the module's docstring).
+    """A cooperative VMAS scenario with discrete or continuous actions (see the module's docstring).
 
     :param scenario: a VMAS scenario's name (``navigation``, ``balance``, ...), which starts from
         :func:`scenario_config`, or a mapping ``{"name": ..., "horizon": ..., **settings}`` as
         ``configs/vmas/*.yaml`` holds it (``horizon``: the most steps an episode takes,
-        BenchMARL's ``max_steps``, 100 by default; the rest the scenario's own settings).
+        BenchMARL's ``max_steps``, 100 by default; ``actions``: ``discrete`` (default) or
+        ``continuous``; the rest the scenario's own settings).
     :param device: where VMAS simulates.
     :param kwargs: settings over the scenario's.
     """
@@ -118,8 +124,9 @@ class VMASDomain(Domain):
         vmas = _vmas()
         if isinstance(scenario, str):
             scenario = scenario_config(scenario) if scenario in scenario_names() else {"name": scenario}
-        settings = {"horizon": 100, "fitness": "return", **scenario, **kwargs}
+        settings = {"horizon": 100, "fitness": "return", "actions": "discrete", **scenario, **kwargs}
         name, horizon, fitness = settings.pop("name", None), settings.pop("horizon"), settings.pop("fitness")
+        actions = settings.pop("actions")
         if not isinstance(name, str) or name not in scenario_names():
             raise DomainError(f"VMAS has no scenario {name!r}: choose one of {', '.join(scenario_names())}")
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
@@ -129,7 +136,11 @@ class VMASDomain(Domain):
                 f"scenario.fitness={fitness!r} is invalid: choose return, or success on {', '.join(SUCCESS)} "
                 "(the tasks with a sparse team measure)"
             )
+        if actions not in ACTIONS:
+            raise DomainError(f"scenario.actions={actions!r} is invalid: choose {' or '.join(ACTIONS)}")
         self.scenario, self.horizon, self.fitness, self.device = name, horizon, fitness, torch.device(device)
+        self.actions = actions
+        self.continuous = actions == "continuous"
         other = "success" if name in SUCCESS else "terminated"
         #: The scores, the fitness first (instance attributes: they follow the scenario).
         self.score_names = ("return", other) if fitness == "return" else ("success", "return")
@@ -140,7 +151,9 @@ class VMASDomain(Domain):
         probe = self._env(1)
         actions, observations = probe.action_space.spaces, probe.observation_space.spaces
         # VMAS's spaces are gym's (not gymnasium's): read them by name
-        if not all(type(a).__name__ == "Discrete" for a in actions) or len({a.n for a in actions}) != 1:
+        if self.continuous:
+            self._continuous_actions(actions, probe.action_space)
+        elif not all(type(a).__name__ == "Discrete" for a in actions) or len({a.n for a in actions}) != 1:
             raise DomainError(
                 f"VMAS {name!r} has actions {probe.action_space}: MERL's heads need discrete actions, the "
                 "same count for every agent"
@@ -150,9 +163,22 @@ class VMASDomain(Domain):
                 f"VMAS {name!r} gives observations of shapes {[o.shape for o in observations]}: the "
                 "heads need one flat observation size for every agent"
             )
-        self.n_agents, self.n_actions = len(actions), int(actions[0].n)
+        self.n_agents = len(actions)
+        self.n_actions = int(actions[0].shape[0]) if self.continuous else int(actions[0].n)
         self.obs_size = int(observations[0].shape[0])
         self.obs_dim = self.n_agents * self.obs_size
+
+    def _continuous_actions(self, actions: Any, space: Any) -> None:
+        """Set ``action_size`` and ``action_bound`` from VMAS's per-agent ``Box`` spaces, or refuse
+        spaces that differ between agents or are not one symmetric box."""
+        shapes = {a.shape for a in actions if type(a).__name__ == "Box"}
+        lows, highs = ({float(x) for a in actions for x in getattr(a, k).ravel()} for k in ("low", "high"))
+        if len(shapes) != 1 or len(next(iter(shapes))) != 1 or len(highs) != 1 or lows != {-h for h in highs}:
+            raise DomainError(
+                f"VMAS {self.scenario!r} has continuous actions {space}: MERL's heads need one box "
+                "Box(-u, u, (d,)) of the same size and range for every agent"
+            )
+        self.action_size, self.action_bound = int(next(iter(shapes))[0]), highs.pop()
 
     @classmethod
     def scenario_option(cls, option: str) -> dict[str, Any]:
@@ -176,7 +202,8 @@ class VMASDomain(Domain):
                         self.scenario,
                         num_envs=batch,
                         device=self.device,
-                        continuous_actions=False,
+                        continuous_actions=self.continuous,
+                        **({"clamp_actions": True} if self.continuous else {}),
                         **self.kwargs,
                     )
                 except TypeError as e:
@@ -209,7 +236,8 @@ class VMASDomain(Domain):
 
     def step(self, state: VMASState, actions: torch.Tensor) -> VMASState:
         env = self._env(state.batch_size)
-        obs, rewards, dones, _ = env.step(list(actions.to(self.device).unbind(1)))
+        per_agent = actions.view(len(actions), self.n_agents, -1) if self.continuous else actions
+        obs, rewards, dones, _ = env.step(list(per_agent.to(self.device).unbind(1)))
         rewards = torch.stack(rewards, -1)
         ongoing = state.alive & ~dones.unsqueeze(-1)
         returns = state.returns + rewards * state.alive  # the step that ends an episode counts
@@ -232,12 +260,14 @@ class VMASDomain(Domain):
 
     def references(self, episodes: int = 200, seed: int = 0) -> dict[str, float]:
         """The random walk (uniform actions) and the hold-position control (action 0, VMAS's
-        no-op) on ``episodes`` episodes: their mean fitness, for the report's reference lines."""
+        no-op, or a zero force) on ``episodes`` episodes: their mean fitness, for the report's
+        reference lines."""
         generator = torch.Generator().manual_seed(seed)
         drawn = self.draw(episodes, generator)
+        shape = lambda s: (len(s.alive), self.n_agents * self.action_width)  # noqa: E731
         policies = {
-            "random": lambda s: self.random_actions(tuple(s.alive.shape), generator),
-            "hold": lambda s: torch.zeros(s.alive.shape, dtype=torch.long),
+            "random": lambda s: self.random_actions(shape(s), generator),
+            "hold": lambda s: torch.zeros(shape(s), dtype=torch.float32 if self.continuous else torch.long),
         }
         out = {}
         for name, act in policies.items():
@@ -257,6 +287,8 @@ class VMASDomain(Domain):
 
     def spec(self) -> dict[str, Any]:
         scenario = {"name": self.scenario, "horizon": self.horizon, "fitness": self.fitness, **self.kwargs}
+        if self.continuous:  # a discrete scenario's spec stays as older files saved it
+            scenario["actions"] = self.actions
         return {"domain": self.name, "scenario": scenario}
 
 
