@@ -35,4 +35,4 @@ secondary:
   - {metric: heldout_shifted, baseline: ea_only, alternative: greater, methods: [plan, hybrid]}
   - {metric: heldout, baseline: plan, alternative: two-sided, methods: [hybrid]}   # the RL half
   - {metric: fitness_at_steps, steps: 5000000, baseline: ea_only, alternative: greater, methods: [plan, hybrid]}
-evaluate: {scenario: swarm16_random, episodes: 30, seed: 1000003, bounds: results/bounds/swarm16_random, shifted: swarm16_random_shifted}
+evaluate: {scenario: swarm16_random, episodes: 30, seed: 1000003, bounds: results/bounds/swarm16_random, shifted: swarm16_random_shifted, shifted_bounds: results/bounds/swarm16_random_shifted}

@@ -71,4 +71,5 @@ evaluate:
   seed: 1000003
   bounds: results/bounds/swarm16_random
   shifted: swarm16_random_shifted
+  shifted_bounds: results/bounds/swarm16_random_shifted
 retrain: false
