@@ -70,8 +70,8 @@ def domain_actions(values: th.Tensor, action_size: int | None, bound: float) -> 
     """(..., N * width) the joint action the domain steps on, from the heads' outputs (..., N, out):
     each heading's angle in radians, or a box's tanh times its ``bound``."""
     if action_size is None:
-        return heading_angles(values)
-    return (th.tanh(values) * bound).flatten(-2)
+        return heading_angles(values)  # not scaled_actions(...) * pi: the angle as atan2 rounds it
+    return scaled_actions(values, action_size) * bound
 
 
 def critic_inputs(features: th.Tensor, actions: th.Tensor, periodic: bool = True) -> th.Tensor:
