@@ -1,5 +1,5 @@
 """What every run directory needs, for MERL and the RL-only baseline alike: the device, the learner
-built from the ``dqn`` (or, for headings, ``td3``) config, the metrics columns, the best policy's
+built from the ``dqn`` (or, for continuous actions, ``td3``) config, the metrics columns, the best policy's
 zip and its picture."""
 
 from __future__ import annotations

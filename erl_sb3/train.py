@@ -360,9 +360,9 @@ def validate(cfg: dict[str, Any]) -> None:
     domain = make_domain_of(cfg)
     reward = make_reward(cfg["reward"])
     if cfg["algorithm"] == "dqn" and domain.continuous:
-        other = "moves" if domain.name == "mopbs" else "discrete"
         raise ConfigError("algorithm=dqn is the RL-only DQN, for discrete actions; this scenario's actions are "
-                          f"continuous: train it with algorithm=merl (MultiHeadTD3), or give it actions: {other}")  # fmt: skip
+                          "continuous: train it with algorithm=merl (MultiHeadTD3), or give it actions: "
+                          f"{domain.discrete_actions}")  # fmt: skip
     try:
         net = cfg["td3"] if domain.continuous else cfg["dqn"]  # the section the learner is built from
         heading = not domain.continuous and cfg["dqn"]["heading"]  # an actor's heads are headings anyway

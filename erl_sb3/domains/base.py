@@ -68,6 +68,8 @@ class Domain(ABC):
     action_size: int | None = None
     #: The bound of a continuous action's values: pi for headings.
     action_bound: float = math.pi
+    #: The scenario's ``actions`` value that gives discrete actions, for the errors that point there.
+    discrete_actions: ClassVar[str] = "discrete"
 
     n_agents: int
     n_actions: int

@@ -49,8 +49,8 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     from ``info["agent_rewards"]``, ``info["alive"]`` and ``info["prev_alive"]``) or through
     :meth:`extend_batch` (the EA's rollouts: one slice write per array). Discrete actions are stored
     as uint8, alive masks and dones as bool, to keep 1e6 paper-scenario transitions near 134 MiB;
-    a ``Box`` of one action per agent (headings), or of d values per agent (forces, ``action_size=d``), as float32,
-    scaled to [-1, 1] as SB3's off-policy algorithms store theirs.
+    a ``Box`` of one action per agent (headings), or of d values per agent (forces,
+    ``action_size=d``), as float32, scaled to [-1, 1] as SB3's off-policy algorithms store theirs.
     Sampling draws from the buffer's own seeded generator, so it is part of the saved state.
     Each row also keeps the per-agent return of the rest of its episode, the Monte-Carlo target
     (:class:`~erl_sb3.dqn.td.StackedTD`): known for the EA's complete episodes, nan for rows

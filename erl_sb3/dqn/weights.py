@@ -6,7 +6,7 @@ policy class, the spaces, the schedules. A zip from someone else can therefore r
 is loaded. :func:`load_policy` reads the same zip as data instead: the JSON entries as JSON, the
 weights with ``torch.load(weights_only=True)`` (SB3's own reader), and rebuilds everything that
 was pickled from the plain settings and the env: the policy is :class:`MultiHeadDQNPolicy` (or
-:class:`~erl_sb3.td3.MultiHeadTD3Policy` where the env's actions are headings), the spaces are
+:class:`~erl_sb3.td3.MultiHeadTD3Policy` where the env's actions are continuous), the spaces are
 the env's (by default the scenario the zip names), the learning-rate and exploration schedules
 are rebuilt from ``learning_rate`` and ``exploration_*``. A zip stays loadable by
 ``MultiHeadDQN.load`` for a user who trusts it.
@@ -51,7 +51,7 @@ def zip_settings(source: str | Path | bytes | BinaryIO) -> dict[str, Any]:
 def load_policy(
     source: str | Path | bytes | BinaryIO, env: Any = None, device: str | torch.device = "auto"
 ) -> MultiHeadDQN | MultiHeadTD3:
-    """The MultiHeadDQN, or MultiHeadTD3 on an env of headings (:func:`model_class`), that
+    """The MultiHeadDQN, or MultiHeadTD3 on an env of continuous actions (:func:`model_class`), that
     ``source`` (a path, the zip's bytes or a file object) holds, read as data. ``env`` gives the
     spaces (and is the model's env); None builds the env of the domain saved in the zip (``domain_spec``, or MOP-BS's ``mopbs_scenario``). A zip whose network does not fit the env, or
     whose ``policy_kwargs`` were pickled (an activation class, say), is an :class:`UnsafeFileError`."""
@@ -97,7 +97,7 @@ def load_policy(
 
 
 def model_class(env: Any) -> type[MultiHeadDQN] | type[MultiHeadTD3]:
-    """The learner for ``env``'s joint actions: MultiHeadTD3 for headings (a ``Box``), else MultiHeadDQN."""
+    """The learner for ``env``'s joint actions: MultiHeadTD3 for continuous ones (a ``Box``), else MultiHeadDQN."""
     return MultiHeadTD3 if isinstance(env.action_space, spaces.Box) else MultiHeadDQN
 
 

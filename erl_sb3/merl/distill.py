@@ -50,6 +50,11 @@ def margin_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, margi
     q = q / spread
     off_target = torch.ones_like(q).scatter_(-1, target.unsqueeze(-1), 0.0)
     per_entry = (q + margin * off_target).amax(-1) - q.gather(-1, target.unsqueeze(-1)).squeeze(-1)
+    return masked_mean(per_entry, mask)
+
+
+def masked_mean(per_entry: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """(k,) the mean of ``per_entry`` (k, B, N) over the entries where ``mask`` (B, N) or (k, B, N) holds."""
     mask = mask.expand_as(per_entry).float()
     return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
 
@@ -60,8 +65,7 @@ def heading_loss(heading: torch.Tensor, target: torch.Tensor, mask: torch.Tensor
     once each heading points at its target, whatever its length."""
     along = heading[..., 0] * target.cos() + heading[..., 1] * target.sin()
     per_entry = 1.0 - along / heading.norm(dim=-1).clamp_min(1e-8)
-    mask = mask.expand_as(per_entry).float()
-    return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
+    return masked_mean(per_entry, mask)
 
 
 def box_loss(values: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, bound: float) -> torch.Tensor:
@@ -69,9 +73,7 @@ def box_loss(values: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, bou
     over each agent's d values, between an actor's scaled box actions tanh(``values``) (k, B, N, d)
     and the target actions ``target`` (k, B, N * d) in the domain's units (within +-``bound``)."""
     scaled = target.view(values.shape) / bound
-    per_entry = (torch.tanh(values) - scaled).pow(2).mean(-1)
-    mask = mask.expand_as(per_entry).float()
-    return (per_entry * mask).sum((1, 2)) / mask.sum((1, 2)).clamp_min(1.0)
+    return masked_mean((torch.tanh(values) - scaled).pow(2).mean(-1), mask)
 
 
 def greedy_actions(evaluator: PopulationEvaluator, pop: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:

@@ -35,8 +35,8 @@ class Learner(abc.ABC):
     checkpointed already).
     """
 
-    #: Whether it works with any model's ``train`` and flat vectors, headings (MultiHeadTD3)
-    #: included; a learner that reads a DQN's Q-values leaves it False.
+    #: Whether it works with any model's ``train`` and flat vectors, continuous actions
+    #: (MultiHeadTD3) included; a learner that reads a DQN's Q-values leaves it False.
     continuous: bool = False
 
     @abc.abstractmethod

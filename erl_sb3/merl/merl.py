@@ -1,4 +1,4 @@
-"""MERL: the EA wrapper around a :class:`MultiHeadDQN` or, for headings, a
+"""MERL: the EA wrapper around a :class:`MultiHeadDQN` or, for continuous actions, a
 :class:`~erl_sb3.td3.MultiHeadTD3` (paper Algorithm 1, and learners beyond it).
 
 One generation, in order: evaluate the unevaluated members in one batched simulation (their
@@ -349,7 +349,7 @@ class MERL:
 
     def store(self, transitions: Transitions) -> None:
         """Put a rollout's transitions into the learner's replay buffer, their actions as it stores
-        them (``model.buffer_actions``: headings scaled to [-1, 1])."""
+        them (``model.buffer_actions``: continuous actions scaled to [-1, 1])."""
         transitions = transitions._replace(actions=self.model.buffer_actions(transitions.actions))
         self.model.replay_buffer.extend_batch(*transitions)
         self.new_transitions += len(transitions.actions)
@@ -626,7 +626,7 @@ def check_model_use(
     model: MultiAgentOffPolicy | None, domain: Domain, learner: Learner, variation: Variation | None
 ) -> None:
     """Refuse a model whose actions are not the domain's (MultiHeadDQN for discrete actions,
-    MultiHeadTD3 for headings), and on headings a learner or variation that reads a DQN's
+    MultiHeadTD3 for continuous ones), and on continuous actions a learner or variation that reads a DQN's
     Q-values (``continuous = False``), naming it and what works. ``model`` None: the one the
     train config would build, which fits."""
     if model is not None and isinstance(model.action_space, spaces.Box) != domain.continuous:

@@ -34,6 +34,7 @@ import torch
 
 from erl_sb3.dqn.td import compiles
 from erl_sb3.merl.distill import DistillConfig, distill, greedy_actions
+from erl_sb3.td3.policies import per_value
 from erl_sb3.utils.imports import make_plugin, plugin_choices
 
 if TYPE_CHECKING:
@@ -51,7 +52,7 @@ class Variation(abc.ABC):
     small, in plain values and tensors.
     """
 
-    #: Whether it works on a model of headings (MultiHeadTD3) too; the built-ins do (they read
+    #: Whether it works on a model of continuous actions (MultiHeadTD3) too; the built-ins do (they read
     #: the learner's ``greedy_actions`` and ``action_values``).
     continuous: bool = False
 
@@ -111,8 +112,7 @@ class QFilteredCrossover(Variation):
             2, len(first), len(obs), -1
         )  # (2, n, B, N * width)
         q_first, q_second = (merl.model.action_values(obs, a) for a in actions)  # (n, B, N) each
-        second_better = (q_second > q_first).repeat_interleave(actions.shape[-1] // alive.shape[-1], -1)
-        target = torch.where(second_better, actions[1], actions[0])
+        target = torch.where(per_value(q_second > q_first, actions.shape[-1]), actions[1], actions[0])
         return fit(merl, fitter_parent(first, second, first_fitness, second_fitness), obs, target, alive)
 
 

@@ -6,8 +6,8 @@
 The run starts from BenchMARL's base configs (``ExperimentConfig.get_from_yaml()``, the
 algorithm's and ``MlpConfig``'s ``get_from_yaml()``, and its VMAS task config) and changes only
 what :func:`experiment_changes` lists, each recorded in the run's ``peer.yaml`` with the versions:
-the device, the scenario's actions (discrete unless ``actions: continuous``), one thread, the frame budget, evaluation on ``eval_episodes``
-episodes after every ``peer.eval_every`` iterations, csv logging only, no rendering, and a
+the device, the scenario's actions (discrete unless ``actions: continuous``), one thread, the frame
+budget, evaluation on ``eval_episodes`` episodes after every ``peer.eval_every`` iterations, csv logging only, no rendering, and a
 checkpoint every ``checkpoint_every`` iterations that a resume restores (BenchMARL's
 ``restore_file``; ``torch.load`` reads it as weights only).
 

@@ -29,7 +29,7 @@ from torch.nn.utils import parameters_to_vector
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
 from erl_sb3.dqn.multihead_dqn import LOSS_GRADIENTS, MultiHeadDQN
 from erl_sb3.dqn.td import CHUNK, batch_at, copy_into
-from erl_sb3.td3.policies import critic_inputs, heading_angles
+from erl_sb3.td3.policies import critic_inputs, heading_angles, scaled_actions
 from erl_sb3.utils.adam import flat_adam_state, fused_adam_available, fused_adam_step, set_flat_adam_state
 
 #: (weight (K, out, in), bias (K, out)) of each layer of K stacked MLPs: views of a flat tensor.
@@ -107,8 +107,8 @@ def own_action_gradient(layers: Layers, hidden: list[torch.Tensor], first: int, 
 
 def applies(model: Any) -> bool:
     """Whether ``model``'s networks and optimizers are ones the written-out step covers: headings
-    (a box's tanh is not written out), the actor's trainable parameters are its linear heads (no head MLP, not decentralized, a frozen or
-    absent ReLU trunk), the critics plain ReLU MLPs on the flattened observation, both optimizers
+    (a box's tanh is not written out), the actor's trainable parameters are its linear heads (no
+    head MLP, not decentralized, a frozen or absent ReLU trunk), the critics plain ReLU MLPs on the flattened observation, both optimizers
     one group of Adam, on a device with Adam's fused kernel, and a loss with a written-out gradient."""
     actor, critic = model.actor, model.critic
 
@@ -206,7 +206,7 @@ class FusedTD3:
         """(the critics' loss, its gradient (K, P) in their parameters) on ``data``."""
         model = self.model
         heading = self._latent_and_heading(self.actor_target_layers, data.next_observations)[1]
-        next_actions = model.smoothed_actions(heading_angles(heading) / math.pi, noise)
+        next_actions = model.smoothed_actions(scaled_actions(heading, None), noise)
         next_q = forward(self.critic_target_layers, self._critic_input(data.next_observations, next_actions))
         target = model.clipped_double_q(data, next_q[0])
         x = self._critic_input(data.observations, data.actions)

@@ -15,7 +15,7 @@ from erl_sb3.dqn.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSa
 from erl_sb3.dqn.multihead_dqn import SETTING_RULES, MultiAgentOffPolicy, MultiHeadDQN
 from erl_sb3.dqn.td import copy_into
 from erl_sb3.td3 import fused
-from erl_sb3.td3.policies import MultiHeadActor, MultiHeadCritic, MultiHeadTD3Policy, wrap
+from erl_sb3.td3.policies import MultiHeadActor, MultiHeadCritic, MultiHeadTD3Policy, per_value, wrap
 
 
 def _nonnegative(v: Any) -> bool:
@@ -196,8 +196,8 @@ class MultiHeadTD3(MultiAgentOffPolicy, TD3):
             latent = self.actor.latent(obs)
         actions = self.actor.scaled_actions(latent)  # (B, N * width)
         b, n = actions.shape[0], self.actor.n_agents
-        own = th.eye(n, dtype=th.bool, device=actions.device)  # copy i varies agent i's values
-        own = own.repeat_interleave(actions.shape[1] // n, dim=1)[:, None, :]  # (N, 1, N * width)
+        own = per_value(th.eye(n, dtype=th.bool, device=actions.device), actions.shape[1])[:, None, :]
+        # (N, 1, N * width): copy i varies agent i's values
         mixed = th.where(own, actions[None], actions.detach()[None]).reshape(n * b, -1)
         q = self.critic.q1_forward(obs.repeat(n, 1), mixed).view(n, b, n)
         q_own = q.diagonal(dim1=0, dim2=2)  # (B, N): copy i's value for agent i

@@ -58,6 +58,12 @@ def heading_angles(heading: th.Tensor) -> th.Tensor:
     return th.atan2(heading[..., 1], heading[..., 0])
 
 
+def per_value(per_agent: th.Tensor, width: int) -> th.Tensor:
+    """``per_agent`` (..., N) spread over a joint action's ``width`` columns (..., N * d): each
+    agent's entry repeated over its d values (headings: d = 1, unchanged)."""
+    return per_agent.repeat_interleave(width // per_agent.shape[-1], dim=-1)
+
+
 def scaled_actions(values: th.Tensor, action_size: int | None) -> th.Tensor:
     """(..., N * width) the scaled joint action in [-1, 1] from the heads' outputs (..., N, out):
     each heading's angle / pi, or a box's tanh (SB3's TD3 works in these units)."""

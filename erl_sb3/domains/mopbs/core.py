@@ -100,6 +100,7 @@ class MOPBSSimulator(Domain):
 
     name = "mopbs"
     score_names = ("G", "tasks", "alive", "reach")
+    discrete_actions = "moves"
     champion_scores = ("tasks", "alive")
     compilable = True
     n_actions = N_ACTIONS

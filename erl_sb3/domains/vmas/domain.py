@@ -139,7 +139,6 @@ class VMASDomain(Domain):
         if actions not in ACTIONS:
             raise DomainError(f"scenario.actions={actions!r} is invalid: choose {' or '.join(ACTIONS)}")
         self.scenario, self.horizon, self.fitness, self.device = name, horizon, fitness, torch.device(device)
-        self.actions = actions
         self.continuous = actions == "continuous"
         other = "success" if name in SUCCESS else "terminated"
         #: The scores, the fitness first (instance attributes: they follow the scenario).
@@ -288,7 +287,7 @@ class VMASDomain(Domain):
     def spec(self) -> dict[str, Any]:
         scenario = {"name": self.scenario, "horizon": self.horizon, "fitness": self.fitness, **self.kwargs}
         if self.continuous:  # a discrete scenario's spec stays as older files saved it
-            scenario["actions"] = self.actions
+            scenario["actions"] = "continuous"
         return {"domain": self.name, "scenario": scenario}
 
 
