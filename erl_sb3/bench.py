@@ -8,7 +8,7 @@
 * checkpoint: seconds to save the default config's checkpoint after 3 generations (its replay
   buffer included) and to load it with MERL.load.
 * learner: one TD step of learner=critic (ms), one of MultiHeadTD3 on headings (ms, and its ratio
-  to the DQN's), one of the portfolio's four stacked critics (merl.rl_learner=portfolio, ms), the
+  to the DQN's) and, with VMAS, on VMAS's continuous navigation, one of the portfolio's four stacked critics (merl.rl_learner=portfolio, ms), the
   Q-filtered crossover on 95 children (s), and a critic generation against an EA-only one, each arm as its experiment runs it, at the default
   population and on scale at population 100 (the full critic and the one cut to the EA's speed),
   as ratios measured in one run.
@@ -663,6 +663,10 @@ TD3_RUN = (
     "td3.gradient_steps=20",
 )
 
+#: bench_learner's MultiHeadTD3 run on forces: the VMAS continuous experiment's ``best`` arm
+#: (navigation; a decentralized actor with a trained trunk, tanh heads), at its own batch.
+TD3_BOX_RUN = ("vmas_navigation_continuous", "best")
+
 #: The steady state that bench_learner times: the TD steps and the distillation compiled, as a
 #: run's are (``auto``) once its critic has taken ``COMPILE_AFTER`` TD steps.
 COMPILED = ("dqn.compile=true", "merl.distill_compile=true")
@@ -692,7 +696,8 @@ def bench_learner(
     step's time is reported beside (``td_step_eager_ms``). Last, one step of ``MultiHeadTD3``
     on ``scenario=headings`` (:data:`TD3_RUN`: the written-out step, ``td3_step_ms``, and the
     autograd step beside, ``td3_step_autograd_ms``) and its ratio to the compiled DQN step at the
-    same batch (``td3_to_dqn_step``)."""
+    same batch (``td3_to_dqn_step``); where VMAS is installed, the same two for VMAS's forces
+    (:data:`TD3_BOX_RUN`, ``td3_box_step_ms`` and ``td3_box_step_autograd_ms``)."""
     from erl_sb3.config import compose
     from erl_sb3.train import build
 
@@ -722,18 +727,46 @@ def bench_learner(
         for arm, s in seconds.items():
             if arm != "ea_only":
                 out[f"{where}_{arm}_ratio"] = round(s / seconds["ea_only"], 1)
-    # MultiHeadTD3 at the DQN step's batch
-    cfg = compose([*TD3_RUN, f"device={device}", *overrides, f"td3.batch_size={batch}"])
+    # MultiHeadTD3 at the DQN step's batch, and as VMAS's continuous experiments run it
+    out.update(
+        _td3_steps(
+            "td3", [*TD3_RUN, f"td3.batch_size={batch}"], generations, td_steps, device, overrides, threads
+        )
+    )
+    out["td3_to_dqn_step"] = round(out["td3_step_ms"] / out["td_step_ms"], 1)
+    try:
+        import vmas  # noqa: F401
+    except ImportError:
+        out["td3_box_step_ms"] = "VMAS is not installed (pip install 'erl-sb3[vmas]')"
+    else:
+        arm = experiment_arm(*TD3_BOX_RUN)
+        out.update(_td3_steps("td3_box", arm, 1, td_steps, device, overrides, threads))
+    out["buffer_first_touch_s"] = touch
+    return out
+
+
+def _td3_steps(
+    name: str,
+    run: Sequence[str],
+    generations: int,
+    steps: int,
+    device: str,
+    overrides: Sequence[str],
+    threads: Any,
+) -> dict[str, float]:
+    """Milliseconds per ``MultiHeadTD3`` step of the train config ``run`` after ``generations``
+    generations: the model's own step (``{name}_step_ms``: the written-out one where it applies)
+    and the autograd step beside (``{name}_step_autograd_ms``)."""
+    from erl_sb3.config import compose
+    from erl_sb3.train import build
+
+    cfg = compose([*run, f"device={device}", *overrides])
     cfg["threads"] = cfg["threads"] if threads is None else threads
     with _threads(cfg["threads"]):
         merl = build(cfg).learn(generations)
-        out["td3_step_ms"] = round(1e3 * _td_step_seconds(merl, td_steps), 3)
-        out["td3_step_autograd_ms"] = round(
-            1e3 * _td_step_seconds(merl, td_steps, merl.model.autograd_steps), 3
-        )
-    out["td3_to_dqn_step"] = round(out["td3_step_ms"] / out["td_step_ms"], 1)
-    out["buffer_first_touch_s"] = touch
-    return out
+        own = _td_step_seconds(merl, steps)
+        autograd = _td_step_seconds(merl, steps, merl.model.autograd_steps)
+    return {f"{name}_step_ms": round(1e3 * own, 3), f"{name}_step_autograd_ms": round(1e3 * autograd, 3)}
 
 
 def _touch_buffer(buffer: Any) -> float:

@@ -5,10 +5,12 @@ headings, MERL with it, and what is refused by name."""
 import io
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
 from erl_sb3.rewards import make_reward
+from gymnasium import spaces
 
 from erl_sb3 import MOPBSEnv
 from erl_sb3.config import ConfigError, compose
@@ -29,20 +31,43 @@ def headings_env(reward="l1"):
     return MOPBSEnv(scenario="headings", reward=reward)
 
 
+class BoxEnv(gym.Env):
+    """The spaces of a box domain (VMAS's forces): 3 agents of 4 observations and 2 actions each,
+    bound 2; the written-out step's tests need only the spaces."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, (12,), np.float32)
+    action_space = spaces.Box(-2.0, 2.0, (6,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        return np.zeros(12, np.float32), {}
+
+    def step(self, action):
+        return np.zeros(12, np.float32), 0.0, False, False, {}
+
+
+def box_kwargs(decentralized, pi=(8,)):
+    return dict(
+        policy_kwargs=dict(
+            action_size=2, decentralized=decentralized, net_arch=dict(pi=list(pi), qf=[32, 32])
+        )
+    )
+
+
 def make_model(env=None, **kw):
     args = dict(learning_starts=0, buffer_size=5000, seed=0, batch_size=32,
                 policy_kwargs=dict(net_arch=dict(pi=[32, 32], qf=[32, 32])))  # fmt: skip
     args.update(kw)
-    model = MultiHeadTD3("MlpPolicy", env if env is not None else headings_env(), **args)
-    return model
+    if env is None:
+        env = BoxEnv() if args["policy_kwargs"].get("action_size") else headings_env()
+    return MultiHeadTD3("MlpPolicy", env, **args)
 
 
 def fill_random(model, n=500, seed=0):
     rng = np.random.default_rng(seed)
-    obs_dim, n_agents = model.observation_space.shape[0], model.action_space.shape[0]
+    obs_dim, width, n_agents = model.observation_space.shape[0], model.action_space.shape[0], model.actor.n_agents
     obs = rng.normal(size=(n, obs_dim)).astype(np.float32)
     model.replay_buffer.extend_batch(
-        obs, rng.uniform(-1, 1, size=(n, n_agents)).astype(np.float32), obs + 0.01,
+        obs, rng.uniform(-1, 1, size=(n, width)).astype(np.float32), obs + 0.01,
         rng.random((n, n_agents)).astype(np.float32), rng.random((n, n_agents)) < 0.1,
         rng.random((n, n_agents)) < 0.9,
     )  # fmt: skip
@@ -139,6 +164,10 @@ def _all_params(model):
         dict(),  # a frozen trunk under the heads
         dict(policy_kwargs=dict(net_arch=dict(pi=[], qf=[]))),  # linear critics
         dict(loss="huber", policy_delay=1),
+        dict(train_trunk=True),  # the trunk trained too
+        dict(**box_kwargs(decentralized=False)),  # a box's tanh heads on a shared trunk
+        dict(**box_kwargs(decentralized=True), train_trunk=True),  # VMAS's: each agent's own observation
+        dict(**box_kwargs(decentralized=True, pi=())),  # a box's heads on each agent's own observation
     ],
 )
 def test_the_written_out_step_makes_the_autograd_steps_updates(kw):
@@ -154,8 +183,11 @@ def test_the_written_out_step_makes_the_autograd_steps_updates(kw):
         critic_losses, _ = reference.autograd_steps(7, 64)
     assert fast._n_updates == reference._n_updates == 14
     assert fast.last_loss == pytest.approx(float(th.stack(critic_losses).double().mean()), rel=1e-5)
+    # Adam on a trained trunk grows float rounding step by step (headings: 1.5e-8 after one step,
+    # 1e-5 after 8, 1e-4 after 14); the other networks stay within 1e-7.
+    atol = 2e-4 if kw.get("train_trunk") else 2e-5
     for a, b in zip(_all_params(fast), _all_params(reference), strict=True):
-        assert th.allclose(a, b, atol=2e-5), (a - b).abs().max()
+        assert th.allclose(a, b, atol=atol), (a - b).abs().max()
     steps = {"critic": 14, "actor": 14 // reference.policy_delay}
     for optimizer in ("actor", "critic"):
         fast_opt, ref_opt = getattr(fast, optimizer).optimizer, getattr(reference, optimizer).optimizer
@@ -168,7 +200,7 @@ def test_the_written_out_step_makes_the_autograd_steps_updates(kw):
 
 @pytest.mark.parametrize(
     "kw",
-    [dict(train_trunk=True), dict(policy_kwargs=dict(head_arch=[8], net_arch=dict(pi=[], qf=[16]))),
+    [dict(policy_kwargs=dict(head_arch=[8], net_arch=dict(pi=[], qf=[16]))),
      dict(policy_kwargs=dict(activation_fn=th.nn.Tanh))],
 )  # fmt: skip
 def test_networks_the_written_out_step_does_not_cover_train_through_autograd(kw):

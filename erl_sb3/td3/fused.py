@@ -1,14 +1,15 @@
 """The written-out :meth:`MultiHeadTD3.train <erl_sb3.td3.MultiHeadTD3.train>` step: the same
 updates as the autograd step, to float rounding, without autograd, for the default networks
-(linear actor heads on the observation or on a frozen trunk, plain ReLU critics, Adam).
+(linear actor heads on the observation or on a ReLU trunk, frozen or trained, shared over the
+joint observation or run on each agent's own; headings or a box's tanh; plain ReLU critics; Adam).
 
 The two critics are held as one flat (2, P) tensor and run as one batched MLP (``baddbmm``), their
 gradients written out layer by layer; the targets are flat tensors updated in place. The actor's
 loss needs, for each agent i, dQ_1,i / da_i only (MADDPG's own-action gradient, which the autograd
 step gets from one critic pass over N copies of the batch): here it is the diagonal of the
 critic's input Jacobian, one pass back from all N outputs at once through the critic's ReLU
-masks, about a fifth of the copies' arithmetic. The heads' gradient then follows atan2 in closed
-form. Adam steps through its fused kernel, called directly (:mod:`erl_sb3.utils.adam`); the
+masks, about a fifth of the copies' arithmetic. The heads' gradient then follows atan2 (headings)
+or tanh (a box) in closed form, and a trained trunk's is its pass back from the heads. Adam steps through its fused kernel, called directly (:mod:`erl_sb3.utils.adam`); the
 batches of all steps are drawn up front, the rows ``sample`` would draw
 (:meth:`~erl_sb3.dqn.buffers.MultiAgentReplayBuffer.sample_steps`), and the target-policy noise
 is drawn step by step as the autograd step draws it, so a seed gives the same numbers either way.
@@ -29,7 +30,7 @@ from torch.nn.utils import parameters_to_vector
 from erl_sb3.dqn.buffers import MultiAgentReplayBufferSamples
 from erl_sb3.dqn.multihead_dqn import LOSS_GRADIENTS, MultiHeadDQN
 from erl_sb3.dqn.td import CHUNK, batch_at, copy_into
-from erl_sb3.td3.policies import critic_inputs, heading_angles, scaled_actions
+from erl_sb3.td3.policies import critic_inputs, scaled_actions
 from erl_sb3.utils.adam import flat_adam_state, fused_adam_available, fused_adam_step, set_flat_adam_state
 
 #: (weight (K, out, in), bias (K, out)) of each layer of K stacked MLPs: views of a flat tensor.
@@ -87,12 +88,22 @@ def backward(layers: Layers, x: torch.Tensor, hidden: list[torch.Tensor], grad: 
     return torch.cat(parts[::-1], 1)
 
 
-def own_action_gradient(layers: Layers, hidden: list[torch.Tensor], first: int, n: int) -> torch.Tensor:
-    """(N, B, 2) dQ_i / d(cos a_i, sin a_i) for each agent i, from one critic's (K = 1) hidden
-    activations on a batch: the diagonal blocks of its input Jacobian, whose columns ``first`` +
-    i and ``first`` + N + i hold agent i's cos and sin. Agent-major, so that each layer's pass
-    back is one matrix product over all N seeds ((N, 1, 2) for a linear critic)."""
-    weights = [w[0] for w, _ in layers]
+def own_columns(inputs: int, n: int, action_size: int | None) -> torch.Tensor:
+    """(N, c) the columns of a critic's input (:func:`~erl_sb3.td3.policies.critic_inputs`, of
+    ``inputs`` columns) that hold each agent's own action: its cos and sin for headings, its d
+    values for a box (``action_size`` d)."""
+    if action_size is None:
+        agents = torch.arange(n)
+        return torch.stack([agents, agents + n], 1) + inputs - 2 * n
+    return torch.arange(n * action_size).view(n, action_size) + inputs - n * action_size
+
+
+def own_action_gradient(layers: Layers, hidden: list[torch.Tensor], columns: torch.Tensor) -> torch.Tensor:
+    """(N, B, c) dQ_i / d(agent i's input columns) for each agent i, from one critic's (K = 1)
+    hidden activations on a batch: the diagonal blocks of its input Jacobian, agent i's columns
+    ``columns[i]`` (:func:`own_columns`). Agent-major, so that each layer's pass back is one matrix
+    product over all N seeds ((N, 1, c) for a linear critic)."""
+    weights, n = [w[0] for w, _ in layers], columns.shape[0]
     if len(layers) == 1:  # Q_i's gradient in the input is the layer's row i
         grad = torch.eye(n, dtype=weights[0].dtype, device=weights[0].device)[:, None, :]
     else:
@@ -101,15 +112,14 @@ def own_action_gradient(layers: Layers, hidden: list[torch.Tensor], first: int, 
             grad = grad * (hidden[j][0] > 0)  # (N, B, H)
             if j:
                 grad = grad @ weights[j]
-    # (N, H, 2): agent i's cos and sin columns of the input layer
-    return grad @ weights[0][:, first : first + 2 * n].reshape(-1, 2, n).permute(2, 0, 1)
+    return grad @ weights[0][:, columns].permute(1, 0, 2)  # (N, H, c): agent i's columns of the input layer
 
 
 def applies(model: Any) -> bool:
-    """Whether ``model``'s networks and optimizers are ones the written-out step covers: headings
-    (a box's tanh is not written out), the actor's trainable parameters are its linear heads (no
-    head MLP, not decentralized, a frozen or absent ReLU trunk), the critics plain ReLU MLPs on the flattened observation, both optimizers
-    one group of Adam, on a device with Adam's fused kernel, and a loss with a written-out gradient."""
+    """Whether ``model``'s networks and optimizers are ones the written-out step covers: linear
+    actor heads (no head MLP) on the flattened observation or on a ReLU trunk, the critics plain
+    ReLU MLPs on the flattened observation, both optimizers one group of Adam over what they train,
+    on a device with Adam's fused kernel, and a loss with a written-out gradient."""
     actor, critic = model.actor, model.critic
 
     def plain_adam(optimizer: torch.optim.Optimizer, params: list[torch.Tensor]) -> bool:
@@ -124,9 +134,7 @@ def applies(model: Any) -> bool:
     shapes = relu_mlp_shapes(critic.q_networks[0])
     return (
         model.loss in LOSS_GRADIENTS
-        and actor.periodic
         and fused_adam_available(model.device)
-        and not actor.decentralized
         and all(relu_mlp_shapes(head) is not None and len(head) == 1 for head in actor.heads)
         and (not actor.net_arch or relu_mlp_shapes(actor.trunk, trunk=True) is not None)
         and isinstance(actor.features_extractor, FlattenExtractor)
@@ -134,19 +142,20 @@ def applies(model: Any) -> bool:
         and not critic.share_features_extractor
         and shapes is not None
         and all(relu_mlp_shapes(q) == shapes for q in critic.q_networks)
-        and plain_adam(actor.optimizer, list(actor.heads.parameters()))
+        and plain_adam(actor.optimizer, list((actor if model.train_trunk else actor.heads).parameters()))
         and plain_adam(critic.optimizer, list(critic.parameters()))
     )
 
 
 class FusedTD3:
-    """``model``'s actor heads, critics, targets and Adam states as flat tensors, trained by the
+    """``model``'s actor, critics, targets and Adam states as flat tensors, trained by the
     written-out step (where :func:`applies`) and written back by :meth:`write_back`."""
 
     def __init__(self, model: Any) -> None:
         self.model = model
         actor, critic = model.actor, model.critic
         self.n, self.k = actor.n_agents, critic.n_critics
+        self.action_size, self.decentralized = actor.action_size, actor.decentralized
         # The critics: one flat (K * P) tensor; its layers and its targets', views.
         self.critic_params = list(critic.parameters())
         self.critic = parameters_to_vector(self.critic_params).detach().clone()
@@ -154,40 +163,54 @@ class FusedTD3:
         shapes = relu_mlp_shapes(critic.q_networks[0])
         self.critic_layers = stacked_layers(self.critic, shapes, self.k)
         self.critic_target_layers = stacked_layers(self.critic_target, shapes, self.k)
-        self.first_action = shapes[0][1] - 2 * self.n  # where critic_inputs puts agent 0's cos
-        # The actor: one flat vector (the trunk, then the heads: the leaf, a view of its tail).
-        self.actor_params, self.heads_params = list(actor.parameters()), list(actor.heads.parameters())
+        self.columns = own_columns(shapes[0][1], self.n, self.action_size).to(self.critic.device)
+        # The actor: one flat vector (the trunk, then the heads: a view of its tail); what its
+        # optimizer trains is the whole vector (train_trunk) or the heads.
+        self.actor_params = list(actor.parameters())
         self.actor = parameters_to_vector(self.actor_params).detach().clone()
         self.actor_target = parameters_to_vector(model.actor_target.parameters()).detach().clone()
-        self.trunk_size = self.actor.numel() - sum(p.numel() for p in self.heads_params)
+        heads_params = list(actor.heads.parameters())
+        self.trunk_size = self.actor.numel() - sum(p.numel() for p in heads_params)
         self.heads = self.actor[self.trunk_size :]
+        self.trained_params = self.actor_params if model.train_trunk else heads_params
+        self.trained = self.actor if model.train_trunk else self.heads
         self.trunk_shapes = relu_mlp_shapes(actor.trunk, trunk=True) if actor.net_arch else []
         width = actor.heads[0][0].in_features
         self.actor_layers, self.actor_target_layers = (
             self._actor_layers(flat, width) for flat in (self.actor, self.actor_target)
         )
         self.critic_state = flat_adam_state(critic.optimizer, self.critic_params)
-        self.actor_state = flat_adam_state(actor.optimizer, self.heads_params)
+        self.actor_state = flat_adam_state(actor.optimizer, self.trained_params)
 
     def _actor_layers(
         self, flat: torch.Tensor, width: int
     ) -> tuple[Layers, tuple[torch.Tensor, torch.Tensor]]:
-        """(the trunk's layers (K = 1), the heads' (W (N, 2, latent), b (N, 2))), views of ``flat``."""
+        """(the trunk's layers (K = 1), the heads' (W (N, out, latent), b (N, out))), views of ``flat``."""
         trunk = stacked_layers(flat[: self.trunk_size], self.trunk_shapes, 1)
-        ((w, b),) = stacked_layers(flat[self.trunk_size :], [(2, width)], self.n)
+        ((w, b),) = stacked_layers(flat[self.trunk_size :], [(self.actor_out, width)], self.n)
         return trunk, (w, b)
 
-    def _latent_and_heading(
+    @property
+    def actor_out(self) -> int:
+        """Each head's outputs: a heading's 2, a box's d."""
+        return self.action_size or 2
+
+    def _actor_pass(
         self, layers: tuple[Layers, Any], obs: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """The trunk's output (B, latent) and the heads' 2-D headings (B, N, 2) on ``obs``."""
+    ) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor, torch.Tensor]:
+        """The actor on ``obs`` (B, F): the trunk's input (1, rows, in) and hidden activations,
+        its output (B, latent), or (B, N, latent) decentralized, and the heads' outputs (B, N, out)."""
         trunk, (w, b) = layers
-        latent = forward(trunk, obs[None], relu_last=True)[0][0] if trunk else obs
-        return latent, torch.einsum("bd,nkd->bnk", latent, w) + b
+        x = obs.view(obs.shape[0], self.n, -1) if self.decentralized else obs
+        rows = x.reshape(1, -1, x.shape[-1])
+        hidden = forward(trunk, rows, relu_last=True)[1] if trunk else []
+        latent = hidden[-1].view(*x.shape[:-1], -1) if trunk else x
+        heads = "bnd,nkd->bnk" if self.decentralized else "bd,nkd->bnk"
+        return rows, hidden, latent, torch.einsum(heads, latent, w) + b
 
     def _critic_input(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """(K, B, in): the critics' input (:func:`~erl_sb3.td3.policies.critic_inputs`), for every critic."""
-        return critic_inputs(obs, actions).expand(self.k, -1, -1)
+        return critic_inputs(obs, actions, self.action_size is None).expand(self.k, -1, -1)
 
     def critic_step(
         self, data: MultiAgentReplayBufferSamples, weights: torch.Tensor, noise: torch.Tensor
@@ -205,8 +228,8 @@ class FusedTD3:
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """(the critics' loss, its gradient (K, P) in their parameters) on ``data``."""
         model = self.model
-        heading = self._latent_and_heading(self.actor_target_layers, data.next_observations)[1]
-        next_actions = model.smoothed_actions(scaled_actions(heading, None), noise)
+        values = self._actor_pass(self.actor_target_layers, data.next_observations)[3]
+        next_actions = model.smoothed_actions(scaled_actions(values, self.action_size), noise)
         next_q = forward(self.critic_target_layers, self._critic_input(data.next_observations, next_actions))
         target = model.clipped_double_q(data, next_q[0])
         x = self._critic_input(data.observations, data.actions)
@@ -215,27 +238,45 @@ class FusedTD3:
         return loss, backward(self.critic_layers, x, hidden, model.taken_loss_gradient(q, target, weights))
 
     def actor_step(self, data: MultiAgentReplayBufferSamples, weights: torch.Tensor) -> torch.Tensor:
-        """One update of the actor's heads (each ascends its own agent's Q_1,i in its own action),
+        """One update of the actor (each head ascends its own agent's Q_1,i in its own action),
         then the Polyak updates of both targets; the actor's loss summed over the agents."""
         model = self.model
         loss, grad = self.actor_gradient(data, weights)
-        fused_adam_step(self.heads, grad.view(-1), self.actor_state, model.actor.optimizer.param_groups[0])
+        fused_adam_step(self.trained, grad, self.actor_state, model.actor.optimizer.param_groups[0])
         polyak_update([self.critic, self.actor], [self.critic_target, self.actor_target], model.tau)
         return loss
 
     def actor_gradient(
         self, data: MultiAgentReplayBufferSamples, weights: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """(the actor's loss, its gradient (N, 2 latent + 2) in the heads' parameters) on ``data``."""
-        latent, h = self._latent_and_heading(self.actor_layers, data.observations)
-        theta = heading_angles(h)  # (B, N)
+        """(the actor's loss, its gradient in what its optimizer trains, flat) on ``data``."""
+        rows, hidden, latent, values = self._actor_pass(self.actor_layers, data.observations)
+        actions = scaled_actions(values, self.action_size)  # (B, N * width)
         first = [(w[:1], b[:1]) for w, b in self.critic_layers]
-        q, hidden = forward(first, self._critic_input(data.observations, theta / math.pi)[:1])
-        d_cos_sin = own_action_gradient(first, hidden, self.first_action, self.n).transpose(0, 1)
-        d_theta = -weights * (theta.cos() * d_cos_sin[..., 1] - theta.sin() * d_cos_sin[..., 0])
-        d_h = (d_theta / (h * h).sum(-1)).unsqueeze(-1) * torch.stack([-h[..., 1], h[..., 0]], -1)  # atan2's
-        grad = torch.cat([torch.einsum("bnk,bd->nkd", d_h, latent).flatten(1), d_h.sum(0)], 1)
+        q, critic_hidden = forward(first, self._critic_input(data.observations, actions)[:1])
+        d_own = own_action_gradient(first, critic_hidden, self.columns).transpose(0, 1)  # (B, N, c)
+        d_values = -weights.unsqueeze(-1) * self._through_actions(values, actions, d_own)  # (B, N, out)
+        heads = "bnk,bnd->nkd" if self.decentralized else "bnk,bd->nkd"
+        grad = torch.cat([torch.einsum(heads, d_values, latent).flatten(1), d_values.sum(0)], 1).view(-1)
+        if self.trained is self.actor and hidden:  # a trained trunk's gradient: its pass back from the heads
+            w = self.actor_layers[1][0]
+            d_latent = torch.einsum("bnk,nkd->bnd" if self.decentralized else "bnk,nkd->bd", d_values, w)
+            d_rows = d_latent.reshape(*rows.shape[:-1], -1) * (hidden[-1] > 0)
+            grad = torch.cat([backward(self.actor_layers[0], rows, hidden, d_rows).view(-1), grad])
         return -(q[0] * weights).sum(), grad
+
+    def _through_actions(
+        self, values: torch.Tensor, actions: torch.Tensor, d_own: torch.Tensor
+    ) -> torch.Tensor:
+        """(B, N, out) dQ_i / d(head i's outputs) from dQ_i / d(agent i's critic inputs) ``d_own``:
+        through (cos, sin) of atan2 for headings, through tanh for a box."""
+        if self.action_size is not None:
+            return d_own * (1.0 - actions.view_as(values).square())
+        theta = math.pi * actions  # (B, N): atan2 of the headings
+        d_theta = theta.cos() * d_own[..., 1] - theta.sin() * d_own[..., 0]
+        return (d_theta / values.square().sum(-1)).unsqueeze(-1) * torch.stack(
+            [-values[..., 1], values[..., 0]], -1
+        )
 
     def train(self, gradient_steps: int, batch_size: int) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
         """``gradient_steps`` TD3 steps on batches of the model's replay buffer: (critic losses,
@@ -264,4 +305,4 @@ class FusedTD3:
             copy_into(self.actor_params, self.actor)
             copy_into(list(model.actor_target.parameters()), self.actor_target)
         set_flat_adam_state(model.critic.optimizer, self.critic_params, self.critic_state)
-        set_flat_adam_state(model.actor.optimizer, self.heads_params, self.actor_state)
+        set_flat_adam_state(model.actor.optimizer, self.trained_params, self.actor_state)
