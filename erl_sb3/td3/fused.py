@@ -8,9 +8,10 @@ gradients written out layer by layer; the targets are flat tensors updated in pl
 loss needs, for each agent i, dQ_1,i / da_i only (MADDPG's own-action gradient, which the autograd
 step gets from one critic pass over N copies of the batch): here it is the diagonal of the
 critic's input Jacobian, one pass back from all N outputs at once through the critic's ReLU
-masks, about a fifth of the copies' arithmetic. The heads' gradient then follows atan2 (headings)
-or tanh (a box) in closed form, and a trained trunk's is its pass back from the heads. Adam steps through its fused kernel, called directly (:mod:`erl_sb3.utils.adam`); the
-batches of all steps are drawn up front, the rows ``sample`` would draw
+masks, about a fifth of the copies' arithmetic. The heads' gradient then follows atan2
+(headings) or tanh (a box) in closed form, and a trained trunk's is its pass back from the heads.
+Adam steps through its fused kernel, called directly (:mod:`erl_sb3.utils.adam`); the batches of
+all steps are drawn up front, the rows ``sample`` would draw
 (:meth:`~erl_sb3.dqn.buffers.MultiAgentReplayBuffer.sample_steps`), and the target-policy noise
 is drawn step by step as the autograd step draws it, so a seed gives the same numbers either way.
 Everything is read from the model's modules and optimizers and written back at the end.
