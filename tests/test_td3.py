@@ -64,7 +64,8 @@ def make_model(env=None, **kw):
 
 def fill_random(model, n=500, seed=0):
     rng = np.random.default_rng(seed)
-    obs_dim, width, n_agents = model.observation_space.shape[0], model.action_space.shape[0], model.actor.n_agents
+    obs_dim, width = model.observation_space.shape[0], model.action_space.shape[0]
+    n_agents = model.actor.n_agents
     obs = rng.normal(size=(n, obs_dim)).astype(np.float32)
     model.replay_buffer.extend_batch(
         obs, rng.uniform(-1, 1, size=(n, width)).astype(np.float32), obs + 0.01,

@@ -2,10 +2,11 @@
 # actors (a box's tanh heads on a trained trunk run on each agent's own observation: the same
 # updates to float rounding, about 2x faster a step): does a cheaper TD3 step lift MERL's `best`
 # to MAPPO? The same arms, seeds, budgets and tests (vmas_navigation_continuous.yaml says what
-# each is); `best` unchanged, chosen on seed 100 (docs/results.md, 2026-12-24). Here only `best`
-# ran again: the cells of ea_only, mappo and masac take no TD3 step and were copied from
-# vmas_navigation_continuous (docs/results.md, 2026-12-25, says so); a run from nothing runs them
-# all. The tests below were declared in docs/results.md before any `best` cell of this experiment ran.
+# each is); `best` unchanged, chosen on seed 100 (docs/results.md, 2026-12-24). First only `best`
+# ran again, the other arms' cells copied from vmas_navigation_continuous; those had run on a
+# slower machine, so every arm ran again on one machine (name=vmas_navigation_continuous_one_machine,
+# docs/results.md, 2026-12-25, says so): a run from nothing runs them all. The tests below were
+# declared in docs/results.md before any `best` cell of this experiment ran.
 name: vmas_navigation_continuous_fast
 seeds: [0, 1, 2, 3, 4]
 generations: 1000000      # wall time is the budget: max_seconds stops every cell
